@@ -1,0 +1,118 @@
+"""The paper's PI attitude controller (SPEC §5-6), as a reference policy in the env's action space.
+
+Loop, every control step:
+
+1. IMU roll/pitch (from the observation's gravity vector) → error ``e = -(roll, pitch)``.
+2. PI with anti-windup (the integral is clamped so ``|ki·∫e| ≤ max_correction``) → a corrective
+   rotation ``R_c = Rx(u_roll)·Ry(u_pitch)``.
+3. Leg-vector method (SPEC §5): with feet on the ground the foot positions seen from the body are
+   ``R^T·p_level``; commanding ``R_c^T·p_plan`` turns the body by ``R_c``. The compensation per leg
+   is ``Δp = R_c^T·p_plan - p_plan``, added to the planned foot positions by the env.
+4. Heading (not in the paper, which leaves yaw uncontrolled and so drifts): a PI on the IMU heading
+   error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
+   σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's normalised stride (−½…½), so stance feet
+   sweep the body round by ``ω·Ts`` per half cycle, the same way ``v0`` moves it forward.
+
+Tuning (defaults): on the shipped ANYmal C with position actuators of stiffness 2000 N·m/rad and
+damping 20 N·m·s/rad at 100 Hz control. The stiffness is high so the stance legs do not sag into
+the 40 mm swing clearance; at that stiffness the attitude loop has little margin: the leg-vector
+correction acts within one control step, so the loop gain is ~``kp`` and the 10 ms sampling delay
+makes ``kp`` ≳ 4 with ``ki`` = 20 oscillate and tip the robot (seen in the gain sweep of
+``benchmarks/tune_pi.py``). ``kp = 3``, ``ki = 10`` sits well inside that boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.base import as_batch
+from quadtrot_env import constants as C
+from quadtrot_env.env import OBS_SLICES
+from quadtrot_env.rotations import gravity_to_roll_pitch, rotation_xy
+
+
+@dataclass(frozen=True)
+class PIConfig:
+    """Gains of :class:`PIAttitudeController` (angles in rad, rates in rad/s)."""
+
+    kp: float = 2.0
+    ki: float = 10.0
+    max_correction: float = 0.17
+    heading_kp: float = 3.0
+    heading_ki: float = 1.0
+    max_yaw_rate: float = 0.3
+    heading_control: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "ki", "max_correction", "heading_kp", "heading_ki", "max_yaw_rate"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"PIConfig.{name} must be finite and >= 0; got {value!r}")
+
+
+class PIAttitudeController:
+    """Reference policy: the paper's PI attitude loop plus a heading correction.
+
+    Args:
+        env: a ``QuadTrot-v0`` env (wrapped or not); gait, nominal feet, ``dt`` and
+            ``max_foot_offset`` are read from it.
+        config: gains.
+
+    ``predict(obs, state, episode_start)`` follows SB3: ``obs`` is ``(52,)`` or ``(n, 52)``;
+    ``state`` is the integrator ``(n, 3)`` array (roll, pitch, heading) or ``None``; rows of the
+    integrator where ``episode_start`` is True are reset. Returns ``(action, state)``.
+    """
+
+    def __init__(self, env: gym.Env, config: PIConfig | None = None) -> None:
+        base = env.unwrapped
+        self.config = config or PIConfig()
+        self.obs_size = int(np.prod(env.observation_space.shape))
+        self.dt = float(base.dt)
+        self.gait = base.gait
+        self.nominal = np.asarray(base.nominal_feet, dtype=np.float64)
+        self.max_offset = float(base.config.max_foot_offset)
+        self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal)  # ẑ × p_nominal, (4, 3)
+
+    def initial_state(self, n: int) -> np.ndarray:
+        return np.zeros((n, 3))
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: np.ndarray | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        obs, single = as_batch(observation, self.obs_size)
+        n, cfg = len(obs), self.config
+        integral = self.initial_state(n) if state is None else np.array(state, dtype=np.float64).reshape(n, 3)
+        if episode_start is not None:
+            integral[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+
+        roll_pitch = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
+        heading = obs[:, OBS_SLICES["heading_error"]]
+        error = -np.concatenate([roll_pitch, heading], axis=1)
+        integral = integral + error * self.dt
+        gains_i = np.array([cfg.ki, cfg.ki, cfg.heading_ki])
+        limits = np.array([cfg.max_correction, cfg.max_correction, cfg.max_yaw_rate])
+        integral = np.clip(integral, -limits / np.maximum(gains_i, 1e-12), limits / np.maximum(gains_i, 1e-12))
+        gains_p = np.array([cfg.kp, cfg.kp, cfg.heading_kp])
+        u = gains_p * error + gains_i * integral
+        u = np.clip(u, -limits, limits)
+
+        sin_phi, cos_phi = obs[:, OBS_SLICES["phase"]].T
+        t_gait = np.mod(np.arctan2(sin_phi, cos_phi) / (2 * np.pi), 1.0) * self.gait.period + self.dt
+        stride = self.gait.offsets(t_gait)
+        p_plan = self.nominal + stride.position  # (n, 4, 3)
+        R_c = rotation_xy(u[:, 0], u[:, 1])  # (n, 3, 3)
+        delta = np.einsum("nji,nlj->nli", R_c, p_plan) - p_plan  # R_c^T p per leg
+        if cfg.heading_control and self.gait.step_length > 0:
+            sigma = stride.position[..., 0] / self.gait.step_length  # (n, 4), −½…½
+            delta += (sigma * u[:, 2:3] * self.gait.swing_duration)[..., None] * self._turn_dir
+
+        actions = np.clip(delta.reshape(n, C.N_JOINTS) / self.max_offset, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), integral

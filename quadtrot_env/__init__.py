@@ -1,0 +1,42 @@
+"""quadtrot: ANYmal C trotting in MuJoCo — the paper's classical pipeline as a Gymnasium benchmark.
+
+Importing the package registers ``QuadTrot-v0``.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from quadtrot_env.config import QuadTrotConfig, RewardScales
+from quadtrot_env.env import OBSERVATION_STRUCTURE, QuadTrotEnv
+from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
+from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
+from quadtrot_env.model import default_scene_path, load_model
+
+__version__ = "0.1.0"
+
+ENV_ID = "QuadTrot-v0"
+MAX_EPISODE_STEPS = 900
+"""9 s at the default 100 Hz control rate."""
+
+if ENV_ID not in registry:
+    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=MAX_EPISODE_STEPS)
+
+__all__ = [
+    "ENV_ID",
+    "OBSERVATION_STRUCTURE",
+    "PAPER_LEG",
+    "FootPlanner",
+    "IKResult",
+    "QuadTrotConfig",
+    "QuadTrotEnv",
+    "RewardScales",
+    "RobotKinematics",
+    "TrotGait",
+    "default_scene_path",
+    "geometric_ik",
+    "load_model",
+    "mdh_fk",
+    "mdh_transform",
+    "quintic_coefficients",
+]

@@ -1,0 +1,373 @@
+"""``QuadTrot-v0``: ANYmal C trotting in MuJoCo, with a residual foot-position action."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
+
+from quadtrot_env import constants as C
+from quadtrot_env import rewards
+from quadtrot_env.config import QuadTrotConfig
+from quadtrot_env.gait import FootPlanner, TrotGait
+from quadtrot_env.kinematics import RobotKinematics
+from quadtrot_env.model import default_scene_path, load_model
+from quadtrot_env.rotations import quat_to_gravity, quat_to_rpy, wrap_angle
+
+OBSERVATION_STRUCTURE: dict[str, int] = {
+    "gravity": 3,
+    "heading_error": 1,
+    "gyro": 3,
+    "joint_pos": 12,
+    "joint_vel": 12,
+    "phase": 2,
+    "foot_contact": 4,
+    "last_action": 12,
+    "command": 3,
+}
+"""Observation slices, in order, and their sizes (see :class:`QuadTrotEnv`)."""
+
+_PHYSICS_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+DEFAULT_CAMERA_CONFIG = {"trackbodyid": 1, "distance": 2.6, "elevation": -18.0, "azimuth": 135.0, "lookat": np.array([0.0, 0.0, 0.35])}
+
+
+def _slices(structure: dict[str, int]) -> dict[str, slice]:
+    out, start = {}, 0
+    for name, size in structure.items():
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+OBS_SLICES = _slices(OBSERVATION_STRUCTURE)
+
+
+class QuadTrotEnv(MujocoEnv):
+    """ANYmal C trotting on the paper's quintic gait; the agent adds foot-position offsets.
+
+    ## Description
+    Reproduces Fang & Li (2023): 1 s stand-up from straight legs to the walking posture, then a
+    trot (duty ½, diagonal pairs LF+RH / RF+LH) with period T0 = 2 s, step height h = 40 mm and
+    step length s = 100 mm, so the body should walk at v0 = 2s/T0 = 0.1 m/s; 9 s in all. Each
+    step the planned foot positions (base frame) plus the action's offsets go through exact
+    closed-form IK to joint targets for the position actuators. Zero action = the open-loop trot.
+
+    ## Action space
+    ``Box(-1, 1, (12,), float32)``; values outside are clipped (documented, not an error).
+
+    | index | meaning                                        | unit                    |
+    |-------|------------------------------------------------|-------------------------|
+    | 3i+0  | x offset of foot i (LF, RF, LH, RH) in {B}     | ``max_foot_offset`` m   |
+    | 3i+1  | y offset of foot i                             | ``max_foot_offset`` m   |
+    | 3i+2  | z offset of foot i                             | ``max_foot_offset`` m   |
+
+    ## Observation space
+    ``Box(-inf, inf, (52,), float64)``; slices in :data:`OBSERVATION_STRUCTURE`. IMU values are the
+    model's ``imu_quat``/``imu_gyro`` sensors as computed at the last physics substep.
+
+    | slice  | name          | meaning                                                  | unit  |
+    |--------|---------------|----------------------------------------------------------|-------|
+    | 0:3    | gravity       | unit gravity direction in {B} (from ``imu_quat``)        | -     |
+    | 3      | heading_error | yaw minus the yaw at reset, wrapped to [-π, π)           | rad   |
+    | 4:7    | gyro          | base angular velocity in {B} (``imu_gyro``)              | rad/s |
+    | 7:19   | joint_pos     | joint angles, LF..RH × (HAA, HFE, KFE)                   | rad   |
+    | 19:31  | joint_vel     | joint velocities, same order                             | rad/s |
+    | 31:33  | phase         | sin, cos of 2π·(gait phase); phase 0 during stand-up     | -     |
+    | 33:37  | foot_contact  | 1 if the foot touches the floor, LF..RH                  | -     |
+    | 37:49  | last_action   | the previous (clipped) action                            | -     |
+    | 49:52  | command       | commanded (forward, lateral, yaw rate); v0 once trotting | m/s, rad/s |
+
+    ## Rewards
+    ``reward = Σ_k scale_k · term_k`` with :class:`~quadtrot_env.config.RewardScales` and
+
+    * alive: ``1``
+    * attitude: ``-(roll² + pitch²)`` (rad²)
+    * forward_velocity: ``exp(-(v_fwd - v_cmd)² / 0.1²)`` (v along the reset heading, m/s)
+    * lateral_drift: ``-v_lat²``
+    * heading: ``-heading_error²``
+    * height: ``-(z - base_height)²``
+    * action: ``-|a|²``; action_rate: ``-|a - a_prev|²``
+    * torque: ``-Σ τ²`` (actuator forces, N·m)
+
+    Each scaled term is in ``info["reward_<name>"]``.
+
+    ## Episode end
+    Terminated when the base tilts more than ``max_tilt`` from vertical, its height leaves
+    ``[min_height, max_height]``, the trunk or a thigh touches the floor, or the physics diverges
+    (MuJoCo warning or non-finite state; then ``info["physics_error"] = True`` and the last finite
+    observation is returned). Truncated after ``episode_duration`` s (900 steps by default).
+
+    ## Info
+    ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (heading error), ``base_pos`` (m, world),
+    ``forward_velocity``, ``lateral_velocity`` (m/s), ``time`` (s), ``ik_clamped`` (a foot target
+    was out of reach and was clamped), ``physics_error``, ``fell``, and the reward terms.
+
+    ## Arguments
+    Every field of :class:`~quadtrot_env.config.QuadTrotConfig`, plus ``render_mode``
+    (``"human"``, ``"rgb_array"``, ``"depth_array"``), ``width``, ``height``, ``camera_name``.
+    ``xml_file`` takes any MJCF with quadtrot's joint, foot, base and imu names.
+
+    ## Version history
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera_name: str | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.config = QuadTrotConfig.from_kwargs(**kwargs)
+        cfg = self.config
+        path = default_scene_path() if cfg.xml_file is None else cfg.xml_file
+        self._model_path = path
+        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / (0.002 * cfg.frame_skip)))}
+        observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(OBSERVATION_STRUCTURE.values()),), dtype=np.float64)
+        load_model(path)  # validate names first: clear errors before MujocoEnv's own loading
+        super().__init__(
+            str(path),
+            cfg.frame_skip,
+            observation_space=observation_space,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_name=camera_name,
+            default_camera_config=None if camera_name else DEFAULT_CAMERA_CONFIG,
+        )
+        self.metadata["render_fps"] = int(round(1.0 / self.dt))
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
+        self.observation_structure = dict(OBSERVATION_STRUCTURE)
+        self._lookup_ids()
+        self.kinematics = RobotKinematics.from_model(self.model)
+        self.gait = TrotGait(cfg.gait_period, cfg.step_height, cfg.step_length)
+        self.nominal_feet = self._nominal_feet()
+        self.home_feet = self.kinematics.foot_positions(np.zeros((C.N_LEGS, 3)))
+        self.planner = FootPlanner(self.gait, self.nominal_feet, self.home_feet, cfg.stand_duration)
+        self._check_plan_reachable()
+        self._last_action = np.zeros(C.N_JOINTS)
+        self._last_obs = np.zeros(observation_space.shape)
+        self._yaw0 = 0.0
+        self._heading_axes = np.eye(2)
+
+    # --- set-up ------------------------------------------------------------------------------
+
+    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        model = load_model(self._model_path)
+        cfg = self.config
+        model.opt.timestep = 0.002
+        model.actuator_gainprm[:, 0] = cfg.actuator_kp
+        model.actuator_biasprm[:, :3] = (0.0, -cfg.actuator_kp, -cfg.actuator_kv)
+        model.actuator_forcerange[:] = (-cfg.torque_limit, cfg.torque_limit)
+        model.actuator_forcelimited[:] = 1
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        return model, mujoco.MjData(model)
+
+    def _lookup_ids(self) -> None:
+        m = self.model
+        self._act_ids = np.array([m.actuator(n).id for n in C.ACTUATOR_NAMES])
+        if not np.all(m.actuator_biastype[self._act_ids] == mujoco.mjtBias.mjBIAS_AFFINE):
+            raise ValueError("every actuator must be a position actuator (affine bias)")
+        joints = [m.joint(n) for n in C.JOINT_NAMES]
+        self._qpos_ids = np.array([m.jnt_qposadr[j.id] for j in joints])
+        self._qvel_ids = np.array([m.jnt_dofadr[j.id] for j in joints])
+        base = m.body(C.BASE_BODY_NAME)
+        if base.jntnum[0] < 1 or m.jnt_type[base.jntadr[0]] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"body {C.BASE_BODY_NAME!r} needs a free joint")
+        self._free_qpos = int(m.jnt_qposadr[base.jntadr[0]])
+        self._free_qvel = int(m.jnt_dofadr[base.jntadr[0]])
+        self._base_id = base.id
+        self._foot_geoms = np.array([m.geom(n).id for n in C.FOOT_GEOM_NAMES])
+        fall_bodies = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
+        self._fall_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in fall_bodies])
+        self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
+        self._quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
+        self._gyro_adr = int(m.sensor_adr[m.sensor(C.IMU_GYRO_SENSOR).id])
+
+    def _nominal_feet(self) -> np.ndarray:
+        """Walking posture: feet under the HFE joints, at the zero-angle lateral offset, ``base_height``
+        below the base origin (minus the foot radius)."""
+        feet = self.kinematics.hip_positions.copy()
+        feet[:, 1] = self.kinematics.foot_positions(np.zeros((C.N_LEGS, 3)))[:, 1]
+        feet[:, 2] = -(self.config.base_height - self.kinematics.foot_radius)
+        return feet
+
+    def _check_plan_reachable(self) -> None:
+        t = np.linspace(0.0, self.config.stand_duration + self.gait.period, 401)
+        ik = self.kinematics.inverse(self.planner.plan(t).position)
+        if not np.all(ik.success):
+            worst = float(ik.residual.max())
+            raise ValueError(
+                "the planned foot path is out of the leg's reach (worst miss "
+                f"{worst * 1000:.1f} mm) for base_height={self.config.base_height}, "
+                f"step_height={self.config.step_height}, step_length={self.config.step_length}; "
+                f"the foot can reach {self._reach_text()} below the hip"
+            )
+
+    def _reach_text(self) -> str:
+        k = self.kinematics
+        a = np.linalg.norm(k.kfe_offset[:, [0, 2]], axis=-1)
+        b = np.linalg.norm(k.foot_offset[:, [0, 2]], axis=-1)
+        return f"between {float(np.max(np.abs(a - b))):.3f} and {float(np.min(a + b)):.3f} m"
+
+    # --- Gymnasium API -----------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset (s)."""
+        return float(self.data.time)
+
+    @property
+    def command(self) -> np.ndarray:
+        """Commanded (forward m/s, lateral m/s, yaw rate rad/s) at the current time."""
+        trotting = self.data.time >= self.config.stand_duration
+        return np.array([self.gait.speed if trotting else 0.0, 0.0, 0.0])
+
+    def reset_model(self) -> np.ndarray:
+        cfg = self.config
+        qpos = self.model.qpos0.copy()
+        qpos[self._free_qpos + 2] = float(np.max(-self.home_feet[:, 2] + self.kinematics.foot_radius)) + 1e-3
+        noise = self.np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, size=C.N_JOINTS)
+        qpos[self._qpos_ids] = noise
+        qvel = np.zeros(self.model.nv)
+        self.set_state(qpos, qvel)
+        self.data.ctrl[self._act_ids] = 0.0
+        self._yaw0 = float(quat_to_rpy(qpos[self._free_qpos + 3 : self._free_qpos + 7])[2])
+        c, s = math.cos(self._yaw0), math.sin(self._yaw0)
+        self._heading_axes = np.array([[c, s], [-s, c]])  # world xy -> (forward, lateral)
+        self._last_action = np.zeros(C.N_JOINTS)
+        mujoco.mj_forward(self.model, self.data)
+        self._last_obs = self._get_obs()
+        return self._last_obs
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = self._validate_action(action)
+        plan = self.planner.plan(self.data.time + self.dt)
+        ik = self.kinematics.inverse(plan.position + a.reshape(C.N_LEGS, 3) * self.config.max_foot_offset)
+        self.do_simulation(ik.q.reshape(-1), self.frame_skip)
+        physics_error = self._physics_diverged()
+        if physics_error:
+            obs = self._last_obs
+        else:
+            obs = self._get_obs(last_action=a)
+            self._last_obs = obs
+        info = self._info(a, ik_clamped=not bool(np.all(ik.success)), physics_error=physics_error)
+        reward = 0.0 if physics_error else float(sum(v for k, v in info.items() if k.startswith("reward_")))
+        if physics_error:
+            info.update({k: 0.0 for k in info if k.startswith("reward_")})
+        self._last_action = a
+        terminated = physics_error or info["fell"]
+        truncated = not terminated and self.data.time >= self.config.episode_duration - 1e-9
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    def do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
+        """Set the joint targets (actuator order) and step the physics ``n_frames`` times."""
+        self.data.ctrl[self._act_ids] = ctrl
+        mujoco.mj_step(self.model, self.data, nstep=n_frames)
+
+    # --- pieces ------------------------------------------------------------------------------
+
+    def _validate_action(self, action: np.ndarray) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (C.N_JOINTS,):
+            raise ValueError(f"action must have shape ({C.N_JOINTS},); got {a.shape}")
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"action[{i}] = {a[i]} is not finite; actions must be finite, in [-1, 1]")
+        return np.clip(a, -1.0, 1.0)
+
+    def _physics_diverged(self) -> bool:
+        d = self.data
+        warned = any(d.warning[w].number > 0 for w in _PHYSICS_WARNINGS)
+        return warned or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+
+    def _contacts_with_floor(self, geoms: np.ndarray) -> np.ndarray:
+        """For each geom id in ``geoms``, whether it touches a world (floor/terrain) geom."""
+        d = self.data
+        if d.ncon == 0:
+            return np.zeros(len(geoms), dtype=bool)
+        pairs = d.contact.geom[: d.ncon]
+        g1_floor = np.isin(pairs[:, 0], self._floor_geoms)
+        g2_floor = np.isin(pairs[:, 1], self._floor_geoms)
+        touching = np.concatenate([pairs[g2_floor, 0], pairs[g1_floor, 1]])
+        return np.isin(geoms, touching)
+
+    def _phase(self) -> float:
+        return float(self.gait.phase(max(self.data.time - self.config.stand_duration, 0.0)))
+
+    def _get_obs(self, last_action: np.ndarray | None = None) -> np.ndarray:
+        d = self.data
+        quat = d.sensordata[self._quat_adr : self._quat_adr + 4]
+        yaw = float(quat_to_rpy(quat)[2])
+        phase = 2 * math.pi * self._phase()
+        return np.concatenate(
+            [
+                quat_to_gravity(quat),
+                [wrap_angle(yaw - self._yaw0)],
+                d.sensordata[self._gyro_adr : self._gyro_adr + 3],
+                d.qpos[self._qpos_ids],
+                d.qvel[self._qvel_ids],
+                [math.sin(phase), math.cos(phase)],
+                self._contacts_with_floor(self._foot_geoms).astype(np.float64),
+                self._last_action if last_action is None else last_action,
+                self.command,
+            ]
+        )
+
+    def _info(self, action: np.ndarray, ik_clamped: bool, physics_error: bool) -> dict[str, Any]:
+        d, cfg = self.data, self.config
+        base = self._free_qpos
+        base_pos = d.qpos[base : base + 3].copy()
+        roll, pitch, yaw = quat_to_rpy(d.qpos[base + 3 : base + 7]) if not physics_error else (0.0, 0.0, 0.0)
+        heading_error = wrap_angle(float(yaw) - self._yaw0)
+        v_fwd, v_lat = self._heading_axes @ d.qvel[self._free_qvel : self._free_qvel + 2]
+        state = rewards.RewardState(
+            roll=float(roll),
+            pitch=float(pitch),
+            heading_error=heading_error,
+            forward_velocity=float(v_fwd),
+            lateral_velocity=float(v_lat),
+            command_velocity=float(self.command[0]),
+            height_error=float(base_pos[2] - cfg.base_height),
+            action=action,
+            last_action=self._last_action,
+            torque=d.actuator_force[self._act_ids],
+        )
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
+        fell = (
+            tilt > cfg.max_tilt
+            or not cfg.min_height <= base_pos[2] <= cfg.max_height
+            or bool(np.any(self._contacts_with_floor(self._fall_geoms)))
+        )
+        return {
+            "time": float(d.time),
+            "roll_deg": math.degrees(roll),
+            "pitch_deg": math.degrees(pitch),
+            "yaw_deg": math.degrees(heading_error),
+            "base_pos": base_pos,
+            "forward_velocity": float(v_fwd),
+            "lateral_velocity": float(v_lat),
+            "ik_clamped": ik_clamped,
+            "physics_error": physics_error,
+            "fell": bool(fell) and not physics_error,
+            **rewards.scaled_terms(state, cfg.reward_scales),
+        }
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        return {"time": float(self.data.time), "physics_error": False}

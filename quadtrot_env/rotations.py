@@ -1,0 +1,58 @@
+"""Small rotation helpers (quaternions are MuJoCo's ``(w, x, y, z)``; angles in rad).
+
+Euler angles are roll-pitch-yaw in the z-y-x (yaw, then pitch, then roll) convention:
+``R = Rz(yaw)·Ry(pitch)·Rx(roll)``, body frame to world frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def quat_to_rpy(quat: ArrayLike) -> NDArray[np.float64]:
+    """Roll, pitch, yaw (rad) of unit quaternions ``(..., 4)``; returns ``(..., 3)``."""
+    q = np.asarray(quat, dtype=np.float64)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def quat_to_gravity(quat: ArrayLike) -> NDArray[np.float64]:
+    """Unit gravity direction (world -z) seen in the body frame, ``(..., 3)``:
+    ``(sin(pitch), -sin(roll)·cos(pitch), -cos(roll)·cos(pitch))``."""
+    q = np.asarray(quat, dtype=np.float64)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([2 * (w * y - x * z), -2 * (w * x + y * z), -(1 - 2 * (x * x + y * y))], axis=-1)
+
+
+def gravity_to_roll_pitch(gravity: ArrayLike) -> NDArray[np.float64]:
+    """Roll and pitch (rad) from a body-frame gravity direction ``(..., 3)``; returns ``(..., 2)``."""
+    g = np.asarray(gravity, dtype=np.float64)
+    roll = np.arctan2(-g[..., 1], -g[..., 2])
+    pitch = np.arcsin(np.clip(g[..., 0] / np.maximum(np.linalg.norm(g, axis=-1), 1e-12), -1.0, 1.0))
+    return np.stack([roll, pitch], axis=-1)
+
+
+def rotation_xy(roll: ArrayLike, pitch: ArrayLike) -> NDArray[np.float64]:
+    """``Rx(roll)·Ry(pitch)`` as ``(..., 3, 3)`` matrices."""
+    r, p = np.asarray(roll, dtype=np.float64), np.asarray(pitch, dtype=np.float64)
+    cr, sr, cp, sp = np.cos(r), np.sin(r), np.cos(p), np.sin(p)
+    zero = np.zeros_like(cr * cp)
+    return np.stack(
+        [
+            np.stack([cp, zero, sp], axis=-1),
+            np.stack([sr * sp, cr + zero, -sr * cp], axis=-1),
+            np.stack([-cr * sp, sr + zero, cr * cp], axis=-1),
+        ],
+        axis=-2,
+    )
+
+
+def wrap_angle(angle: float) -> float:
+    """Angle wrapped to ``[-π, π)`` (rad)."""
+    return (angle + math.pi) % (2 * math.pi) - math.pi
