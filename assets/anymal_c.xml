@@ -59,7 +59,7 @@
       <geom name="trunk" class="collision" type="box" size="0.40 0.12 0.09"/>
       <geom class="collision" type="box" size="0.07 0.08 0.07" pos="0.46 0 0"/>
       <geom class="collision" type="box" size="0.07 0.08 0.07" pos="-0.46 0 0"/>
-      <geom class="visual" type="box" size="0.40 0.12 0.09"/>
+      <geom class="visual" type="box" size="0.385 0.12 0.09"/>
       <geom class="visual_dark" type="box" size="0.07 0.08 0.07" pos="0.46 0 0"/>
       <geom class="visual_dark" type="box" size="0.07 0.08 0.07" pos="-0.46 0 0"/>
       <geom class="visual_dark" type="capsule" size="0.03" fromto="-0.36 -0.06 0.14 -0.36 0.06 0.14"/>

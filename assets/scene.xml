@@ -8,6 +8,7 @@
     <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
     <rgba haze="0.15 0.25 0.35 1"/>
     <global azimuth="120" elevation="-20" offwidth="1280" offheight="720"/>
+    <quality shadowsize="4096"/>
   </visual>
 
   <asset>

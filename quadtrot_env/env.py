@@ -40,6 +40,12 @@ _PHYSICS_WARNINGS = (
 DEFAULT_CAMERA_CONFIG = {"trackbodyid": 1, "distance": 2.6, "elevation": -18.0, "azimuth": 135.0, "lookat": np.array([0.0, 0.0, 0.35])}
 
 
+MAX_ANGULAR_RATE = 100.0
+"""Bound (rad/s) of the gyro and joint-velocity observations; larger readings are clipped."""
+MAX_COMMAND = (1.0, 1.0, 2.0)
+"""Bounds of the command observation: forward (m/s), lateral (m/s), yaw rate (rad/s)."""
+
+
 def _slices(structure: dict[str, int]) -> dict[str, slice]:
     out, start = {}, 0
     for name, size in structure.items():
@@ -71,8 +77,10 @@ class QuadTrotEnv(MujocoEnv):
     | 3i+2  | z offset of foot i                             | ``max_foot_offset`` m   |
 
     ## Observation space
-    ``Box(-inf, inf, (52,), float64)``; slices in :data:`OBSERVATION_STRUCTURE`. IMU values are the
-    model's ``imu_quat``/``imu_gyro`` sensors as computed at the last physics substep.
+    ``Box(low, high, (52,), float64)`` with finite bounds per slice (rates at ±100 rad/s, joint
+    angles at the model's limits); readings are clipped to them. Slices in
+    :data:`OBSERVATION_STRUCTURE`. IMU values are the model's ``imu_quat``/``imu_gyro`` sensors as
+    computed at the last physics substep.
 
     | slice  | name          | meaning                                                  | unit  |
     |--------|---------------|----------------------------------------------------------|-------|
@@ -135,12 +143,11 @@ class QuadTrotEnv(MujocoEnv):
         path = default_scene_path() if cfg.xml_file is None else cfg.xml_file
         self._model_path = path
         self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / (0.002 * cfg.frame_skip)))}
-        observation_space = spaces.Box(-np.inf, np.inf, shape=(sum(OBSERVATION_STRUCTURE.values()),), dtype=np.float64)
         load_model(path)  # validate names first: clear errors before MujocoEnv's own loading
         super().__init__(
             str(path),
             cfg.frame_skip,
-            observation_space=observation_space,
+            observation_space=None,
             render_mode=render_mode,
             width=width,
             height=height,
@@ -149,8 +156,9 @@ class QuadTrotEnv(MujocoEnv):
         )
         self.metadata["render_fps"] = int(round(1.0 / self.dt))
         self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
-        self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self._lookup_ids()
+        self.observation_space = self._observation_space()
+        self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.kinematics = RobotKinematics.from_model(self.model)
         self.gait = TrotGait(cfg.gait_period, cfg.step_height, cfg.step_length)
         self.nominal_feet = self._nominal_feet()
@@ -158,7 +166,7 @@ class QuadTrotEnv(MujocoEnv):
         self.planner = FootPlanner(self.gait, self.nominal_feet, self.home_feet, cfg.stand_duration)
         self._check_plan_reachable()
         self._last_action = np.zeros(C.N_JOINTS)
-        self._last_obs = np.zeros(observation_space.shape)
+        self._last_obs = np.zeros(self.observation_space.shape)
         self._yaw0 = 0.0
         self._heading_axes = np.eye(2)
 
@@ -196,6 +204,24 @@ class QuadTrotEnv(MujocoEnv):
         self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
         self._quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
         self._gyro_adr = int(m.sensor_adr[m.sensor(C.IMU_GYRO_SENSOR).id])
+
+    def _observation_space(self) -> spaces.Box:
+        """Finite bounds per slice; observations are clipped to them (see the class docstring)."""
+        joint_range = self.model.jnt_range[[self.model.joint(n).id for n in C.JOINT_NAMES]]
+        bounds = {
+            "gravity": ([-1.0] * 3, [1.0] * 3),
+            "heading_error": ([-math.pi], [math.pi]),
+            "gyro": ([-MAX_ANGULAR_RATE] * 3, [MAX_ANGULAR_RATE] * 3),
+            "joint_pos": (joint_range[:, 0], joint_range[:, 1]),
+            "joint_vel": ([-MAX_ANGULAR_RATE] * 12, [MAX_ANGULAR_RATE] * 12),
+            "phase": ([-1.0] * 2, [1.0] * 2),
+            "foot_contact": ([0.0] * 4, [1.0] * 4),
+            "last_action": ([-1.0] * 12, [1.0] * 12),
+            "command": ([-c for c in MAX_COMMAND], list(MAX_COMMAND)),
+        }
+        low = np.concatenate([np.asarray(bounds[k][0], dtype=np.float64) for k in OBSERVATION_STRUCTURE])
+        high = np.concatenate([np.asarray(bounds[k][1], dtype=np.float64) for k in OBSERVATION_STRUCTURE])
+        return spaces.Box(low, high, dtype=np.float64)
 
     def _nominal_feet(self) -> np.ndarray:
         """Walking posture: feet under the HFE joints, at the zero-angle lateral offset, ``base_height``
@@ -316,7 +342,7 @@ class QuadTrotEnv(MujocoEnv):
         quat = d.sensordata[self._quat_adr : self._quat_adr + 4]
         yaw = float(quat_to_rpy(quat)[2])
         phase = 2 * math.pi * self._phase()
-        return np.concatenate(
+        obs = np.concatenate(
             [
                 quat_to_gravity(quat),
                 [wrap_angle(yaw - self._yaw0)],
@@ -329,6 +355,7 @@ class QuadTrotEnv(MujocoEnv):
                 self.command,
             ]
         )
+        return np.clip(obs, self.observation_space.low, self.observation_space.high)
 
     def _info(self, action: np.ndarray, ik_clamped: bool, physics_error: bool) -> dict[str, Any]:
         d, cfg = self.data, self.config

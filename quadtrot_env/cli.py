@@ -1,0 +1,124 @@
+"""The ``quadtrot`` command: ``figures``, ``paper``, ``evaluate``, ``render``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+DEFAULT_OUT = Path("quadtrot_out")
+
+
+def _cmd_figures(args: argparse.Namespace) -> int:
+    from quadtrot_env import figures
+
+    result = figures.write_all(args.out)
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from quadtrot_env.experiment import run_paper_experiment
+
+    seeds = list(range(args.seed, args.seed + args.seeds))
+    result = run_paper_experiment(args.out, seeds=seeds, video=not args.no_video)
+    s = result["summary"]
+    print(json.dumps({name: {k: round(v["mean"], 4) for k, v in m.items()} for name, m in s.items()}, indent=2))
+    print(f"wrote {len(result['files'])} files to {Path(args.out).resolve()}")
+    return 0
+
+
+def load_policy(spec: str, env: Any) -> Any:
+    """``pi``, ``open-loop``, or a path to a stable-baselines3 ``.zip`` (PPO or SAC).
+
+    Loading a zip unpickles Python objects: only load files you trust.
+    """
+    from controllers import OpenLoopTrot, PIAttitudeController
+
+    if spec == "pi":
+        return PIAttitudeController(env)
+    if spec in ("open-loop", "open_loop"):
+        return OpenLoopTrot(env)
+    path = Path(spec)
+    if path.suffix != ".zip" or not path.is_file():
+        raise SystemExit(f"--policy must be 'pi', 'open-loop' or an existing SB3 .zip file; got {spec!r}")
+    try:
+        from stable_baselines3 import PPO, SAC
+    except ImportError as exc:  # pragma: no cover - depends on the optional extra
+        raise SystemExit("loading an SB3 model needs the 'rl' extra: pip install 'quadtrot[rl]'") from exc
+    for algo in (PPO, SAC):
+        try:
+            return algo.load(path, device="cpu")
+        except (ValueError, KeyError, RuntimeError):
+            continue
+    raise SystemExit(f"{path} is not a PPO or SAC model")
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import gymnasium as gym
+    from tqdm.auto import tqdm
+
+    from quadtrot_env import ENV_ID
+    from quadtrot_env.evaluation import episode_metrics, run_episode
+    from quadtrot_env.experiment import summarize
+
+    env = gym.make(ENV_ID)
+    policy = load_policy(args.policy, env)
+    cfg = env.unwrapped.config
+    seeds = range(args.seed, args.seed + args.episodes)
+    per_seed = [episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period) for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")]
+    result = {"policy": args.policy, "seeds": list(seeds), "summary": summarize(per_seed), "per_seed": per_seed}
+    text = json.dumps(result, indent=2)
+    if args.json:
+        Path(args.json).write_text(text)
+    print(text)
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from quadtrot_env.rendering import render_robot_picture
+
+    print(render_robot_picture(args.out))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="quadtrot", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("figures", help="write the paper's kinematics/trajectory figures (Figs. 9-13)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT / "figures")
+    p.set_defaults(func=_cmd_figures)
+
+    p = sub.add_parser("paper", help="run the paper's experiment: plots, video, metrics.json, report.md")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT / "paper")
+    p.add_argument("--seeds", type=int, default=3, help="number of seeds (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--no-video", action="store_true", help="skip the MP4")
+    p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser("evaluate", help="evaluate a policy on QuadTrot-v0")
+    p.add_argument("--policy", default="pi", help="pi | open-loop | PATH.zip (SB3; trusted files only)")
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", type=Path, default=None, help="also write the result here")
+    p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("render", help="render a picture of the robot (PNG)")
+    p.add_argument("--out", type=Path, default=Path("docs/anymal_c.png"))
+    p.set_defaults(func=_cmd_render)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,236 @@
+"""The paper's experiment (SPEC §7): the trot with and without PI attitude control.
+
+Writes into one folder: roll / pitch / yaw comparison plots (paper Figs. 18-20), the body-centre
+path (Fig. 21), the kinematics and foot-trajectory figures (Figs. 9-13), an MP4 of the controlled
+walk rendered by MuJoCo, ``metrics.json`` and ``report.md`` with our numbers beside the paper's.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from tqdm.auto import tqdm  # noqa: E402
+
+from quadtrot_env import ENV_ID, figures  # noqa: E402
+from quadtrot_env.evaluation import Policy, Trajectory, episode_metrics, run_episode  # noqa: E402
+
+PAPER_RESULTS = {
+    "controlled_roll_bound_deg": 0.4,
+    "controlled_pitch_bound_deg": 1.0,
+    "uncontrolled_extra_roll_deg": 7.373,
+    "uncontrolled_extra_pitch_deg": 3.231,
+    "uncontrolled_extra_yaw_deg": 0.6731,
+}
+"""Numbers the paper reports (SPEC §7), printed beside ours in the report."""
+
+VIDEO_FPS = 25
+VIDEO_SIZE = (640, 360)
+
+PolicyFactory = Callable[[gym.Env], Policy]
+
+
+def policy_factories() -> dict[str, PolicyFactory]:
+    """The two classical policies of the experiment, by report name."""
+    from controllers import OpenLoopTrot, PIAttitudeController
+
+    return {"pi": PIAttitudeController, "open_loop": OpenLoopTrot}
+
+
+def evaluate(factory: PolicyFactory, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, desc: str = "") -> tuple[list[dict[str, float]], Trajectory]:
+    """Run one episode per seed; returns per-seed metrics and the first seed's trajectory."""
+    env = gym.make(ENV_ID, **(env_kwargs or {}))
+    cfg = env.unwrapped.config
+    policy = factory(env)
+    metrics, first = [], None
+    for seed in tqdm(seeds, desc=desc or "episodes", unit="ep", leave=False):
+        traj = run_episode(env, policy, seed)
+        first = first or traj
+        metrics.append(episode_metrics(traj, cfg.stand_duration, cfg.gait_period))
+    env.close()
+    assert first is not None
+    return metrics, first
+
+
+def summarize(per_seed: list[dict[str, float]]) -> dict[str, dict[str, float]]:
+    """Mean, std, min and max over seeds of every metric."""
+    keys = per_seed[0].keys()
+    return {
+        k: {
+            "mean": float(np.mean([m[k] for m in per_seed])),
+            "std": float(np.std([m[k] for m in per_seed])),
+            "min": float(np.min([m[k] for m in per_seed])),
+            "max": float(np.max([m[k] for m in per_seed])),
+        }
+        for k in keys
+    }
+
+
+def plot_attitude(trajs: dict[str, Trajectory], out_dir: Path) -> list[Path]:
+    """Figs. 18-20: roll, pitch and yaw with vs without attitude control."""
+    paths = []
+    for k, (name, fig_no) in enumerate((("roll", 18), ("pitch", 19), ("yaw", 20))):
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for label, traj in trajs.items():
+            ax.plot(traj.time, traj.rpy[:, k], label=label.replace("_", "-"))
+        ax.axvline(1.0, color="0.6", ls=":", lw=1)
+        ax.set(xlabel="t (s)", ylabel=f"{name} (deg)", title=f"Fig. {fig_no}: body {name}, with vs without attitude control")
+        ax.legend()
+        fig.tight_layout()
+        path = out_dir / f"fig{fig_no}_{name}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def plot_body_path(trajs: dict[str, Trajectory], out_dir: Path) -> Path:
+    """Fig. 21: body-centre x, y, z (world frame, relative to the start in x and y)."""
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for label, traj in trajs.items():
+        rel = traj.base_pos - np.array([*traj.base_pos[0, :2], 0.0])
+        for k, axis in enumerate("xyz"):
+            axes[k].plot(traj.time, rel[:, k], label=label.replace("_", "-"))
+            axes[k].set(ylabel=f"{axis} (m)")
+    axes[0].set_title("Fig. 21: body-centre path")
+    axes[-1].set(xlabel="t (s)")
+    axes[0].legend()
+    fig.tight_layout()
+    path = out_dir / "fig21_body_path.png"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def record_video(factory: PolicyFactory, seed: int, path: Path, env_kwargs: dict[str, Any] | None = None) -> Path:
+    """Render one episode with MuJoCo's offscreen renderer and write it as MP4."""
+    import imageio.v2 as imageio
+
+    width, height = VIDEO_SIZE
+    env = gym.make(ENV_ID, render_mode="rgb_array", width=width, height=height, **(env_kwargs or {}))
+    policy = factory(env)
+    every = max(1, int(round(1.0 / (VIDEO_FPS * env.unwrapped.dt))))
+    obs, _ = env.reset(seed=seed)
+    state, start = None, np.ones(1, dtype=bool)
+    steps = env.spec.max_episode_steps or 900
+    with imageio.get_writer(path, fps=VIDEO_FPS, macro_block_size=8) as writer:
+        for i in tqdm(range(steps), desc="video", unit="step", leave=False):
+            action, state = policy.predict(obs, state=state, episode_start=start)
+            start = np.zeros(1, dtype=bool)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if i % every == 0:
+                writer.append_data(env.render())
+            if terminated or truncated:
+                break
+    env.close()
+    return path
+
+
+def _fmt(s: dict[str, float], unit: str = "", digits: int = 3) -> str:
+    return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}{unit} (max {s['max']:.{digits}f})"
+
+
+def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
+    """``report.md``: our measured numbers beside the paper's."""
+    pi, ol = results["summary"]["pi"], results["summary"]["open_loop"]
+    extra = results["uncontrolled_minus_controlled_deg"]
+    n = results["n_seeds"]
+    lines = [
+        "# QuadTrot-v0: the paper's experiment",
+        "",
+        f"ANYmal C (quadtrot's MJCF), {n} seeds ({results['seeds'][0]}…{results['seeds'][-1]}), 9 s: 1 s stand-up, then the "
+        "trot with T0 = 2 s, h = 40 mm, s = 100 mm (v0 = 0.1 m/s). Attitude figures are measured from the simulator "
+        "state after the first half cycle of trot (t ≥ 2 s). Produced by `quadtrot paper`.",
+        "",
+        "## Beside the paper",
+        "",
+        "| quantity | paper | quadtrot (mean ± std over seeds, max) |",
+        "|---|---|---|",
+        f"| with control: max abs roll | within ±{PAPER_RESULTS['controlled_roll_bound_deg']}° | {_fmt(pi['max_abs_roll_deg'], '°')} |",
+        f"| with control: max abs pitch | within ±{PAPER_RESULTS['controlled_pitch_bound_deg']}° | {_fmt(pi['max_abs_pitch_deg'], '°')} |",
+        f"| without − with control: max abs roll | {PAPER_RESULTS['uncontrolled_extra_roll_deg']}° | {extra['roll']:.3f}° |",
+        f"| without − with control: max abs pitch | {PAPER_RESULTS['uncontrolled_extra_pitch_deg']}° | {extra['pitch']:.3f}° |",
+        f"| without − with control: max abs yaw | {PAPER_RESULTS['uncontrolled_extra_yaw_deg']}° | {extra['yaw']:.3f}° |",
+        "",
+        "## Both runs",
+        "",
+        "| metric | PI attitude control | open loop |",
+        "|---|---|---|",
+    ]
+    for key in ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg", "max_abs_yaw_deg",
+                "heading_drift_deg", "forward_distance_m", "lateral_drift_m", "height_mean_m", "height_std_m", "fell"):
+        lines.append(f"| {key} | {_fmt(pi[key])} | {_fmt(ol[key])} |")
+    lines += [
+        "",
+        "Definitions: heading drift = |mean heading error over the last gait cycle|; lateral drift = final sideways "
+        "displacement along the reset heading; forward distance over the 8 s of trot.",
+        "",
+        "## Controller",
+        "",
+        f"PI gains: `{results['pi_config']}`; actuators: stiffness {results['env_config']['actuator_kp']} N·m/rad, "
+        f"damping {results['env_config']['actuator_kv']} N·m·s/rad, limit {results['env_config']['torque_limit']} N·m, "
+        f"control at {1 / results['dt']:.0f} Hz. See `controllers/pi_attitude.py` for the tuning notes. The heading "
+        "correction (not in the paper) turns the stride by a PI on the IMU heading error; without it the heading "
+        f"error's max over the run is {results['heading_off']['max_abs_yaw_deg']['mean']:.3f}° and its last-cycle "
+        f"mean {results['heading_off']['heading_drift_deg']['mean']:.3f}° (with it: "
+        f"{pi['max_abs_yaw_deg']['mean']:.3f}° and {pi['heading_drift_deg']['mean']:.3f}°).",
+        "",
+        "## Files",
+        "",
+        *[f"- `{Path(f).name}`" for f in results["files"]],
+        "",
+        f"Machine: {platform.platform()}, Python {platform.python_version()}.",
+    ]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def run_paper_experiment(out_dir: str | Path, seeds: Sequence[int] = (0, 1, 2), video: bool = True) -> dict[str, Any]:
+    """Run the whole experiment; returns what ``metrics.json`` holds."""
+    from controllers import PIAttitudeController, PIConfig
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    factories = policy_factories()
+    per_seed, trajs = {}, {}
+    for name, factory in tqdm(factories.items(), desc="paper experiment", unit="policy"):
+        per_seed[name], trajs[name] = evaluate(factory, seeds, desc=name)
+    no_heading, _ = evaluate(lambda e: PIAttitudeController(e, PIConfig(heading_control=False)), seeds, desc="pi without heading")
+    summary = {name: summarize(m) for name, m in per_seed.items()}
+    files = [*plot_attitude(trajs, out), plot_body_path(trajs, out)]
+    files += [Path(f) for f in figures.write_all(out)["files"]]
+    if video:
+        files.append(record_video(factories["pi"], seeds[0], out / "walk_pi.mp4"))
+    env = gym.make(ENV_ID)
+    results: dict[str, Any] = {
+        "env_id": ENV_ID,
+        "seeds": list(seeds),
+        "n_seeds": len(seeds),
+        "dt": env.unwrapped.dt,
+        "env_config": {k: v for k, v in vars(env.unwrapped.config).items() if k != "reward_scales"},
+        "pi_config": vars(PIConfig()),
+        "per_seed": per_seed,
+        "summary": summary,
+        "heading_off": summarize(no_heading),
+        "uncontrolled_minus_controlled_deg": {
+            axis: summary["open_loop"][f"max_abs_{axis}_deg"]["mean"] - summary["pi"][f"max_abs_{axis}_deg"]["mean"]
+            for axis in ("roll", "pitch", "yaw")
+        },
+        "paper": PAPER_RESULTS,
+        "files": [str(f) for f in files],
+    }
+    env.close()
+    (out / "metrics.json").write_text(json.dumps(results, indent=2, default=str))
+    results["files"].append(str(write_report(out, results)))
+    results["files"].append(str(out / "metrics.json"))
+    return results

@@ -1,0 +1,217 @@
+"""QuadTrot-v0: API conformance, determinism, rewards, errors, rendering, other models."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quadtrot_env
+from quadtrot_env.env import OBS_SLICES, OBSERVATION_STRUCTURE
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def rollout(env: gym.Env, seed: int, steps: int, action_fn=None) -> tuple[np.ndarray, np.ndarray]:
+    obs, _ = env.reset(seed=seed)
+    observations, rewards = [obs], []
+    for i in range(steps):
+        action = np.zeros(12) if action_fn is None else action_fn(i)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        observations.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            break
+    return np.array(observations), np.array(rewards)
+
+
+def test_registered_and_make_both_ids():
+    env = gym.make("QuadTrot-v0")
+    assert env.spec.max_episode_steps == quadtrot_env.MAX_EPISODE_STEPS
+    assert isinstance(env.unwrapped, quadtrot_env.QuadTrotEnv)
+    env2 = gym.make("quadtrot_env:QuadTrot-v0")
+    assert isinstance(env2.unwrapped, quadtrot_env.QuadTrotEnv)
+    u = env.unwrapped
+    assert u.frame_skip == 5 and abs(u.dt - 0.01) < 1e-12 and u.model.opt.timestep <= 0.002
+    assert u.metadata["render_fps"] == 100
+
+
+def test_gymnasium_check_env_passes_without_warnings():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("QuadTrot-v0").unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=True)
+
+
+def test_sb3_check_env_passes_without_warnings():
+    sb3_env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make("QuadTrot-v0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_env_checker.check_env(env, warn=True)
+
+
+def test_observation_structure_matches_space():
+    env = gym.make("QuadTrot-v0")
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape == (sum(OBSERVATION_STRUCTURE.values()),)
+    assert env.unwrapped.observation_structure == OBSERVATION_STRUCTURE
+    g = obs[OBS_SLICES["gravity"]]
+    np.testing.assert_allclose(np.linalg.norm(g), 1.0, atol=1e-6)
+    assert g[2] < -0.99  # standing upright
+    np.testing.assert_array_equal(obs[OBS_SLICES["command"]], [0.0, 0.0, 0.0])  # standing up: no command
+    for _ in range(20):
+        obs, *_ = env.step(np.zeros(12))
+    np.testing.assert_array_equal(obs[OBS_SLICES["foot_contact"]], 1.0)  # all four feet down while standing
+    for _ in range(130):  # to t = 1.5 s: mid-swing of the LF+RH pair
+        obs, *_ = env.step(np.zeros(12))
+    np.testing.assert_allclose(obs[OBS_SLICES["command"]], [0.1, 0.0, 0.0])  # trotting at v0 = 2 s / T0
+    np.testing.assert_array_equal(obs[OBS_SLICES["foot_contact"]], [0.0, 1.0, 1.0, 0.0])  # LF+RH in the air
+
+
+def test_same_seed_identical_different_seed_differs():
+    env = gym.make("QuadTrot-v0")
+    a, ra = rollout(env, seed=3, steps=150)
+    b, rb = rollout(env, seed=3, steps=150)
+    c, _ = rollout(env, seed=4, steps=150)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(ra, rb)
+    assert not np.array_equal(a, c)
+
+
+def test_reward_is_sum_of_named_terms():
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    names = {f"reward_{n}" for n in quadtrot_env.RewardScales.__dataclass_fields__}
+    for _ in range(60):
+        _, reward, _, _, info = env.step(rng.uniform(-0.3, 0.3, 12))
+        terms = {k: v for k, v in info.items() if k.startswith("reward_")}
+        assert set(terms) == names
+        assert reward == pytest.approx(sum(terms.values()), abs=1e-12)
+    assert info["reward_action"] < 0 and info["reward_alive"] == 1.0
+
+
+def test_reward_scales_kwarg_changes_terms():
+    env = gym.make("QuadTrot-v0", reward_scales={"alive": 0.0, "torque": 0.0})
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(12))
+    assert info["reward_alive"] == 0.0 and info["reward_torque"] == 0.0
+
+
+def test_zero_action_is_the_plain_trot_and_walks_forward():
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    u = env.unwrapped
+    x0 = u.data.qpos[0]
+    info = {}
+    for _ in range(900):
+        _, _, terminated, truncated, info = env.step(np.zeros(12))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated
+    assert info["time"] == pytest.approx(9.0)
+    assert info["base_pos"][0] - x0 > 0.6  # 0.8 m planned over the 8 s of trot
+    assert not info["fell"]
+
+
+def test_action_offsets_move_the_ik_targets():
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    u = env.unwrapped
+    action = np.zeros(12)
+    action[2] = 1.0  # LF foot up by max_foot_offset
+    env.step(action)
+    plan = u.planner.plan(u.data.time).position
+    target = plan.copy()
+    target[0, 2] += u.config.max_foot_offset
+    np.testing.assert_allclose(u.data.ctrl[u._act_ids].reshape(4, 3), u.kinematics.inverse(target).q, atol=1e-12)
+
+
+def test_out_of_range_action_is_clipped():
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    env.step(np.full(12, 5.0))
+    ctrl_big = env.unwrapped.data.ctrl.copy()
+    env.reset(seed=0)
+    env.step(np.full(12, 1.0))
+    np.testing.assert_array_equal(ctrl_big, env.unwrapped.data.ctrl)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises_naming_index(bad):
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    action = np.zeros(12)
+    action[7] = bad
+    with pytest.raises(ValueError, match=r"action\[7\]"):
+        env.step(action)
+
+
+def test_wrong_action_shape_raises():
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(12,\)"):
+        env.step(np.zeros(11))
+
+
+def test_unknown_kwarg_and_bad_values_raise_at_make_time():
+    with pytest.raises(TypeError, match="unknown QuadTrot-v0 argument.*allowed"):
+        gym.make("QuadTrot-v0", gait_perod=2.0)
+    with pytest.raises(ValueError, match="gait_period must be a finite number > 0"):
+        gym.make("QuadTrot-v0", gait_period=-1.0)
+    with pytest.raises(ValueError, match="out of the leg's reach"):
+        gym.make("QuadTrot-v0", step_height=0.5)
+    with pytest.raises(TypeError, match="unknown reward term"):
+        gym.make("QuadTrot-v0", reward_scales={"speed": 1.0})
+
+
+def test_missing_xml_file_raises_file_not_found(tmp_path):
+    missing = tmp_path / "nope.xml"
+    with pytest.raises(FileNotFoundError, match="nope.xml"):
+        gym.make("QuadTrot-v0", xml_file=str(missing))
+
+
+def test_kwargs_override_config():
+    env = gym.make("QuadTrot-v0", gait_period=1.6, step_length=0.08, frame_skip=4)
+    u = env.unwrapped
+    assert u.config.gait_period == 1.6 and u.gait.speed == pytest.approx(0.1)
+    assert u.dt == pytest.approx(0.008) and u.metadata["render_fps"] == 125
+
+
+def test_rgb_array_frame_renders():
+    env = gym.make("QuadTrot-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    env.step(np.zeros(12))
+    frame = env.render()
+    env.close()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # not a blank image
+
+
+def test_make_vec_steps():
+    envs = gym.make_vec("QuadTrot-v0", num_envs=2)
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (2, 52)
+    obs, rewards, terminated, truncated, _ = envs.step(np.zeros((2, 12)))
+    assert obs.shape == (2, 52) and rewards.shape == (2,)
+    assert np.all(np.isfinite(obs))
+    envs.close()
+
+
+def test_reference_model_runs(reference_xml_path):
+    env = gym.make("QuadTrot-v0", xml_file=str(reference_xml_path))
+    obs, _ = env.reset(seed=0)
+    assert np.all(np.isfinite(obs))
+    info = {}
+    for _ in range(300):
+        obs, _, terminated, _, info = env.step(np.zeros(12))
+        assert not terminated
+    # the reference starts facing -x: forward progress is along the reset heading, not world x
+    assert info["base_pos"][0] < -0.05
+    assert abs(info["yaw_deg"]) < 10
