@@ -24,7 +24,6 @@ makes ``kp`` ≳ 4 with ``ki`` = 20 oscillate and tip the robot (seen in the gai
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import gymnasium as gym
 import numpy as np

@@ -69,7 +69,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     policy = load_policy(args.policy, env)
     cfg = env.unwrapped.config
     seeds = range(args.seed, args.seed + args.episodes)
-    per_seed = [episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period) for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")]
+    per_seed = [
+        episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period)
+        for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")
+    ]
     result = {"policy": args.policy, "seeds": list(seeds), "summary": summarize(per_seed), "per_seed": per_seed}
     text = json.dumps(result, indent=2)
     if args.json:

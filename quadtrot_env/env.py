@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -37,7 +37,13 @@ _PHYSICS_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
 )
 
-DEFAULT_CAMERA_CONFIG = {"trackbodyid": 1, "distance": 2.6, "elevation": -18.0, "azimuth": 135.0, "lookat": np.array([0.0, 0.0, 0.35])}
+DEFAULT_CAMERA_CONFIG = {
+    "trackbodyid": 1,
+    "distance": 2.6,
+    "elevation": -18.0,
+    "azimuth": 135.0,
+    "lookat": np.array([0.0, 0.0, 0.35]),
+}
 
 
 MAX_ANGULAR_RATE = 100.0
@@ -128,7 +134,7 @@ class QuadTrotEnv(MujocoEnv):
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}
 
     def __init__(
         self,
@@ -142,7 +148,7 @@ class QuadTrotEnv(MujocoEnv):
         cfg = self.config
         path = default_scene_path() if cfg.xml_file is None else cfg.xml_file
         self._model_path = path
-        self.metadata = {**type(self).metadata, "render_fps": int(round(1.0 / (0.002 * cfg.frame_skip)))}
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / (0.002 * cfg.frame_skip))}
         load_model(path)  # validate names first: clear errors before MujocoEnv's own loading
         super().__init__(
             str(path),
@@ -154,7 +160,7 @@ class QuadTrotEnv(MujocoEnv):
             camera_name=camera_name,
             default_camera_config=None if camera_name else DEFAULT_CAMERA_CONFIG,
         )
-        self.metadata["render_fps"] = int(round(1.0 / self.dt))
+        self.metadata["render_fps"] = round(1.0 / self.dt)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
         self._lookup_ids()
         self.observation_space = self._observation_space()

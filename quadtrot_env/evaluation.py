@@ -16,7 +16,11 @@ class Policy(Protocol):
     """Anything with SB3's ``predict``: classical controllers and SB3 models alike."""
 
     def predict(
-        self, observation: np.ndarray, state: Any = None, episode_start: np.ndarray | None = None, deterministic: bool = True
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]: ...
 
 
@@ -45,7 +49,16 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
         start = np.zeros(1, dtype=bool)
         obs, reward, terminated, truncated, info = env.step(action)
-        rows.append([info["time"], info["roll_deg"], info["pitch_deg"], info["yaw_deg"], *info["base_pos"], info["forward_velocity"]])
+        rows.append(
+            [
+                info["time"],
+                info["roll_deg"],
+                info["pitch_deg"],
+                info["yaw_deg"],
+                *info["base_pos"],
+                info["forward_velocity"],
+            ]
+        )
         rewards.append(reward)
         clamped += int(info["ik_clamped"])
         if frames is not None:

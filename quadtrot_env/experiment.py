@@ -17,12 +17,12 @@ import gymnasium as gym
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from tqdm.auto import tqdm  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from tqdm.auto import tqdm
 
-from quadtrot_env import ENV_ID, figures  # noqa: E402
-from quadtrot_env.evaluation import Policy, Trajectory, episode_metrics, run_episode  # noqa: E402
+from quadtrot_env import ENV_ID, figures
+from quadtrot_env.evaluation import Policy, Trajectory, episode_metrics, run_episode
 
 PAPER_RESULTS = {
     "controlled_roll_bound_deg": 0.4,
@@ -46,7 +46,9 @@ def policy_factories() -> dict[str, PolicyFactory]:
     return {"pi": PIAttitudeController, "open_loop": OpenLoopTrot}
 
 
-def evaluate(factory: PolicyFactory, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, desc: str = "") -> tuple[list[dict[str, float]], Trajectory]:
+def evaluate(
+    factory: PolicyFactory, seeds: Sequence[int], env_kwargs: dict[str, Any] | None = None, desc: str = ""
+) -> tuple[list[dict[str, float]], Trajectory]:
     """Run one episode per seed; returns per-seed metrics and the first seed's trajectory."""
     env = gym.make(ENV_ID, **(env_kwargs or {}))
     cfg = env.unwrapped.config
@@ -83,7 +85,11 @@ def plot_attitude(trajs: dict[str, Trajectory], out_dir: Path) -> list[Path]:
         for label, traj in trajs.items():
             ax.plot(traj.time, traj.rpy[:, k], label=label.replace("_", "-"))
         ax.axvline(1.0, color="0.6", ls=":", lw=1)
-        ax.set(xlabel="t (s)", ylabel=f"{name} (deg)", title=f"Fig. {fig_no}: body {name}, with vs without attitude control")
+        ax.set(
+            xlabel="t (s)",
+            ylabel=f"{name} (deg)",
+            title=f"Fig. {fig_no}: body {name}, with vs without attitude control",
+        )
         ax.legend()
         fig.tight_layout()
         path = out_dir / f"fig{fig_no}_{name}.png"
@@ -118,7 +124,7 @@ def record_video(factory: PolicyFactory, seed: int, path: Path, env_kwargs: dict
     width, height = VIDEO_SIZE
     env = gym.make(ENV_ID, render_mode="rgb_array", width=width, height=height, **(env_kwargs or {}))
     policy = factory(env)
-    every = max(1, int(round(1.0 / (VIDEO_FPS * env.unwrapped.dt))))
+    every = max(1, round(1.0 / (VIDEO_FPS * env.unwrapped.dt)))
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
     steps = env.spec.max_episode_steps or 900
@@ -166,8 +172,19 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
         "| metric | PI attitude control | open loop |",
         "|---|---|---|",
     ]
-    for key in ("max_abs_roll_deg", "max_abs_pitch_deg", "rms_roll_deg", "rms_pitch_deg", "max_abs_yaw_deg",
-                "heading_drift_deg", "forward_distance_m", "lateral_drift_m", "height_mean_m", "height_std_m", "fell"):
+    for key in (
+        "max_abs_roll_deg",
+        "max_abs_pitch_deg",
+        "rms_roll_deg",
+        "rms_pitch_deg",
+        "max_abs_yaw_deg",
+        "heading_drift_deg",
+        "forward_distance_m",
+        "lateral_drift_m",
+        "height_mean_m",
+        "height_std_m",
+        "fell",
+    ):
         lines.append(f"| {key} | {_fmt(pi[key])} | {_fmt(ol[key])} |")
     lines += [
         "",
@@ -205,7 +222,9 @@ def run_paper_experiment(out_dir: str | Path, seeds: Sequence[int] = (0, 1, 2), 
     per_seed, trajs = {}, {}
     for name, factory in tqdm(factories.items(), desc="paper experiment", unit="policy"):
         per_seed[name], trajs[name] = evaluate(factory, seeds, desc=name)
-    no_heading, _ = evaluate(lambda e: PIAttitudeController(e, PIConfig(heading_control=False)), seeds, desc="pi without heading")
+    no_heading, _ = evaluate(
+        lambda e: PIAttitudeController(e, PIConfig(heading_control=False)), seeds, desc="pi without heading"
+    )
     summary = {name: summarize(m) for name, m in per_seed.items()}
     files = [*plot_attitude(trajs, out), plot_body_path(trajs, out)]
     files += [Path(f) for f in figures.write_all(out)["files"]]

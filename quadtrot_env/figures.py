@@ -12,11 +12,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from quadtrot_env.gait import TrotGait  # noqa: E402
-from quadtrot_env.kinematics import PAPER_LEG, PaperLeg, geometric_ik, mdh_fk  # noqa: E402
+from quadtrot_env.gait import TrotGait
+from quadtrot_env.kinematics import PAPER_LEG, PaperLeg, geometric_ik, mdh_fk
 
 PAPER_LEG_HEIGHT = 0.52
 """Distance (m) from the paper leg's base to the foot along its y0 axis in the walking posture."""
@@ -51,7 +51,11 @@ def write_ik_figures(gait: TrotGait, out_dir: Path) -> tuple[list[Path], float]:
         fig, ax = plt.subplots(figsize=(6, 3.5))
         ax.plot(t, planned[:, k] * 1000, lw=3, alpha=0.5, label="planned")
         ax.plot(t, reproduced[:, k] * 1000, "k--", lw=1, label="IK → FK")
-        ax.set(xlabel="t (s)", ylabel=f"{axis}0 (mm)", title=f"Fig. {fig_no}: foot {axis} in the leg frame (max error {err:.1e} m)")
+        ax.set(
+            xlabel="t (s)",
+            ylabel=f"{axis}0 (mm)",
+            title=f"Fig. {fig_no}: foot {axis} in the leg frame (max error {err:.1e} m)",
+        )
         ax.legend()
         fig.tight_layout()
         path = out_dir / f"fig{fig_no}_ik_check_{axis}.png"
@@ -72,7 +76,9 @@ def write_trajectory_figures(gait: TrotGait, out_dir: Path, leg_index: int = 0) 
         axes[0, col].set(ylabel=f"{name} (mm)", title=f"foot {name} position")
         axes[1, col].plot(t, vel[:, k] * 1000)
         axes[1, col].set(xlabel="t (s)", ylabel=f"v{name} (mm/s)", title=f"foot {name} velocity")
-    fig.suptitle(f"Fig. 12: quintic swing / linear stance (T0={gait.period} s, h={gait.step_height * 1000:.0f} mm, s={gait.step_length * 1000:.0f} mm)")
+    fig.suptitle(
+        f"Fig. 12: quintic swing / linear stance (T0={gait.period} s, h={gait.step_height * 1000:.0f} mm, s={gait.step_length * 1000:.0f} mm)"
+    )
     fig.tight_layout()
     p12 = out_dir / "fig12_foot_position_velocity.png"
     fig.savefig(p12, dpi=120)

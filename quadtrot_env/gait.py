@@ -25,7 +25,9 @@ def quintic_coefficients(
 
     Inputs broadcast together; returns shape ``broadcast_shape + (6,)``. ``duration`` must be > 0.
     """
-    p0, v0, a0, p1, v1, a1, T = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (p0, v0, a0, p1, v1, a1, duration)))
+    p0, v0, a0, p1, v1, a1, T = np.broadcast_arrays(
+        *(np.asarray(x, dtype=np.float64) for x in (p0, v0, a0, p1, v1, a1, duration))
+    )
     if np.any(T <= 0) or not np.all(np.isfinite(T)):
         raise ValueError(f"duration must be finite and > 0; got {T[(T <= 0) | ~np.isfinite(T)].ravel()[:3]}")
     one, zero = np.ones_like(T), np.zeros_like(T)
@@ -103,7 +105,9 @@ class TrotGait:
         for name in ("period", "step_height", "step_length"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0 or (name == "period" and value == 0):
-                raise ValueError(f"TrotGait.{name} must be finite and {'> 0' if name == 'period' else '>= 0'}; got {value}")
+                raise ValueError(
+                    f"TrotGait.{name} must be finite and {'> 0' if name == 'period' else '>= 0'}; got {value}"
+                )
         legs = sorted(leg for pair in self.pairs for leg in pair)
         if len(self.pairs) != 2 or legs != sorted(C.LEG_NAMES):
             raise ValueError(f"pairs must split {C.LEG_NAMES} into two pairs; got {self.pairs}")
@@ -131,7 +135,12 @@ class TrotGait:
     @cached_property
     def _swing_z(self) -> Array:
         h, half = self.step_height, self.swing_duration / 2
-        return np.stack([quintic_coefficients(0.0, 0.0, 0.0, h, 0.0, 0.0, half), quintic_coefficients(h, 0.0, 0.0, 0.0, 0.0, 0.0, half)])
+        return np.stack(
+            [
+                quintic_coefficients(0.0, 0.0, 0.0, h, 0.0, 0.0, half),
+                quintic_coefficients(h, 0.0, 0.0, 0.0, 0.0, 0.0, half),
+            ]
+        )
 
     def leg_time(self, t: ArrayLike) -> Array:
         """Time since each leg's last lift-off (s), ``(..., 4)``, in ``[0, T0)``."""

@@ -89,7 +89,7 @@ def mdh_transform(a: ArrayLike, alpha: ArrayLike, d: ArrayLike, theta: ArrayLike
     """
     a, alpha, d, theta = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (a, alpha, d, theta)))
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    T = np.zeros(a.shape + (4, 4))
+    T = np.zeros((*a.shape, 4, 4))
     T[..., 0, 0], T[..., 0, 1], T[..., 0, 3] = ct, -st, a
     T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st * ca, ct * ca, -sa, -d * sa
     T[..., 2, 0], T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = st * sa, ct * sa, ca, d * ca
@@ -122,7 +122,7 @@ def mdh_fk(q: ArrayLike, leg: PaperLeg = PAPER_LEG) -> Array:
     q = _finite(q, "q")
     _check_last_dims(q, (3,), "q")
     table = mdh_table(leg)
-    theta = np.concatenate([q, np.zeros(q.shape[:-1] + (1,))], axis=-1)
+    theta = np.concatenate([q, np.zeros((*q.shape[:-1], 1))], axis=-1)
     T = mdh_transform(table[:, 0], table[:, 1], table[:, 2], theta + table[:, 3])
     return T[..., 0, :, :] @ T[..., 1, :, :] @ T[..., 2, :, :] @ T[..., 3, :, :]
 

@@ -23,7 +23,10 @@ def render_robot_picture(out: str | Path, xml_file: str | Path | None = None) ->
         mujoco.mj_resetDataKeyframe(model, data, key)
     mujoco.mj_forward(model, data)
     width, height = PICTURE_SIZE
-    model.vis.global_.offwidth, model.vis.global_.offheight = max(width, model.vis.global_.offwidth), max(height, model.vis.global_.offheight)
+    model.vis.global_.offwidth, model.vis.global_.offheight = (
+        max(width, model.vis.global_.offwidth),
+        max(height, model.vis.global_.offheight),
+    )
     camera = mujoco.MjvCamera()
     camera.lookat[:] = data.xpos[model.body("base").id] - np.array([0.0, 0.0, 0.2])
     camera.distance, camera.azimuth, camera.elevation = 2.2, 140.0, -15.0

@@ -60,7 +60,7 @@ def test_sb3_evaluate_policy_runs_classical_controllers():
     from stable_baselines3.common.monitor import Monitor
 
     env = Monitor(gym.make("QuadTrot-v0", episode_duration=1.5))
-    mean, std = evaluation.evaluate_policy(PIAttitudeController(env), env, n_eval_episodes=1)
+    mean, _std = evaluation.evaluate_policy(PIAttitudeController(env), env, n_eval_episodes=1)
     assert np.isfinite(mean) and mean > 0
 
 
