@@ -194,8 +194,8 @@ class FootPlanner:
     stand_duration: float = 1.0
 
     def __post_init__(self) -> None:
-        if not self.stand_duration > 0:
-            raise ValueError(f"stand_duration must be > 0; got {self.stand_duration}")
+        if not (np.isfinite(self.stand_duration) and self.stand_duration > 0):
+            raise ValueError(f"stand_duration must be finite and > 0; got {self.stand_duration}")
 
     @cached_property
     def _stand_coeffs(self) -> Array:

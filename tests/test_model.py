@@ -87,7 +87,9 @@ def test_foot_positions_match_reference(our_model, reference_model, mujoco_feet)
     ours = mujoco_feet(our_model, q)
     ref = mujoco_feet(reference_model, q)
     err = np.linalg.norm(ours - ref, axis=-1)
-    assert err.max() <= 2e-3, f"worst foot mismatch {err.max() * 1000:.3f} mm at sample {np.unravel_index(err.argmax(), err.shape)}"
+    assert err.max() <= 2e-3, (
+        f"worst foot mismatch {err.max() * 1000:.3f} mm at sample {np.unravel_index(err.argmax(), err.shape)}"
+    )
     # The samples actually move the feet (the comparison is not trivially at one pose).
     assert np.ptp(ref[..., 2]) > 0.2
 
@@ -115,7 +117,7 @@ def test_noisy_position_control_is_warning_free_and_finite(our_model: mujoco.MjM
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     rng = np.random.default_rng(1234)
-    steps = int(round(1.0 / model.opt.timestep))
+    steps = round(1.0 / model.opt.timestep)
     for _ in range(steps):
         data.ctrl[:] = rng.normal(0.0, 0.05, model.nu)
         mujoco.mj_step(model, data)
@@ -145,15 +147,32 @@ def test_load_model_missing_path_raises_with_path(tmp_path: Path) -> None:
     assert str(missing) in str(exc.value)
 
 
-def test_load_model_missing_joint_raises_value_error(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "renames, missing",
+    [
+        ({'<joint name="RH_KFE"': '<joint name="RH_KNEE"', 'joint="RH_KFE"': 'joint="RH_KNEE"'}, "RH_KFE"),
+        ({'name="LF_foot"': 'name="LF_toe"'}, "LF_foot"),
+        ({'body name="RF_THIGH"': 'body name="RF_UPPER"'}, "RF_THIGH"),
+        (
+            {
+                'site name="imu"': 'site name="imu_site"',
+                'objname="imu"': 'objname="imu_site"',
+                'site="imu"': 'site="imu_site"',
+            },
+            "imu",
+        ),
+    ],
+    ids=["joint", "foot_geom", "thigh_body", "imu_site"],
+)
+def test_load_model_missing_name_raises_value_error(tmp_path: Path, renames: dict[str, str], missing: str) -> None:
     text = default_robot_path().read_text()
-    joint_tag = '<joint name="RH_KFE"'
-    assert text.count(joint_tag) == 1
-    text = text.replace(joint_tag, '<joint name="RH_KNEE"').replace('joint="RH_KFE"', 'joint="RH_KNEE"')
+    for old, new in renames.items():
+        assert old in text, old
+        text = text.replace(old, new)
     path = tmp_path / "anymal_c_renamed.xml"
     path.write_text(text)
     mujoco.MjModel.from_xml_path(str(path))  # still a valid MJCF: only the name is wrong
-    with pytest.raises(ValueError, match="RH_KFE"):
+    with pytest.raises(ValueError, match=missing):
         load_model(path)
 
 
@@ -162,7 +181,7 @@ def test_load_model_missing_actuator_raises_value_error(tmp_path: Path) -> None:
     line = '<position class="anymal_c" name="LH_HFE" joint="LH_HFE"/>'
     assert text.count(line) == 1
     path = tmp_path / "anymal_c_no_actuator.xml"
-    path.write_text(text.replace(line, "").replace("ctrl=\"0 0 0  0 0 0  0 0 0  0 0 0\"", ""))
+    path.write_text(text.replace(line, "").replace('ctrl="0 0 0  0 0 0  0 0 0  0 0 0"', ""))
     with pytest.raises(ValueError, match="LH_HFE"):
         load_model(path)
 
