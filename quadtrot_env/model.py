@@ -8,27 +8,22 @@ the file lacks them, so models without sensors (such as the Menagerie reference)
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import mujoco
 
 from quadtrot_env import constants as C
 
-_ASSET_PACKAGE = "quadtrot_env.assets"
 _SCENE_FILE = "scene.xml"
 _ROBOT_FILE = "anymal_c.xml"
 
 
 def assets_dir() -> Path:
-    """Folder holding the shipped MJCF (installed package data, or ``assets/`` in a checkout)."""
-    try:
-        path = Path(str(resources.files(_ASSET_PACKAGE)))
-        if (path / _SCENE_FILE).is_file():
-            return path
-    except ModuleNotFoundError:
-        pass
-    return Path(__file__).resolve().parent.parent / "assets"
+    """Folder holding the shipped MJCF: ``quadtrot_env/assets`` when installed (the wheel maps the
+    repository's ``assets/`` there), else ``assets/`` beside the package in a source checkout."""
+    here = Path(__file__).resolve().parent
+    installed = here / "assets"
+    return installed if (installed / _SCENE_FILE).is_file() else here.parent / "assets"
 
 
 def default_scene_path() -> Path:
