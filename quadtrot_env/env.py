@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, ClassVar
 
 import mujoco
@@ -149,7 +150,8 @@ class QuadTrotEnv(MujocoEnv):
         path = default_scene_path() if cfg.xml_file is None else cfg.xml_file
         self._model_path = path
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / (0.002 * cfg.frame_skip))}
-        load_model(path)  # validate names first: clear errors before MujocoEnv's own loading
+        if not Path(path).expanduser().is_file():  # before MujocoEnv, which raises a bare OSError
+            raise FileNotFoundError(f"MJCF model file not found: {path}")
         super().__init__(
             str(path),
             cfg.frame_skip,

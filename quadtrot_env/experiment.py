@@ -91,11 +91,7 @@ def plot_attitude(trajs: dict[str, Trajectory], out_dir: Path) -> list[Path]:
             title=f"Fig. {fig_no}: body {name}, with vs without attitude control",
         )
         ax.legend()
-        fig.tight_layout()
-        path = out_dir / f"fig{fig_no}_{name}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(figures.save_figure(fig, out_dir / f"fig{fig_no}_{name}.png"))
     return paths
 
 
@@ -110,11 +106,7 @@ def plot_body_path(trajs: dict[str, Trajectory], out_dir: Path) -> Path:
     axes[0].set_title("Fig. 21: body-centre path")
     axes[-1].set(xlabel="t (s)")
     axes[0].legend()
-    fig.tight_layout()
-    path = out_dir / "fig21_body_path.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return figures.save_figure(fig, out_dir / "fig21_body_path.png")
 
 
 def record_video(factory: PolicyFactory, seed: int, path: Path, env_kwargs: dict[str, Any] | None = None) -> Path:

@@ -22,6 +22,15 @@ PAPER_LEG_HEIGHT = 0.52
 """Distance (m) from the paper leg's base to the foot along its y0 axis in the walking posture."""
 
 SAMPLES_PER_CYCLE = 400
+FIGURE_DPI = 120
+
+
+def save_figure(fig: plt.Figure, path: Path) -> Path:
+    """Lay out, write as PNG and close ``fig``; returns ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=FIGURE_DPI)
+    plt.close(fig)
+    return path
 
 
 def paper_leg_path(gait: TrotGait, t: np.ndarray, leg_index: int = 0, height: float = PAPER_LEG_HEIGHT) -> np.ndarray:
@@ -57,11 +66,7 @@ def write_ik_figures(gait: TrotGait, out_dir: Path) -> tuple[list[Path], float]:
             title=f"Fig. {fig_no}: foot {axis} in the leg frame (max error {err:.1e} m)",
         )
         ax.legend()
-        fig.tight_layout()
-        path = out_dir / f"fig{fig_no}_ik_check_{axis}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out_dir / f"fig{fig_no}_ik_check_{axis}.png"))
     return paths, err
 
 
@@ -79,18 +84,12 @@ def write_trajectory_figures(gait: TrotGait, out_dir: Path, leg_index: int = 0) 
     fig.suptitle(
         f"Fig. 12: quintic swing / linear stance (T0={gait.period} s, h={gait.step_height * 1000:.0f} mm, s={gait.step_length * 1000:.0f} mm)"
     )
-    fig.tight_layout()
-    p12 = out_dir / "fig12_foot_position_velocity.png"
-    fig.savefig(p12, dpi=120)
-    plt.close(fig)
+    p12 = save_figure(fig, out_dir / "fig12_foot_position_velocity.png")
 
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(pos[:, 0] * 1000, pos[:, 2] * 1000)
     ax.set(xlabel="x (mm, body frame)", ylabel="z (mm)", title="Fig. 13: foot path over one cycle", aspect="equal")
-    fig.tight_layout()
-    p13 = out_dir / "fig13_foot_path.png"
-    fig.savefig(p13, dpi=120)
-    plt.close(fig)
+    p13 = save_figure(fig, out_dir / "fig13_foot_path.png")
     return [p12, p13]
 
 
