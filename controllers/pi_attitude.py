@@ -13,12 +13,22 @@ Loop, every control step:
    σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's normalised stride (−½…½), so stance feet
    sweep the body round by ``ω·Ts`` per half cycle, the same way ``v0`` moves it forward.
 
-Tuning (defaults): on the shipped ANYmal C with position actuators of stiffness 2000 N·m/rad and
-damping 20 N·m·s/rad at 100 Hz control. The stiffness is high so the stance legs do not sag into
-the 40 mm swing clearance; at that stiffness the attitude loop has little margin: the leg-vector
-correction acts within one control step, so the loop gain is ~``kp`` and the 10 ms sampling delay
-makes ``kp`` ≳ 4 with ``ki`` = 20 oscillate and tip the robot (seen in the gain sweep of
-``benchmarks/tune_pi.py``). ``kp = 3``, ``ki = 10`` sits well inside that boundary.
+Tuning (defaults, from ``benchmarks/tune_pi.py``): on the shipped ANYmal C with position
+actuators of stiffness 2000 N·m/rad and damping 20 N·m·s/rad at 100 Hz control. The stiffness is
+high so the stance legs do not sag into the 40 mm swing clearance; at that stiffness the body sits
+on a lightly damped ~11 Hz suspension and the attitude loop is delay-limited. The disturbance to
+reject is slow (the body tips about the support diagonal over each 1 s half cycle, ~3° open loop),
+so the loop is integral-heavy: ``kp = 3``, ``ki = 60`` 1/s. Two details make that safe:
+
+* the integral term is accumulated in output units (``I += ki·e·dt``, clamped to
+  ``±max_correction``), so changing a gain never makes the output jump;
+* during the stand-up from straight legs the gains are scaled by ``stand_gain_scale = 0.3``: near
+  full extension the loop gain is highest and the sweep shows the 11 Hz oscillation starting there
+  (``ki`` ≥ 30 unscaled tips the robot on some seeds). The controller counts the episode time in its
+  state, so it needs nothing beyond the observation.
+
+In the sweep the walk stays stable up to ``ki ≈ 100`` (``ki = 150`` oscillates); a low-pass filter
+on the IMU error only added phase lag and made things worse, and so did a gyro (D) term.
 """
 
 from __future__ import annotations
@@ -34,20 +44,25 @@ from quadtrot_env.env import OBS_SLICES
 from quadtrot_env.rotations import gravity_to_roll_pitch, rotation_xy
 
 
+STATE_SIZE = 4
+"""Columns of the controller state: integral terms (roll, pitch, yaw rate) and episode time."""
+
+
 @dataclass(frozen=True)
 class PIConfig:
     """Gains of :class:`PIAttitudeController` (angles in rad, rates in rad/s)."""
 
-    kp: float = 2.0
-    ki: float = 10.0
+    kp: float = 3.0
+    ki: float = 60.0
     max_correction: float = 0.17
+    stand_gain_scale: float = 0.3
     heading_kp: float = 3.0
     heading_ki: float = 1.0
     max_yaw_rate: float = 0.3
     heading_control: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki", "max_correction", "heading_kp", "heading_ki", "max_yaw_rate"):
+        for name in ("kp", "ki", "max_correction", "stand_gain_scale", "heading_kp", "heading_ki", "max_yaw_rate"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"PIConfig.{name} must be finite and >= 0; got {value!r}")
@@ -62,8 +77,9 @@ class PIAttitudeController:
         config: gains.
 
     ``predict(obs, state, episode_start)`` follows SB3: ``obs`` is ``(52,)`` or ``(n, 52)``;
-    ``state`` is the integrator ``(n, 3)`` array (roll, pitch, heading) or ``None``; rows of the
-    integrator where ``episode_start`` is True are reset. Returns ``(action, state)``.
+    ``state`` is an ``(n, 4)`` array or ``None``: the integral terms (roll rad, pitch rad, yaw rate
+    rad/s) and the episode time (s) of the observation; rows where ``episode_start`` is True are
+    reset. Returns ``(action, state)``.
     """
 
     def __init__(self, env: gym.Env, config: PIConfig | None = None) -> None:
@@ -74,10 +90,11 @@ class PIAttitudeController:
         self.gait = base.gait
         self.nominal = np.asarray(base.nominal_feet, dtype=np.float64)
         self.max_offset = float(base.config.max_foot_offset)
+        self.stand_duration = float(base.config.stand_duration)
         self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal)  # ẑ × p_nominal, (4, 3)
 
     def initial_state(self, n: int) -> np.ndarray:
-        return np.zeros((n, 3))
+        return np.zeros((n, STATE_SIZE))
 
     def predict(
         self,
@@ -88,20 +105,21 @@ class PIAttitudeController:
     ) -> tuple[np.ndarray, np.ndarray]:
         obs, single = as_batch(observation, self.obs_size)
         n, cfg = len(obs), self.config
-        integral = self.initial_state(n) if state is None else np.array(state, dtype=np.float64).reshape(n, 3)
+        state = self.initial_state(n) if state is None else np.array(state, dtype=np.float64).reshape(n, STATE_SIZE)
         if episode_start is not None:
-            integral[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
+            state[np.asarray(episode_start, dtype=bool).reshape(n)] = 0.0
 
         roll_pitch = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
         heading = obs[:, OBS_SLICES["heading_error"]]
         error = -np.concatenate([roll_pitch, heading], axis=1)
-        integral = integral + error * self.dt
-        gains_i = np.array([cfg.ki, cfg.ki, cfg.heading_ki])
+        standing = state[:, 3:4] < self.stand_duration
+        scale = np.where(standing, np.array([[cfg.stand_gain_scale, cfg.stand_gain_scale, 1.0]]), 1.0)
         limits = np.array([cfg.max_correction, cfg.max_correction, cfg.max_yaw_rate])
-        integral = np.clip(integral, -limits / np.maximum(gains_i, 1e-12), limits / np.maximum(gains_i, 1e-12))
-        gains_p = np.array([cfg.kp, cfg.kp, cfg.heading_kp])
-        u = gains_p * error + gains_i * integral
-        u = np.clip(u, -limits, limits)
+        gains_i = np.array([cfg.ki, cfg.ki, cfg.heading_ki]) * scale
+        gains_p = np.array([cfg.kp, cfg.kp, cfg.heading_kp]) * scale
+        integral = np.clip(state[:, :3] + gains_i * error * self.dt, -limits, limits)
+        u = np.clip(gains_p * error + integral, -limits, limits)
+        state = np.concatenate([integral, state[:, 3:4] + self.dt], axis=1)
 
         sin_phi, cos_phi = obs[:, OBS_SLICES["phase"]].T
         t_gait = np.mod(np.arctan2(sin_phi, cos_phi) / (2 * np.pi), 1.0) * self.gait.period + self.dt
@@ -114,4 +132,4 @@ class PIAttitudeController:
             delta += (sigma * u[:, 2:3] * self.gait.swing_duration)[..., None] * self._turn_dir
 
         actions = np.clip(delta.reshape(n, C.N_JOINTS) / self.max_offset, -1.0, 1.0).astype(np.float32)
-        return (actions[0] if single else actions), integral
+        return (actions[0] if single else actions), state

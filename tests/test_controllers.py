@@ -31,10 +31,25 @@ def test_pi_predict_batches_and_resets_integrator_on_episode_start(env):
     tilted[:3] = [0.0, -np.sin(0.05), -np.cos(0.05)]  # rolled by 0.05 rad
     _, state = policy.predict(np.stack([tilted, tilted]))
     _, state = policy.predict(np.stack([tilted, tilted]), state=state)
-    assert state.shape == (2, 3) and state[0, 0] < 0  # error -roll integrates negative
+    assert state.shape == (2, 4) and state[0, 0] < 0  # error -roll integrates negative
     _, reset = policy.predict(np.stack([tilted, tilted]), state=state, episode_start=np.array([True, False]))
-    assert reset[0, 0] == pytest.approx(-0.05 * env.unwrapped.dt)
-    assert reset[1, 0] == pytest.approx(3 * -0.05 * env.unwrapped.dt)
+    dt, cfg = env.unwrapped.dt, policy.config
+    step = cfg.stand_gain_scale * cfg.ki * -0.05 * dt  # still in the stand-up: scaled gain
+    assert reset[0, 0] == pytest.approx(step) and reset[0, 3] == pytest.approx(dt)
+    assert reset[1, 0] == pytest.approx(3 * step) and reset[1, 3] == pytest.approx(3 * dt)
+
+
+def test_pi_integral_is_clamped_and_full_gain_after_stand_up(env):
+    policy = PIAttitudeController(env)
+    obs, _ = env.reset(seed=0)
+    obs[:3] = [0.0, -np.sin(0.1), -np.cos(0.1)]  # rolled by 0.1 rad
+    cfg, dt = policy.config, env.unwrapped.dt
+    trotting = np.array([[0.0, 0.0, 0.0, env.unwrapped.config.stand_duration]])
+    _, state = policy.predict(obs, state=trotting)
+    assert state[0, 0] == pytest.approx(-cfg.ki * 0.1 * dt)
+    for _ in range(200):
+        _, state = policy.predict(obs, state=state)
+    assert state[0, 0] == pytest.approx(-cfg.max_correction)
 
 
 def test_pi_compensation_levels_a_roll(env):
@@ -70,6 +85,7 @@ def test_paper_floors_flat_one_seed(env):
     pi = episode_metrics(run_episode(env, PIAttitudeController(env), seed=0), cfg.stand_duration, cfg.gait_period)
     ol = episode_metrics(run_episode(env, OpenLoopTrot(env), seed=0), cfg.stand_duration, cfg.gait_period)
     assert not pi["fell"] and not ol["fell"]
+    assert pi["max_abs_roll_deg"] <= 0.4
     assert pi["max_abs_pitch_deg"] <= 1.0
     assert pi["heading_drift_deg"] <= 0.67
     assert pi["lateral_drift_m"] <= 0.02

@@ -1,0 +1,34 @@
+"""Plumbing shared by the benchmark scripts: machine info and writing JSON + markdown results."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def machine() -> dict[str, Any]:
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "mujoco": mujoco.__version__,
+        "cpus": os.cpu_count(),
+    }
+
+
+def write_results(name: str, result: dict[str, Any], markdown: list[str], out_dir: Path = RESULTS) -> Path:
+    """Write ``{name}.json`` and ``{name}.md`` under ``out_dir``, print the JSON, return the md path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / f"{name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    md = out_dir / f"{name}.md"
+    md.write_text("\n".join(markdown) + "\n")
+    print(json.dumps(result, indent=2))
+    return md
