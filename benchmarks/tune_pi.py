@@ -14,10 +14,10 @@ import argparse
 import itertools
 
 import gymnasium as gym
+from common import machine, write_results
 from tqdm import tqdm
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from common import machine, write_results
 from controllers import PIAttitudeController, PIConfig
 from quadtrot_env.evaluation import episode_metrics, run_episode
 

@@ -13,22 +13,24 @@ Loop, every control step:
    σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's normalised stride (−½…½), so stance feet
    sweep the body round by ``ω·Ts`` per half cycle, the same way ``v0`` moves it forward.
 
-Tuning (defaults, from ``benchmarks/tune_pi.py``): on the shipped ANYmal C with position
-actuators of stiffness 2000 N·m/rad and damping 20 N·m·s/rad at 100 Hz control. The stiffness is
-high so the stance legs do not sag into the 40 mm swing clearance; at that stiffness the body sits
-on a lightly damped ~11 Hz suspension and the attitude loop is delay-limited. The disturbance to
-reject is slow (the body tips about the support diagonal over each 1 s half cycle, ~3° open loop),
-so the loop is integral-heavy: ``kp = 3``, ``ki = 60`` 1/s. Two details make that safe:
+Tuning (defaults, from the sweep in ``benchmarks/tune_pi.py``): on the shipped ANYmal C with
+position actuators of stiffness 2000 N·m/rad and damping 20 N·m·s/rad at 100 Hz control. The
+stiffness is high so the stance legs do not sag into the 40 mm swing clearance; at that stiffness
+the leg-vector correction turns the body within a control step, so the loop is delay-limited. The
+disturbance to reject is slow (the body tips about the support diagonal over each 1 s half cycle,
+~3° open loop), so the loop is integral-heavy: ``kp = 1``, ``ki = 60`` 1/s on roll. Three details:
 
-* the integral term is accumulated in output units (``I += ki·e·dt``, clamped to
-  ``±max_correction``), so changing a gain never makes the output jump;
-* during the stand-up from straight legs the gains are scaled by ``stand_gain_scale = 0.3``: near
-  full extension the loop gain is highest and the sweep shows the 11 Hz oscillation starting there
-  (``ki`` ≥ 30 unscaled tips the robot on some seeds). The controller counts the episode time in its
-  state, so it needs nothing beyond the observation.
+* the pitch loop (long fore-aft lever arms) has the smaller margin: with full gains it tips the
+  robot on a 5° slope, at 0.5 m/s, or with 2 ms of IMU latency. Its gains are scaled by
+  ``pitch_gain_scale = 0.3``, which still keeps pitch within ±1° on flat ground;
+* ``kp`` ≥ 2 looks fine on the noise-free flat run but 0.001 rad of IMU noise or 2 ms of latency
+  makes it oscillate (~10 Hz) and tip over: the flat run alone is a poor tuning target;
+* during the stand-up from straight legs the gains are scaled by ``stand_gain_scale = 0.3`` (the
+  loop gain is highest near full extension); the controller counts the episode time in its state.
 
-In the sweep the walk stays stable up to ``ki ≈ 100`` (``ki = 150`` oscillates); a low-pass filter
-on the IMU error only added phase lag and made things worse, and so did a gyro (D) term.
+The integral term is accumulated in output units (``I += ki·e·dt``, clamped to ``±max_correction``),
+so a gain change never makes the output jump. A low-pass filter on the IMU error and a gyro (D)
+term were both tried and both made things worse (phase lag; impact spikes).
 """
 
 from __future__ import annotations
@@ -43,7 +45,6 @@ from quadtrot_env import constants as C
 from quadtrot_env.env import OBS_SLICES
 from quadtrot_env.rotations import gravity_to_roll_pitch, rotation_xy
 
-
 STATE_SIZE = 4
 """Columns of the controller state: integral terms (roll, pitch, yaw rate) and episode time."""
 
@@ -52,17 +53,18 @@ STATE_SIZE = 4
 class PIConfig:
     """Gains of :class:`PIAttitudeController` (angles in rad, rates in rad/s)."""
 
-    kp: float = 3.0
+    kp: float = 1.0
     ki: float = 60.0
     max_correction: float = 0.17
     stand_gain_scale: float = 0.3
+    pitch_gain_scale: float = 0.3
     heading_kp: float = 3.0
     heading_ki: float = 1.0
     max_yaw_rate: float = 0.3
     heading_control: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki", "max_correction", "stand_gain_scale", "heading_kp", "heading_ki", "max_yaw_rate"):
+        for name in ("kp", "ki", "max_correction", "stand_gain_scale", "pitch_gain_scale", "heading_kp", "heading_ki", "max_yaw_rate"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"PIConfig.{name} must be finite and >= 0; got {value!r}")
@@ -115,8 +117,9 @@ class PIAttitudeController:
         standing = state[:, 3:4] < self.stand_duration
         scale = np.where(standing, np.array([[cfg.stand_gain_scale, cfg.stand_gain_scale, 1.0]]), 1.0)
         limits = np.array([cfg.max_correction, cfg.max_correction, cfg.max_yaw_rate])
-        gains_i = np.array([cfg.ki, cfg.ki, cfg.heading_ki]) * scale
-        gains_p = np.array([cfg.kp, cfg.kp, cfg.heading_kp]) * scale
+        pitch = cfg.pitch_gain_scale
+        gains_i = np.array([cfg.ki, cfg.ki * pitch, cfg.heading_ki]) * scale
+        gains_p = np.array([cfg.kp, cfg.kp * pitch, cfg.heading_kp]) * scale
         integral = np.clip(state[:, :3] + gains_i * error * self.dt, -limits, limits)
         u = np.clip(gains_p * error + integral, -limits, limits)
         state = np.concatenate([integral, state[:, 3:4] + self.dt], axis=1)

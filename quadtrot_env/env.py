@@ -18,6 +18,7 @@ from quadtrot_env.gait import FootPlanner, TrotGait
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import default_scene_path, load_model
 from quadtrot_env.rotations import quat_to_gravity, quat_to_rpy, wrap_angle
+from quadtrot_env.scenarios import BodyInertia, ImuModel, PushSchedule, edit_ground, sample_terrain
 
 OBSERVATION_STRUCTURE: dict[str, int] = {
     "gravity": 3,
@@ -173,6 +174,9 @@ class QuadTrotEnv(MujocoEnv):
         self.home_feet = self.kinematics.foot_positions(np.zeros((C.N_LEGS, 3)))
         self.planner = FootPlanner(self.gait, self.nominal_feet, self.home_feet, cfg.stand_duration)
         self._check_plan_reachable()
+        self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal_feet)  # ẑ × p_nominal, (4, 3)
+        self._command = np.array([self.gait.speed, 0.0, cfg.yaw_rate])
+        self._init_scenario()
         self._last_action = np.zeros(C.N_JOINTS)
         self._last_obs = np.zeros(self.observation_space.shape)
         self._yaw0 = 0.0
@@ -181,8 +185,8 @@ class QuadTrotEnv(MujocoEnv):
     # --- set-up ------------------------------------------------------------------------------
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        model = load_model(self._model_path)
         cfg = self.config
+        model = load_model(self._model_path, edit=lambda spec: edit_ground(spec, cfg.slope_deg, cfg.terrain_amplitude))
         model.opt.timestep = 0.002
         model.actuator_gainprm[:, 0] = cfg.actuator_kp
         model.actuator_biasprm[:, :3] = (0.0, -cfg.actuator_kp, -cfg.actuator_kv)
@@ -210,8 +214,87 @@ class QuadTrotEnv(MujocoEnv):
         fall_bodies = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
         self._fall_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in fall_bodies])
         self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
+        if len(self._floor_geoms) == 0:
+            raise ValueError(f"model {self._model_path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody")
         self._quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
         self._gyro_adr = int(m.sensor_adr[m.sensor(C.IMU_GYRO_SENSOR).id])
+
+    def _init_scenario(self) -> None:
+        """Fixed scenario set-up (slope, terrain ids, IMU model, base policy) and nominal physics
+        values that the per-episode randomisation starts from."""
+        cfg, m = self.config, self.model
+        self._slope = math.radians(cfg.slope_deg)
+        self._terrain = m.hfield("terrain").id if cfg.terrain_amplitude > 0 else None
+        self._nominal_base = BodyInertia.of(m, self._base_id)
+        self._nominal_friction = m.geom_friction[:, 0].copy()
+        self._contact_geoms = np.concatenate([self._foot_geoms, self._floor_geoms])
+        self._randomize = (
+            cfg.domain_randomization or cfg.payload_mass > 0 or cfg.friction is not None or self._terrain is not None
+        )
+        self._imu_split = 0
+        self._imu_reading = None
+        self._imu = ImuModel(cfg.imu_noise, cfg.gyro_noise, cfg.imu_bias_drift, 0, self.dt)
+        self._set_imu_latency(cfg.imu_latency)
+        self._pushes = PushSchedule.sample(np.random.default_rng(0), 0.0, 1.0, 1.0, 0.0, 0.0)
+        self.base_policy = None
+        if cfg.base_policy == "pi":
+            from controllers.pi_attitude import PIAttitudeController  # lazy: controllers import this module
+
+            self.base_policy = PIAttitudeController(self)
+        self._base_state: np.ndarray | None = None
+
+    def _sample_episode_physics(self) -> None:
+        """Draw this episode's trunk mass, payload, friction, actuator gain, IMU latency and terrain."""
+        cfg, m, rng = self.config, self.model, self.np_random
+        dr = cfg.randomization if cfg.domain_randomization else None
+        body = self._nominal_base.scaled(rng.uniform(*dr.trunk_mass_scale) if dr else 1.0)
+        if cfg.payload_mass > 0:
+            offset = rng.uniform(-cfg.payload_offset, cfg.payload_offset, size=2)
+            body = body.with_point_mass(cfg.payload_mass, self._nominal_base.ipos + np.array([*offset, 0.0]))
+        body.write(m, self._base_id)
+        m.geom_friction[:, 0] = self._nominal_friction
+        friction_range = cfg.friction or (dr.friction if dr else None)
+        if friction_range is not None:
+            m.geom_friction[self._contact_geoms, 0] = rng.uniform(*friction_range)
+        kp = cfg.actuator_kp * (rng.uniform(*dr.actuator_gain_scale) if dr else 1.0)
+        m.actuator_gainprm[self._act_ids, 0] = kp
+        m.actuator_biasprm[self._act_ids, 1] = -kp
+        if dr:
+            self._set_imu_latency(rng.uniform(*dr.imu_latency))
+        if self._terrain is not None:
+            n, k = int(m.hfield_nrow[self._terrain]), int(m.hfield_ncol[self._terrain])
+            adr = int(m.hfield_adr[self._terrain])
+            m.hfield_data[adr : adr + n * k] = sample_terrain(rng, n, k).reshape(-1)
+            self._upload_terrain()
+        mujoco.mj_setConst(m, self.data)
+
+    def _set_imu_latency(self, latency: float) -> None:
+        """IMU delay (s), rounded to physics steps: whole control steps of delay in the IMU model's
+        buffer, plus the reading taken ``_imu_split`` substeps into the step (0 = at its end)."""
+        substeps = round(latency / self.model.opt.timestep)
+        steps, rest = divmod(substeps, self.frame_skip)
+        self._imu.set_latency_steps(steps)
+        self._imu_split = self.frame_skip - rest if rest else 0
+
+    def _upload_terrain(self) -> None:
+        """Send the new heightfield to any live renderer (its GPU copy is made once)."""
+        for viewer in getattr(self.mujoco_renderer, "_viewers", {}).values():
+            if hasattr(viewer, "make_context_current"):
+                viewer.make_context_current()
+            mujoco.mjr_uploadHField(self.model, viewer.con, self._terrain)
+
+    def _ground_height(self, xy: np.ndarray) -> np.ndarray:
+        """Ground height (m) under world points ``(k, 2)``: slope plane plus terrain."""
+        z = xy[:, 0] * math.tan(self._slope)
+        if self._terrain is not None:
+            m, t = self.model, self._terrain
+            n, k = int(m.hfield_nrow[t]), int(m.hfield_ncol[t])
+            rx, ry, top, _ = m.hfield_size[t]
+            grid = m.hfield_data[m.hfield_adr[t] : m.hfield_adr[t] + n * k].reshape(n, k)
+            col = np.clip(np.round((xy[:, 0] + rx) / (2 * rx) * (k - 1)).astype(int), 0, k - 1)
+            row = np.clip(np.round((xy[:, 1] + ry) / (2 * ry) * (n - 1)).astype(int), 0, n - 1)
+            z = z + grid[row, col] * top - top / 2
+        return z
 
     def _observation_space(self) -> spaces.Box:
         """Finite bounds per slice; observations are clipped to them (see the class docstring)."""
@@ -268,12 +351,20 @@ class QuadTrotEnv(MujocoEnv):
     def command(self) -> np.ndarray:
         """Commanded (forward m/s, lateral m/s, yaw rate rad/s) at the current time."""
         trotting = self.data.time >= self.config.stand_duration
-        return np.array([self.gait.speed if trotting else 0.0, 0.0, 0.0])
+        return self._command if trotting else np.zeros(3)
+
+    def _heading_reference(self) -> float:
+        """Commanded heading (rad): the reset yaw, turned at ``yaw_rate`` once trotting."""
+        return self._yaw0 + self.config.yaw_rate * max(self.data.time - self.config.stand_duration, 0.0)
 
     def reset_model(self) -> np.ndarray:
         cfg = self.config
+        if self._randomize:
+            self._sample_episode_physics()
         qpos = self.model.qpos0.copy()
-        qpos[self._free_qpos + 2] = float(np.max(-self.home_feet[:, 2] + self.kinematics.foot_radius)) + 1e-3
+        ground = self._ground_height(self.home_feet[:, :2] + qpos[self._free_qpos : self._free_qpos + 2])
+        clearance = -self.home_feet[:, 2] + self.kinematics.foot_radius + ground
+        qpos[self._free_qpos + 2] = float(np.max(clearance)) + 1e-3
         noise = self.np_random.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, size=C.N_JOINTS)
         qpos[self._qpos_ids] = noise
         qvel = np.zeros(self.model.nv)
@@ -283,14 +374,22 @@ class QuadTrotEnv(MujocoEnv):
         c, s = math.cos(self._yaw0), math.sin(self._yaw0)
         self._heading_axes = np.array([[c, s], [-s, c]])  # world xy -> (forward, lateral)
         self._last_action = np.zeros(C.N_JOINTS)
+        self._pushes = PushSchedule.sample(
+            self.np_random, cfg.push_force, cfg.push_duration, cfg.push_interval, cfg.stand_duration, cfg.episode_duration
+        )
+        self.data.xfrc_applied[self._base_id] = 0.0
+        self._imu.reset(self.np_random)
+        self._base_state = None
+        self._imu_reading = None
         mujoco.mj_forward(self.model, self.data)
         self._last_obs = self._get_obs()
         return self._last_obs
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._validate_action(action)
-        plan = self.planner.plan(self.data.time + self.dt)
-        ik = self.kinematics.inverse(plan.position + a.reshape(C.N_LEGS, 3) * self.config.max_foot_offset)
+        applied = a if self.base_policy is None else np.clip(self._base_action() + a, -1.0, 1.0)
+        ik = self.kinematics.inverse(self._foot_targets(applied))
+        self._apply_push()
         self.do_simulation(ik.q.reshape(-1), self.frame_skip)
         physics_error = self._physics_diverged()
         if physics_error:
@@ -310,11 +409,47 @@ class QuadTrotEnv(MujocoEnv):
         return obs, reward, terminated, truncated, info
 
     def do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
-        """Set the joint targets (actuator order) and step the physics ``n_frames`` times."""
+        """Set the joint targets (actuator order) and step the physics ``n_frames`` times; with an
+        IMU latency that is not a whole control step, the IMU is read part-way through."""
         self.data.ctrl[self._act_ids] = ctrl
-        mujoco.mj_step(self.model, self.data, nstep=n_frames)
+        split = self._imu_split if n_frames == self.frame_skip else 0
+        if split:
+            mujoco.mj_step(self.model, self.data, nstep=split)
+            self._imu_reading = self._read_imu()
+            mujoco.mj_step(self.model, self.data, nstep=n_frames - split)
+        else:
+            mujoco.mj_step(self.model, self.data, nstep=n_frames)
+            self._imu_reading = None
+
+    def _read_imu(self) -> tuple[np.ndarray, np.ndarray]:
+        """Orientation quaternion and gyro from the model's IMU sensors, as copies."""
+        d = self.data
+        return d.sensordata[self._quat_adr : self._quat_adr + 4].copy(), d.sensordata[
+            self._gyro_adr : self._gyro_adr + 3
+        ].copy()
 
     # --- pieces ------------------------------------------------------------------------------
+
+    def _foot_targets(self, action: np.ndarray) -> np.ndarray:
+        """Planned feet at the end of this step plus the action's offsets (and the turning stride)."""
+        t = self.data.time + self.dt
+        targets = self.planner.plan(t).position + action.reshape(C.N_LEGS, 3) * self.config.max_foot_offset
+        cfg = self.config
+        if cfg.yaw_rate and t >= cfg.stand_duration:
+            sigma = self.gait.stride_fraction(t - cfg.stand_duration)
+            targets += (sigma * cfg.yaw_rate * self.gait.swing_duration)[:, None] * self._turn_dir
+        return targets
+
+    def _base_action(self) -> np.ndarray:
+        """The PI reference's action for the last observation (``base_policy="pi"``)."""
+        start = np.array([self._base_state is None])
+        act, self._base_state = self.base_policy.predict(self._last_obs, self._base_state, start)
+        return np.asarray(act, dtype=np.float64)
+
+    def _apply_push(self) -> None:
+        if len(self._pushes.starts):
+            force = self._pushes.force_at(self.data.time)
+            self.data.xfrc_applied[self._base_id, :3] = 0.0 if force is None else force
 
     def _validate_action(self, action: np.ndarray) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64)
@@ -347,14 +482,15 @@ class QuadTrotEnv(MujocoEnv):
 
     def _get_obs(self, last_action: np.ndarray | None = None) -> np.ndarray:
         d = self.data
-        quat = d.sensordata[self._quat_adr : self._quat_adr + 4]
+        reading = self._imu_reading if self._imu_reading is not None else self._read_imu()
+        quat, gyro = self._imu.read(*reading)
         yaw = float(quat_to_rpy(quat)[2])
         phase = 2 * math.pi * self._phase()
         obs = np.concatenate(
             [
                 quat_to_gravity(quat),
-                [wrap_angle(yaw - self._yaw0)],
-                d.sensordata[self._gyro_adr : self._gyro_adr + 3],
+                [wrap_angle(yaw - self._heading_reference())],
+                gyro,
                 d.qpos[self._qpos_ids],
                 d.qvel[self._qvel_ids],
                 [math.sin(phase), math.cos(phase)],
@@ -370,8 +506,11 @@ class QuadTrotEnv(MujocoEnv):
         base = self._free_qpos
         base_pos = d.qpos[base : base + 3].copy()
         roll, pitch, yaw = quat_to_rpy(d.qpos[base + 3 : base + 7]) if not physics_error else (0.0, 0.0, 0.0)
-        heading_error = wrap_angle(float(yaw) - self._yaw0)
-        v_fwd, v_lat = self._heading_axes @ d.qvel[self._free_qvel : self._free_qvel + 2]
+        heading_ref = self._heading_reference()
+        heading_error = wrap_angle(float(yaw) - heading_ref)
+        c, s = math.cos(heading_ref), math.sin(heading_ref)
+        vx, vy = d.qvel[self._free_qvel : self._free_qvel + 2]
+        v_fwd, v_lat = c * vx + s * vy, -s * vx + c * vy
         state = rewards.RewardState(
             roll=float(roll),
             pitch=float(pitch),

@@ -6,6 +6,8 @@ foot's nominal stance position, over legs ``LF, RF, LH, RH``. Functions are vect
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -151,6 +153,11 @@ class TrotGait:
         """Gait phase in ``[0, 1)`` at time ``t`` (s); 0 = lift-off of the LF+RH pair."""
         return np.mod(np.asarray(t, dtype=np.float64) / self.period, 1.0)
 
+    def stride_fraction(self, t: ArrayLike) -> Array:
+        """Each foot's fore-aft place in its stride, ``σ ∈ [-½, ½]``, ``(..., 4)``: the x offset of a
+        gait with unit step length (defined for ``step_length = 0`` too, to steer a trot in place)."""
+        return _unit_stride(self.period).offsets(t).position[..., 0]
+
     def offsets(self, t: ArrayLike) -> FootPlan:
         """Foot offsets from the nominal stance at gait time ``t`` (s), shape ``(..., 4, 3)``."""
         tl = self.leg_time(t)
@@ -171,6 +178,33 @@ class TrotGait:
             acceleration=np.stack([ax, zeros, az], axis=-1),
             swing=swing,
         )
+
+
+@functools.lru_cache(maxsize=8)
+def _unit_stride(period: float) -> TrotGait:
+    return TrotGait(period=period, step_height=0.0, step_length=1.0)
+
+
+NOMINAL_STEP_LENGTH = 0.10
+"""Step length (m) kept while the period can shrink to go faster (the paper's s)."""
+PERIOD_RANGE = (0.6, 2.0)
+"""Trot periods (s) used by :func:`gait_for_speed`: the paper's 2 s down to 0.6 s."""
+MAX_FORWARD_SPEED = 0.5
+"""Largest commanded forward speed (m/s)."""
+
+
+def gait_for_speed(speed: float) -> tuple[float, float]:
+    """Period T0 (s) and step length s (m) for a commanded forward speed ``v`` (m/s), ``v = 2s/T0``.
+
+    Keeps the paper's s = 0.1 m and shortens the period, ``T0 = 2s/v`` within :data:`PERIOD_RANGE`;
+    below 0.1 m/s the period stays 2 s and the step shortens, above 1/3 m/s the period stays 0.6 s
+    and the step lengthens (0.15 m at 0.5 m/s).
+    """
+    if not (math.isfinite(speed) and 0.0 <= speed <= MAX_FORWARD_SPEED):
+        raise ValueError(f"forward_speed must be in [0, {MAX_FORWARD_SPEED}] m/s; got {speed!r}")
+    lo, hi = PERIOD_RANGE
+    period = hi if speed == 0 else min(max(2 * NOMINAL_STEP_LENGTH / speed, lo), hi)
+    return period, speed * period / 2
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ the file lacks them, so models without sensors (such as the Menagerie reference)
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -54,14 +55,35 @@ def _add_missing_imu_sensors(spec: mujoco.MjSpec) -> None:
             spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=C.IMU_SITE_NAME)
 
 
-def load_model(path: str | Path | None = None) -> mujoco.MjModel:
+def load_model(
+    path: str | Path | None = None, edit: Callable[[mujoco.MjSpec], None] | None = None
+) -> mujoco.MjModel:
     """Compile an ANYmal-like MJCF and check it has every name quadtrot needs.
 
     Args:
         path: MJCF file; ``None`` loads :func:`default_scene_path`.
+        edit: optional change to the spec before compiling (e.g. adding terrain).
 
     Returns:
         The compiled model, with the IMU sensors added if the file lacked them.
+
+    Raises:
+        FileNotFoundError: the file does not exist (the message names the path).
+        ValueError: a required joint, geom, body, site or actuator is missing (named).
+    """
+    path = Path(default_scene_path() if path is None else path).expanduser()
+    spec = load_spec(path)
+    if edit is not None:
+        edit(spec)
+    model = spec.compile()
+    actuated = {model.joint(int(model.actuator_trnid[i, 0])).name for i in range(model.nu)}
+    _require(actuated, C.JOINT_NAMES, "actuated joints", path)
+    return model
+
+
+def load_spec(path: str | Path | None = None) -> mujoco.MjSpec:
+    """The validated, editable :class:`mujoco.MjSpec` of an ANYmal-like MJCF (before compiling),
+    with the IMU sensors added; :func:`load_model` compiles it.
 
     Raises:
         FileNotFoundError: the file does not exist (the message names the path).
@@ -76,7 +98,4 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
     _require({b.name for b in spec.bodies}, (C.BASE_BODY_NAME, *C.THIGH_BODY_NAMES), "bodies", path)
     _require({s.name for s in spec.sites}, (C.IMU_SITE_NAME,), "sites", path)
     _add_missing_imu_sensors(spec)
-    model = spec.compile()
-    actuated = {model.joint(int(model.actuator_trnid[i, 0])).name for i in range(model.nu)}
-    _require(actuated, C.JOINT_NAMES, "actuated joints", path)
-    return model
+    return spec

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -56,3 +57,26 @@ def rotation_xy(roll: ArrayLike, pitch: ArrayLike) -> NDArray[np.float64]:
 def wrap_angle(angle: float) -> float:
     """Angle wrapped to ``[-π, π)`` (rad)."""
     return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a ⊗ b`` of two quaternions ``(4,)``."""
+    out = np.empty(4)
+    mujoco.mju_mulQuat(out, np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    return out
+
+
+def rotvec_to_quat(rotvec: np.ndarray) -> np.ndarray:
+    """Quaternion ``(4,)`` of a rotation vector (axis × angle, rad)."""
+    v = np.asarray(rotvec, dtype=np.float64)
+    angle = float(np.linalg.norm(v))
+    if angle == 0.0:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    out = np.empty(4)
+    mujoco.mju_axisAngle2Quat(out, v / angle, angle)
+    return out
+
+
+def rotation_y_quat(angle: float) -> np.ndarray:
+    """Quaternion ``(4,)`` of a rotation by ``angle`` (rad) about y."""
+    return np.array([math.cos(angle / 2), 0.0, math.sin(angle / 2), 0.0])

@@ -1,0 +1,142 @@
+"""PI reference vs open-loop trot across the scenarios, on the same seeds. Prints JSON; writes results.
+
+Usage: python benchmarks/bench_robustness.py [--seeds 20] [--scenarios push payload ...] [--workers 2]
+
+Every (scenario, policy, seed) episode is the default 9 s run of ``QuadTrot-v0`` with that
+scenario's preset; metrics come from the simulator state (``info``), attitude after the first half
+cycle of trot. Writes ``benchmarks/results/robustness.{json,md,png}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import gymnasium as gym
+import matplotlib
+import numpy as np
+from tqdm import tqdm
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+import quadtrot_env  # noqa: E402, F401  (registers QuadTrot-v0)
+from common import RESULTS, machine, write_results  # noqa: E402
+from controllers import OpenLoopTrot, PIAttitudeController  # noqa: E402
+from quadtrot_env.config import SCENARIOS  # noqa: E402
+from quadtrot_env.evaluation import episode_metrics, run_episode  # noqa: E402
+
+SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
+    **{name: {"scenario": name} for name in SCENARIOS},
+    "fast_0.5": {"forward_speed": 0.5},
+    "turn_0.3": {"yaw_rate": 0.3},
+    "domain_randomization": {"domain_randomization": True},
+}
+"""Benchmark cases: every preset, the fastest command, a turn, and domain randomisation."""
+
+POLICIES = {"pi": PIAttitudeController, "open_loop": OpenLoopTrot}
+METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg", "heading_drift_deg")
+
+
+def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
+    env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS[case])
+    cfg = env.unwrapped.config
+    m = episode_metrics(run_episode(env, POLICIES[policy](env), seed=seed), cfg.stand_duration, cfg.gait_period)
+    command = env.unwrapped.gait.speed
+    m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
+    env.close()
+    return m
+
+
+def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
+    out = {"episodes": len(runs), "fall_rate": float(np.mean([r["fell"] or r["physics_error"] for r in runs]))}
+    for k in (*METRICS, "speed_error_mps"):
+        values = np.array([r[k] for r in runs])
+        out[f"{k}_mean"], out[f"{k}_std"] = float(values.mean()), float(values.std())
+    out["max_abs_roll_deg_worst"] = float(max(r["max_abs_roll_deg"] for r in runs))
+    out["max_abs_pitch_deg_worst"] = float(max(r["max_abs_pitch_deg"] for r in runs))
+    return out
+
+
+def evaluate(cases: list[str], seeds: int, workers: int) -> dict[str, dict[str, dict[str, float]]]:
+    jobs = [(c, p, s) for c in cases for p in POLICIES for s in range(seeds)]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(tqdm(pool.map(run_case, *zip(*jobs, strict=True)), total=len(jobs), desc="robustness"))
+    table: dict[str, dict[str, dict[str, float]]] = {}
+    for case in cases:
+        table[case] = {
+            p: summarise([r for (c, q, _), r in zip(jobs, results, strict=True) if c == case and q == p])
+            for p in POLICIES
+        }
+    return table
+
+
+def at_least_as_good(row: dict[str, dict[str, float]]) -> bool:
+    """PI is at least as good as open loop: no more falls and no larger RMS roll + pitch."""
+    pi, ol = row["pi"], row["open_loop"]
+    rms = ("rms_roll_deg_mean", "rms_pitch_deg_mean")
+    return pi["fall_rate"] <= ol["fall_rate"] and sum(pi[k] for k in rms) <= sum(ol[k] for k in rms)
+
+
+def plot(table: dict[str, dict[str, dict[str, float]]], path) -> None:
+    cases = list(table)
+    x = np.arange(len(cases))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharex=True)
+    for ax, metric in zip(axes, ("rms_roll_deg", "rms_pitch_deg"), strict=True):
+        for k, (policy, color) in enumerate((("open_loop", "tab:gray"), ("pi", "tab:blue"))):
+            mean = [table[c][policy][f"{metric}_mean"] for c in cases]
+            std = [table[c][policy][f"{metric}_std"] for c in cases]
+            ax.bar(x + (k - 0.5) * 0.38, mean, 0.38, yerr=std, color=color, label=policy, capsize=2)
+        ax.set_xticks(x, cases, rotation=35, ha="right")
+        ax.set_ylabel(metric.replace("_deg", " (deg)").replace("_", " "))
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend()
+    fig.suptitle("PI reference vs open-loop trot across scenarios (mean ± std over seeds)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIO_KWARGS), choices=list(SCENARIO_KWARGS))
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    table = evaluate(args.scenarios, args.seeds, args.workers)
+    checks = {
+        "pi_never_falls_in_push": table.get("push", {}).get("pi", {}).get("fall_rate") == 0.0,
+        "pi_at_least_as_good_everywhere": all(at_least_as_good(row) for row in table.values()),
+    }
+    result = {
+        "benchmark": "robustness",
+        "machine": machine(),
+        "seeds": args.seeds,
+        "scenarios": {c: SCENARIO_KWARGS[c] for c in args.scenarios},
+        "presets": SCENARIOS,
+        "results": table,
+        "checks": checks,
+    }
+    md = [
+        f"# Robustness: PI reference vs open-loop trot ({args.seeds} seeds per cell)",
+        "",
+        "Mean ± std over seeds; attitude after the first half cycle of trot; speed error = |mean speed − command|.",
+        "",
+        "| scenario | policy | falls | RMS roll (deg) | RMS pitch (deg) | max roll (deg) | max pitch (deg) "
+        "| heading drift (deg) | speed error (m/s) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for case, row in table.items():
+        for policy, r in row.items():
+            cells = [f"{r[f'{k}_mean']:.2f} ± {r[f'{k}_std']:.2f}" for k in (*METRICS, "speed_error_mps")]
+            md.append(f"| {case} | {policy} | {r['fall_rate'] * r['episodes']:.0f}/{r['episodes']} | " + " | ".join(cells) + " |")
+    md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", "![robustness](robustness.png)"]
+    md += ["", "Produced by `python benchmarks/bench_robustness.py`."]
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    plot(table, RESULTS / "robustness.png")
+    write_results("robustness", result, md)
+
+
+if __name__ == "__main__":
+    main()
