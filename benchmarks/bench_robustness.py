@@ -14,18 +14,15 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import gymnasium as gym
-import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
+from common import RESULTS, machine, write_results
 from tqdm import tqdm
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-import quadtrot_env  # noqa: E402, F401  (registers QuadTrot-v0)
-from common import RESULTS, machine, write_results  # noqa: E402
-from controllers import OpenLoopTrot, PIAttitudeController  # noqa: E402
-from quadtrot_env.config import SCENARIOS  # noqa: E402
-from quadtrot_env.evaluation import episode_metrics, run_episode  # noqa: E402
+import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from controllers import OpenLoopTrot, PIAttitudeController
+from quadtrot_env.config import SCENARIOS
+from quadtrot_env.evaluation import episode_metrics, run_episode
 
 SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
     **{name: {"scenario": name} for name in SCENARIOS},

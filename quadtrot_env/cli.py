@@ -1,4 +1,4 @@
-"""The ``quadtrot`` command: ``figures``, ``paper``, ``evaluate``, ``render``."""
+"""The ``quadtrot`` command: ``figures``, ``paper``, ``evaluate``, ``train``, ``render``."""
 
 from __future__ import annotations
 
@@ -111,6 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
     p.set_defaults(func=_cmd_evaluate)
 
+    sub.add_parser("train", help="train PPO/SAC with stable-baselines3 (see quadtrot train --help)")
+
     p = sub.add_parser("render", help="render a picture of the robot (PNG)")
     p.add_argument("--out", type=Path, default=Path("docs/anymal_c.png"))
     p.set_defaults(func=_cmd_render)
@@ -119,6 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["train"]:  # its own parser: quadtrot train --help
+        from quadtrot_env.train import main as train_main
+
+        train_main(argv[1:])
+        return 0
     args = build_parser().parse_args(argv)
     return int(args.func(args))
 

@@ -17,7 +17,7 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import default_scene_path, load_model
-from quadtrot_env.rotations import quat_to_gravity, quat_to_rpy, wrap_angle
+from quadtrot_env.rotations import quat_to_rpy, rpy_scalar, wrap_angle
 from quadtrot_env.scenarios import BodyInertia, ImuModel, PushSchedule, edit_ground, sample_terrain
 
 OBSERVATION_STRUCTURE: dict[str, int] = {
@@ -177,6 +177,11 @@ class QuadTrotEnv(MujocoEnv):
         self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal_feet)  # ẑ × p_nominal, (4, 3)
         self._command = np.array([self.gait.speed, 0.0, cfg.yaw_rate])
         self._init_scenario()
+        steps = math.ceil(cfg.episode_duration / self.dt) + 2
+        self._plan_table = self._planned_feet(np.arange(steps) * self.dt)  # (steps, 4, 3)
+        self._step_index = 0
+        self._obs_size = self.observation_space.shape[0]
+        self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
         self._last_action = np.zeros(C.N_JOINTS)
         self._last_obs = np.zeros(self.observation_space.shape)
         self._yaw0 = 0.0
@@ -214,6 +219,12 @@ class QuadTrotEnv(MujocoEnv):
         fall_bodies = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
         self._fall_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in fall_bodies])
         self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
+        self._geom_is_floor = np.zeros(m.ngeom, dtype=bool)
+        self._geom_is_floor[self._floor_geoms] = True
+        self._leg_of_geom = np.full(m.ngeom, -1)
+        self._leg_of_geom[self._foot_geoms] = np.arange(C.N_LEGS)
+        self._geom_ends_episode = np.zeros(m.ngeom, dtype=bool)
+        self._geom_ends_episode[self._fall_geoms] = True
         if len(self._floor_geoms) == 0:
             raise ValueError(f"model {self._model_path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody")
         self._quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
@@ -381,6 +392,7 @@ class QuadTrotEnv(MujocoEnv):
         self._imu.reset(self.np_random)
         self._base_state = None
         self._imu_reading = None
+        self._step_index = 0
         mujoco.mj_forward(self.model, self.data)
         self._last_obs = self._get_obs()
         return self._last_obs
@@ -388,17 +400,20 @@ class QuadTrotEnv(MujocoEnv):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._validate_action(action)
         applied = a if self.base_policy is None else np.clip(self._base_action() + a, -1.0, 1.0)
-        ik = self.kinematics.inverse(self._foot_targets(applied))
+        q, ik_clamped = self.kinematics.solve(self._foot_targets(applied))
         self._apply_push()
-        self.do_simulation(ik.q.reshape(-1), self.frame_skip)
+        self.do_simulation(q.reshape(-1), self.frame_skip)
+        self._step_index += 1
         physics_error = self._physics_diverged()
+        feet, body_on_floor = self._floor_contacts()
         if physics_error:
-            obs = self._last_obs
+            obs = self._last_obs.copy()
         else:
-            obs = self._get_obs(last_action=a)
+            obs = self._get_obs(last_action=a, feet=feet)
             self._last_obs = obs
-        info = self._info(a, ik_clamped=not bool(np.all(ik.success)), physics_error=physics_error)
-        reward = 0.0 if physics_error else float(sum(v for k, v in info.items() if k.startswith("reward_")))
+        info = self._info(a, ik_clamped, physics_error, body_on_floor)
+        terms = [v for k, v in info.items() if k.startswith("reward_")]
+        reward = 0.0 if physics_error else float(sum(terms))
         if physics_error:
             info.update({k: 0.0 for k in info if k.startswith("reward_")})
         self._last_action = a
@@ -428,17 +443,31 @@ class QuadTrotEnv(MujocoEnv):
             self._gyro_adr : self._gyro_adr + 3
         ].copy()
 
+    def close(self) -> None:
+        """Close and drop every renderer (and its GL context), so nothing outlives the env."""
+        super().close()
+        renderer = getattr(self, "mujoco_renderer", None)
+        if renderer is not None:
+            renderer._viewers.clear()
+            renderer.viewer = None
+
     # --- pieces ------------------------------------------------------------------------------
 
-    def _foot_targets(self, action: np.ndarray) -> np.ndarray:
-        """Planned feet at the end of this step plus the action's offsets (and the turning stride)."""
-        t = self.data.time + self.dt
-        targets = self.planner.plan(t).position + action.reshape(C.N_LEGS, 3) * self.config.max_foot_offset
+    def _planned_feet(self, t: np.ndarray) -> np.ndarray:
+        """Planned feet ``(..., 4, 3)`` (m, base frame) at times ``t``: the trot plus the turning stride."""
         cfg = self.config
-        if cfg.yaw_rate and t >= cfg.stand_duration:
-            sigma = self.gait.stride_fraction(t - cfg.stand_duration)
-            targets += (sigma * cfg.yaw_rate * self.gait.swing_duration)[:, None] * self._turn_dir
-        return targets
+        feet = self.planner.plan(t).position
+        if cfg.yaw_rate:
+            sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
+            turn = np.where(t >= cfg.stand_duration, cfg.yaw_rate * self.gait.swing_duration, 0.0)
+            feet = feet + (sigma * turn[..., None])[..., None] * self._turn_dir
+        return feet
+
+    def _foot_targets(self, action: np.ndarray) -> np.ndarray:
+        """Planned feet at the end of this step (from the table made at start-up) plus the offsets."""
+        k = self._step_index + 1
+        plan = self._plan_table[k] if k < len(self._plan_table) else self._planned_feet(np.array(k * self.dt))
+        return plan + action.reshape(C.N_LEGS, 3) * self.config.max_foot_offset
 
     def _base_action(self) -> np.ndarray:
         """The PI reference's action for the last observation (``base_policy="pi"``)."""
@@ -455,61 +484,61 @@ class QuadTrotEnv(MujocoEnv):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (C.N_JOINTS,):
             raise ValueError(f"action must have shape ({C.N_JOINTS},); got {a.shape}")
-        bad = ~np.isfinite(a)
-        if bad.any():
-            i = int(np.argmax(bad))
+        if not math.isfinite(float(a.sum())):  # one reduction; NaN and ±inf both propagate
+            i = int(np.argmax(~np.isfinite(a)))
             raise ValueError(f"action[{i}] = {a[i]} is not finite; actions must be finite, in [-1, 1]")
-        return np.clip(a, -1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def _physics_diverged(self) -> bool:
         d = self.data
         warned = any(d.warning[w].number > 0 for w in _PHYSICS_WARNINGS)
-        return warned or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        return warned or not math.isfinite(float(d.qpos.sum() + d.qvel.sum()))
 
-    def _contacts_with_floor(self, geoms: np.ndarray) -> np.ndarray:
-        """For each geom id in ``geoms``, whether it touches a world (floor/terrain) geom."""
+    def _floor_contacts(self) -> tuple[np.ndarray, bool]:
+        """Foot contacts with the ground ``(4,)`` (1.0/0.0) and whether the trunk or a thigh touches it."""
         d = self.data
+        feet = np.zeros(C.N_LEGS)
         if d.ncon == 0:
-            return np.zeros(len(geoms), dtype=bool)
+            return feet, False
         pairs = d.contact.geom[: d.ncon]
-        g1_floor = np.isin(pairs[:, 0], self._floor_geoms)
-        g2_floor = np.isin(pairs[:, 1], self._floor_geoms)
-        touching = np.concatenate([pairs[g2_floor, 0], pairs[g1_floor, 1]])
-        return np.isin(geoms, touching)
+        on_floor = self._geom_is_floor[pairs]  # (ncon, 2)
+        one = on_floor[:, 0] != on_floor[:, 1]
+        other = np.where(on_floor[:, 0], pairs[:, 1], pairs[:, 0])[one]  # the robot geom of each contact
+        leg = self._leg_of_geom[other]
+        feet[leg[leg >= 0]] = 1.0
+        return feet, bool(self._geom_ends_episode[other].any())
 
     def _phase(self) -> float:
         return float(self.gait.phase(max(self.data.time - self.config.stand_duration, 0.0)))
 
-    def _get_obs(self, last_action: np.ndarray | None = None) -> np.ndarray:
-        d = self.data
+    def _get_obs(self, last_action: np.ndarray | None = None, feet: np.ndarray | None = None) -> np.ndarray:
+        d, sl = self.data, OBS_SLICES
         reading = self._imu_reading if self._imu_reading is not None else self._read_imu()
         quat, gyro = self._imu.read(*reading)
-        yaw = float(quat_to_rpy(quat)[2])
+        w, x, y, z = (float(v) for v in quat)
+        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         phase = 2 * math.pi * self._phase()
-        obs = np.concatenate(
-            [
-                quat_to_gravity(quat),
-                [wrap_angle(yaw - self._heading_reference())],
-                gyro,
-                d.qpos[self._qpos_ids],
-                d.qvel[self._qvel_ids],
-                [math.sin(phase), math.cos(phase)],
-                self._contacts_with_floor(self._foot_geoms).astype(np.float64),
-                self._last_action if last_action is None else last_action,
-                self.command,
-            ]
-        )
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+        obs = np.empty(self._obs_size)
+        obs[sl["gravity"]] = (2 * (w * y - x * z), -2 * (w * x + y * z), -(1 - 2 * (x * x + y * y)))
+        obs[sl["heading_error"]] = wrap_angle(yaw - self._heading_reference())
+        obs[sl["gyro"]] = gyro
+        obs[sl["joint_pos"]] = d.qpos[self._qpos_ids]
+        obs[sl["joint_vel"]] = d.qvel[self._qvel_ids]
+        obs[sl["phase"]] = (math.sin(phase), math.cos(phase))
+        obs[sl["foot_contact"]] = self._floor_contacts()[0] if feet is None else feet
+        obs[sl["last_action"]] = self._last_action if last_action is None else last_action
+        obs[sl["command"]] = self.command
+        return np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
 
-    def _info(self, action: np.ndarray, ik_clamped: bool, physics_error: bool) -> dict[str, Any]:
+    def _info(self, action: np.ndarray, ik_clamped: bool, physics_error: bool, body_on_floor: bool) -> dict[str, Any]:
         d, cfg = self.data, self.config
         base = self._free_qpos
         base_pos = d.qpos[base : base + 3].copy()
-        roll, pitch, yaw = quat_to_rpy(d.qpos[base + 3 : base + 7]) if not physics_error else (0.0, 0.0, 0.0)
+        roll, pitch, yaw = (0.0, 0.0, 0.0) if physics_error else rpy_scalar(*d.qpos[base + 3 : base + 7].tolist())
         heading_ref = self._heading_reference()
         heading_error = wrap_angle(float(yaw) - heading_ref)
         c, s = math.cos(heading_ref), math.sin(heading_ref)
-        vx, vy = d.qvel[self._free_qvel : self._free_qvel + 2]
+        vx, vy = d.qvel[self._free_qvel : self._free_qvel + 2].tolist()
         v_fwd, v_lat = c * vx + s * vy, -s * vx + c * vy
         state = rewards.RewardState(
             roll=float(roll),
@@ -518,7 +547,7 @@ class QuadTrotEnv(MujocoEnv):
             forward_velocity=float(v_fwd),
             lateral_velocity=float(v_lat),
             command_velocity=float(self.command[0]),
-            height_error=float(base_pos[2] - cfg.base_height),
+            height_error=float(base_pos[2]) - cfg.base_height,
             action=action,
             last_action=self._last_action,
             torque=d.actuator_force[self._act_ids],
@@ -527,7 +556,7 @@ class QuadTrotEnv(MujocoEnv):
         fell = (
             tilt > cfg.max_tilt
             or not cfg.min_height <= base_pos[2] <= cfg.max_height
-            or bool(np.any(self._contacts_with_floor(self._fall_geoms)))
+            or body_on_floor
         )
         return {
             "time": float(d.time),

@@ -100,6 +100,7 @@ def episode_metrics(traj: Trajectory, stand_duration: float, gait_period: float)
         "max_abs_pitch_deg": float(np.max(np.abs(pitch))),
         "rms_roll_deg": float(np.sqrt(np.mean(roll**2))),
         "rms_pitch_deg": float(np.sqrt(np.mean(pitch**2))),
+        "rms_attitude_deg": float(np.sqrt(np.mean(roll**2 + pitch**2))),
         "max_abs_yaw_deg": float(np.max(np.abs(yaw))),
         "heading_drift_deg": float(abs(np.mean(traj.rpy[last_cycle, 2]))),
         "forward_distance_m": float(local[-1, 0] - local[i0, 0]),

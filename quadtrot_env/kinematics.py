@@ -15,9 +15,10 @@ Everything is vectorised numpy over leading dimensions. Units: metres and radian
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import mujoco
 import numpy as np
@@ -383,30 +384,98 @@ class RobotKinematics:
             foot = np.where(better[..., None], foot_new, foot)
         return q, foot
 
-    def _ik(self, p: Array, knee_sign: Array | None = None) -> Array:
+    @cached_property
+    def _ik_constants(self) -> tuple[Array, ...]:
+        """Leg constants of :meth:`_ik`, computed once: lateral offset, link lengths, knee offset."""
+        ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
+        dy = ho[:, 1] + ko[:, 1] + fo[:, 1]
+        nA, nB = np.hypot(ko[:, 2], ko[:, 0]), np.hypot(fo[:, 2], fo[:, 0])
+        knee0 = np.arctan2(ko[:, 0], ko[:, 2]) - np.arctan2(fo[:, 0], fo[:, 2])
+        return dy, nA, nB, nA * nA + nB * nB, 2.0 * nA * nB, knee0
+
+    def solve(self, p: Array) -> tuple[Array, bool]:
+        """Fast path for validated targets ``(4, 3)`` (m, base frame): joint angles ``(4, 3)`` and
+        whether any target had to be clamped (out of reach or past a joint limit). Same result as
+        :meth:`inverse`; on exact ±x/±y axes it skips the FK check (the closed form is exact)."""
+        if not self.ideal_axes:
+            result = self.inverse(p)
+            return result.q, not bool(result.success.all())
+        return self._ik_scalar(p)
+
+    @cached_property
+    def _leg_constants(self) -> list[tuple[float, ...]]:
+        """Per-leg constants of :meth:`_ik` as plain floats, for the scalar fast path."""
+        dy, _nA, _nB, sum_sq, two_ab, knee0 = self._ik_constants
+        ho, ko, fo, haa = self.hfe_offset, self.kfe_offset, self.foot_offset, self.haa_pos
+        return [
+            tuple(
+                float(v)
+                for v in (
+                    *haa[i], dy[i], ho[i, 0], ho[i, 2], ko[i, 0], ko[i, 2], fo[i, 0], fo[i, 2],
+                    sum_sq[i], two_ab[i], knee0[i], self.knee_sign[i], *self.axis_sign[i],
+                    *self.q_min[i], *self.q_max[i],
+                )
+            )
+            for i in range(C.N_LEGS)
+        ]
+
+    def _ik_scalar(self, p: Array) -> tuple[Array, bool]:
+        """:meth:`_ik` written with ``math`` on floats, one leg at a time: for a single ``(4, 3)``
+        target, numpy's per-call overhead would cost more than the arithmetic."""
+        out = np.empty((C.N_LEGS, 3))
+        clamped = False
+        slack = 1.0 + 1e-12
+        for i, (px, py, pz) in enumerate(p.tolist()):
+            (hx, hy, hz, dy, hox, hoz, kox, koz, fox, foz, sum_sq, two_ab, knee0, ks,
+             s1, s2, s3, lo1, lo2, lo3, hi1, hi2, hi3) = self._leg_constants[i]  # fmt: skip
+            vx, vy, vz = px - hx, py - hy, pz - hz
+            rho = max(math.hypot(vy, vz), 1e-12)
+            ratio = dy / rho
+            clamped |= abs(ratio) > slack
+            t1 = math.atan2(vz, vy) + math.acos(min(max(ratio, -1.0), 1.0))
+            uz = math.cos(t1) * vz - math.sin(t1) * vy
+            Z, X = uz - hoz, vx - hox
+            cos_k = (Z * Z + X * X - sum_sq) / two_ab
+            clamped |= abs(cos_k) > slack
+            t3 = knee0 + ks * math.acos(min(max(cos_k, -1.0), 1.0))
+            c3, sn3 = math.cos(t3), math.sin(t3)
+            wz = koz + c3 * foz - sn3 * fox
+            wx = kox + sn3 * foz + c3 * fox
+            t2 = math.atan2(X, Z) - math.atan2(wx, wz)
+            for j, (t, sign, lo, hi) in enumerate(((t1, s1, lo1, hi1), (t2, s2, lo2, hi2), (t3, s3, lo3, hi3))):
+                angle = ((t + math.pi) % (2 * math.pi) - math.pi) * sign
+                q = min(max(angle, lo), hi)
+                clamped |= q != angle
+                out[i, j] = q
+        return out, clamped
+
+    def _ik(self, p: Array, knee_sign: Array | None = None, report_clamp: bool = False) -> Any:
         ks = self.knee_sign if knee_sign is None else knee_sign
         ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
-        vx = p[..., 0] - self.haa_pos[:, 0]
-        vy = p[..., 1] - self.haa_pos[:, 1]
-        vz = p[..., 2] - self.haa_pos[:, 2]
+        dy, _nA, _nB, sum_sq, two_ab, knee0 = self._ik_constants
+        v = p - self.haa_pos
+        vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
         # HAA: after un-rotating about x the sagittal chain's y is its constant lateral offset dy.
-        dy = ho[:, 1] + ko[:, 1] + fo[:, 1]
         rho = np.maximum(np.hypot(vy, vz), 1e-12)
         theta1 = np.arctan2(vz, vy) + np.arccos(np.clip(dy / rho, -1.0, 1.0))
         uz = np.cos(theta1) * vz - np.sin(theta1) * vy
         # Sagittal two-link chain in the (z, x) plane, where a rotation about +y turns (z, x) by +θ:
         # links A = KFE offset, B = foot offset; target (Z, X) relative to HFE.
         Z, X = uz - ho[:, 2], vx - ho[:, 0]
-        nA, nB = np.hypot(ko[:, 2], ko[:, 0]), np.hypot(fo[:, 2], fo[:, 0])
-        cos_k = (Z * Z + X * X - nA * nA - nB * nB) / (2.0 * nA * nB)
-        theta3 = np.arctan2(ko[:, 0], ko[:, 2]) - np.arctan2(fo[:, 0], fo[:, 2])
-        theta3 = theta3 + ks * np.arccos(np.clip(cos_k, -1.0, 1.0))
+        cos_k = (Z * Z + X * X - sum_sq) / two_ab
+        theta3 = knee0 + ks * np.arccos(np.clip(cos_k, -1.0, 1.0))
         c3, s3 = np.cos(theta3), np.sin(theta3)
         wz = ko[:, 2] + c3 * fo[:, 2] - s3 * fo[:, 0]
         wx = ko[:, 0] + s3 * fo[:, 2] + c3 * fo[:, 0]
         theta2 = np.arctan2(X, Z) - np.arctan2(wx, wz)
-        theta = np.stack([_wrap(theta1), _wrap(theta2), _wrap(theta3)], axis=-1)
-        return np.clip(theta * self.axis_sign, self.q_min, self.q_max)
+        theta = np.stack([theta1, theta2, theta3], axis=-1)
+        theta = (np.mod(theta + np.pi, 2 * np.pi) - np.pi) * self.axis_sign  # wrapped to [-π, π)
+        q = np.clip(theta, self.q_min, self.q_max)
+        if not report_clamp:
+            return q
+        slack = 1.0 + 1e-12
+        clamped = bool(np.any(np.abs(dy) > rho * slack) or np.any(np.abs(cos_k) > slack) or np.any(q != theta))
+        return q, clamped
 
     def _elbow_front_knee_hind_branches(self) -> Array:
         """Knee sign per leg so front legs bend as elbows and hind legs as knees.

@@ -23,6 +23,15 @@ def quat_to_rpy(quat: ArrayLike) -> NDArray[np.float64]:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
+def rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """:func:`quat_to_rpy` for one quaternion, in plain floats (fast path for the env)."""
+    w, x, y, z = float(w), float(x), float(y), float(z)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
 def quat_to_gravity(quat: ArrayLike) -> NDArray[np.float64]:
     """Unit gravity direction (world -z) seen in the body frame, ``(..., 3)``:
     ``(sin(pitch), -sin(roll)·cos(pitch), -cos(roll)·cos(pitch))``."""

@@ -448,3 +448,17 @@ def test_from_model_rejects_tilted_axis() -> None:
     model = mujoco.MjModel.from_xml_string(text)
     with pytest.raises(ValueError, match="LH_KFE"):
         RobotKinematics.from_model(model)
+
+
+def test_solve_fast_path_matches_inverse(robot, nominal_feet):
+    """The env's fast path returns the same angles and the same clamp flag as ``inverse``."""
+    _, kin = robot
+    rng = np.random.default_rng(7)
+    base = nominal_feet(kin)
+    for scale in (0.02, 0.08, 0.4):  # reachable, near the boundary, far out of reach
+        for _ in range(50):
+            p = base + rng.uniform(-scale, scale, size=(4, 3))
+            q, clamped = kin.solve(p)
+            ref = kin.inverse(p)
+            np.testing.assert_allclose(q, ref.q, atol=1e-12)
+            assert clamped == (not bool(ref.success.all()))

@@ -1,0 +1,126 @@
+"""Env throughput against the physics limit, with Gymnasium's Ant-v5 as a peer. Prints JSON; writes results.
+
+Usage: python benchmarks/bench_throughput.py [--steps 20000]
+
+* ``env_zero``: ``QuadTrot-v0`` steps/s with the zero action (the open-loop trot), resets included.
+* ``env_pi``: the same with the PI reference computing every action (policy + env).
+* ``raw_physics``: the same model and state sequence stepped by bare ``mujoco.mj_step`` with the
+  same substeps (``frame_skip``) and the joint targets the env sent, in the same process: the
+  physics limit. ``overhead_ratio = env step time / raw physics time`` (floor ≤ 1.25).
+* ``ant_v5``: Gymnasium's ``Ant-v5`` steps/s with a zero action, measured in the same run.
+
+One core: BLAS threads pinned to 1. Best of ``--repeats`` timings. Writes
+``benchmarks/results/throughput.{json,md}``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import gymnasium as gym  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from common import machine, write_results  # noqa: E402
+
+import quadtrot_env  # noqa: E402, F401  (registers QuadTrot-v0)
+from controllers import PIAttitudeController  # noqa: E402
+
+
+def time_env(env: gym.Env, steps: int, policy=None) -> tuple[float, np.ndarray]:
+    """Seconds for ``steps`` env steps (resetting at episode ends) and the joint targets sent."""
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    zero = np.zeros(env.action_space.shape)
+    state, start = None, np.ones(1, dtype=bool)
+    ctrl = np.empty((steps, base.model.nu))
+    t0 = time.perf_counter()
+    for k in range(steps):
+        if policy is None:
+            action = zero
+        else:
+            action, state = policy.predict(obs, state, start)
+            start = np.zeros(1, dtype=bool)
+        obs, _, terminated, truncated, _ = env.step(action)
+        ctrl[k] = base.data.ctrl
+        if terminated or truncated:
+            obs, _ = env.reset(seed=k)
+            state, start = None, np.ones(1, dtype=bool)
+    return time.perf_counter() - t0, ctrl
+
+
+def time_raw_physics(env: gym.Env, ctrl: np.ndarray, resets_every: int) -> float:
+    """Seconds for bare ``mj_step`` over the same joint targets and substeps, from the same start."""
+    base = env.unwrapped
+    model = base.model
+    data = mujoco.MjData(model)
+    env.reset(seed=0)
+    start_qpos, start_qvel = base.data.qpos.copy(), base.data.qvel.copy()
+    n = base.frame_skip
+    t0 = time.perf_counter()
+    for k in range(len(ctrl)):
+        if k % resets_every == 0:
+            data.qpos[:], data.qvel[:] = start_qpos, start_qvel
+            data.time = 0.0
+        data.ctrl[:] = ctrl[k]
+        mujoco.mj_step(model, data, nstep=n)
+    return time.perf_counter() - t0
+
+
+def best(fn, repeats: int):
+    runs = [fn() for _ in range(repeats)]
+    return min(runs, key=lambda r: r[0] if isinstance(r, tuple) else r)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    steps = args.steps
+
+    env = gym.make("QuadTrot-v0").unwrapped  # no wrappers: the env's own cost
+    episode = round(env.config.episode_duration / env.dt)
+    t_zero, ctrl = best(lambda: time_env(env, steps), args.repeats)
+    t_raw = best(lambda: time_raw_physics(env, ctrl, episode), args.repeats)
+    t_pi, _ = best(lambda: time_env(env, steps, PIAttitudeController(env)), args.repeats)
+    ant = gym.make("Ant-v5").unwrapped
+    t_ant, _ = best(lambda: time_env(ant, steps), args.repeats)
+
+    sps = {"env_zero": steps / t_zero, "env_pi": steps / t_pi, "raw_physics": steps / t_raw, "ant_v5": steps / t_ant}
+    ratio = t_zero / t_raw
+    result = {
+        "benchmark": "throughput",
+        "machine": machine(),
+        "steps": steps,
+        "frame_skip": env.frame_skip,
+        "control_dt_s": env.dt,
+        "steps_per_s": sps,
+        "overhead_ratio": ratio,
+        "overhead_ratio_with_pi": t_pi / t_raw,
+        "real_time_factor": sps["env_zero"] * env.dt,
+        "floor": {"overhead_ratio_max": 1.25, "met": ratio <= 1.25},
+    }
+    md = [
+        "# Throughput (one core)",
+        "",
+        "| what | steps/s | real-time factor |",
+        "|---|---|---|",
+        *(f"| {k} | {v:,.0f} | {v * env.dt:,.1f} |" for k, v in sps.items() if k != "ant_v5"),
+        f"| Ant-v5 (peer, its own dt {ant.dt} s) | {sps['ant_v5']:,.0f} | {sps['ant_v5'] * ant.dt:,.1f} |",
+        "",
+        f"Env step / raw physics of its {env.frame_skip} substeps: **{ratio:.3f}×** (floor ≤ 1.25); "
+        f"with the PI computing actions: {t_pi / t_raw:.3f}×.",
+        "",
+        "Produced by `python benchmarks/bench_throughput.py`.",
+    ]
+    write_results("throughput", result, md)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,207 @@
+"""Scenario presets and commands: each knob does what it says, seeded and reproducible."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from quadtrot_env import constants as C
+from quadtrot_env.config import SCENARIOS, QuadTrotConfig
+from quadtrot_env.gait import gait_for_speed
+
+
+def rollout(env: gym.Env, seed: int, steps: int) -> tuple[np.ndarray, list[dict]]:
+    obs, _ = env.reset(seed=seed)
+    rows, infos = [obs], []
+    for _ in range(steps):
+        obs, _, term, trunc, info = env.step(np.zeros(12))
+        rows.append(obs)
+        infos.append(info)
+        if term or trunc:
+            break
+    return np.array(rows), infos
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_every_scenario_is_reproducible_and_walks(name):
+    env = gym.make("QuadTrot-v0", scenario=name, episode_duration=2.0)
+    a, infos = rollout(env, seed=3, steps=200)
+    b, _ = rollout(env, seed=3, steps=200)
+    np.testing.assert_array_equal(a, b)
+    assert np.all(np.isfinite(a)) and not infos[-1]["fell"] and not infos[-1]["physics_error"]
+    assert len(infos) == 200
+
+
+def test_explicit_kwargs_override_the_preset():
+    cfg = QuadTrotConfig.from_kwargs(scenario="push", push_force=50.0)
+    assert cfg.push_force == 50.0 and cfg.push_interval == SCENARIOS["push"]["push_interval"]
+
+
+def test_push_applies_a_horizontal_force_of_the_set_size():
+    env = gym.make("QuadTrot-v0", scenario="push", push_force=120.0, push_interval=0.5, push_duration=0.2)
+    env.reset(seed=0)
+    base = env.unwrapped
+    forces = []
+    for _ in range(300):
+        env.step(np.zeros(12))
+        forces.append(base.data.xfrc_applied[base._base_id].copy())
+    forces = np.array(forces)
+    pushing = np.linalg.norm(forces[:, :3], axis=1) > 0
+    assert pushing[:100].sum() == 0  # no push during the stand-up
+    assert 0.3 < pushing[100:].mean() < 0.5  # 0.2 s in every 0.5 s
+    np.testing.assert_allclose(np.linalg.norm(forces[pushing, :3], axis=1), 120.0)
+    assert np.all(forces[:, 2:] == 0)
+
+
+def test_payload_adds_mass_with_an_offset_com_and_valid_inertia():
+    flat = gym.make("QuadTrot-v0").unwrapped
+    env = gym.make("QuadTrot-v0", scenario="payload").unwrapped
+    b = env._base_id
+    coms = []
+    for seed in range(3):
+        env.reset(seed=seed)
+        assert env.model.body_mass[b] == pytest.approx(flat.model.body_mass[b] + SCENARIOS["payload"]["payload_mass"])
+        assert np.all(env.model.body_inertia[b] > 0)
+        coms.append(env.model.body_ipos[b].copy())
+    assert not np.allclose(coms[0], coms[1])
+    shift = np.abs(np.array(coms) - flat.model.body_ipos[b])
+    assert np.all(shift[:, :2] <= SCENARIOS["payload"]["payload_offset"])
+
+
+def test_slope_tilts_the_ground_and_the_robot_starts_on_it():
+    env = gym.make("QuadTrot-v0", slope_deg=8.0).unwrapped
+    env.reset(seed=0)
+    floor = env.model.geom(C.FLOOR_GEOM_NAME).id
+    normal = env.data.geom_xmat[floor].reshape(3, 3)[:, 2]
+    assert math.degrees(math.acos(normal[2])) == pytest.approx(8.0)
+    assert normal[0] < 0  # uphill along +x
+    for _ in range(50):
+        _, _, term, _, info = env.step(np.zeros(12))
+    assert not term and np.all(np.isfinite(info["base_pos"]))
+
+
+def test_rough_terrain_is_seeded_and_has_the_set_amplitude():
+    env = gym.make("QuadTrot-v0", terrain_amplitude=0.04).unwrapped
+    t = env.model.hfield("terrain").id
+    env.reset(seed=1)
+    a = env.model.hfield_data.copy()
+    env.reset(seed=2)
+    b = env.model.hfield_data.copy()
+    env.reset(seed=1)
+    np.testing.assert_array_equal(env.model.hfield_data, a)
+    assert not np.array_equal(a, b)
+    assert a.min() == 0.0 and a.max() == pytest.approx(1.0) and env.model.hfield_size[t][2] == 0.04
+
+
+def test_friction_range_is_sampled_per_episode():
+    env = gym.make("QuadTrot-v0", friction=(0.3, 0.4)).unwrapped
+    values = []
+    for seed in range(4):
+        env.reset(seed=seed)
+        mu = env.model.geom_friction[env._foot_geoms, 0]
+        assert np.all((mu >= 0.3) & (mu <= 0.4))
+        values.append(mu[0])
+    assert len(set(values)) == 4
+
+
+def test_imu_latency_delays_the_observation():
+    delayed = gym.make("QuadTrot-v0", imu_latency=0.02)  # two control steps
+    clean = gym.make("QuadTrot-v0")
+    a, _ = rollout(clean, seed=0, steps=150)
+    b, _ = rollout(delayed, seed=0, steps=150)
+    gyro = slice(4, 7)
+    np.testing.assert_allclose(b[3:150, gyro], a[1:148, gyro], atol=1e-3)  # same robot, shifted readings
+    assert not np.allclose(b[3:150, gyro], a[3:150, gyro], atol=1e-3)
+
+
+def test_imu_noise_changes_observations_not_the_simulator_metrics():
+    noisy = gym.make("QuadTrot-v0", imu_noise=0.01, gyro_noise=0.1)
+    obs, _ = noisy.reset(seed=0)
+    g = obs[:3]
+    assert abs(np.linalg.norm(g) - 1.0) < 1e-9 and not np.allclose(g, [0, 0, -1], atol=1e-4)
+    _, _, _, _, info = noisy.step(np.zeros(12))
+    assert abs(info["roll_deg"]) < 0.5  # info reads the simulator, not the IMU
+
+
+def test_domain_randomization_varies_mass_gain_and_friction_within_ranges():
+    env = gym.make("QuadTrot-v0", domain_randomization=True).unwrapped
+    r, b = env.config.randomization, env._base_id
+    nominal = gym.make("QuadTrot-v0").unwrapped.model
+    seen = set()
+    for seed in range(3):
+        env.reset(seed=seed)
+        scale = env.model.body_mass[b] / nominal.body_mass[b]
+        kp = env.model.actuator_gainprm[0, 0] / env.config.actuator_kp
+        mu = env.model.geom_friction[env._foot_geoms[0], 0]
+        assert r.trunk_mass_scale[0] <= scale <= r.trunk_mass_scale[1]
+        assert r.actuator_gain_scale[0] <= kp <= r.actuator_gain_scale[1]
+        assert r.friction[0] <= mu <= r.friction[1]
+        seen.add(round(scale, 6))
+    assert len(seen) == 3
+
+
+@pytest.mark.parametrize("speed", [0.0, 0.05, 0.3, 0.5])
+def test_forward_speed_derives_the_gait(speed):
+    period, step = gait_for_speed(speed)
+    assert 2 * step / period == pytest.approx(speed)
+    env = gym.make("QuadTrot-v0", forward_speed=speed).unwrapped
+    assert env.gait.period == period and env.gait.step_length == step
+    assert env.command[0] == 0.0  # standing up
+
+
+def test_fast_trot_walks_at_roughly_the_command():
+    env = gym.make("QuadTrot-v0", forward_speed=0.3, episode_duration=4.0)
+    _, infos = rollout(env, seed=0, steps=400)
+    v = np.mean([i["forward_velocity"] for i in infos[150:]])
+    assert not infos[-1]["fell"] and 0.2 < v < 0.36
+
+
+def test_yaw_rate_command_turns_the_robot():
+    env = gym.make("QuadTrot-v0", yaw_rate=0.3, episode_duration=5.0)
+    obs, _ = env.reset(seed=0)
+    yaw0 = env.unwrapped._yaw0
+    for _ in range(500):
+        obs, *_ = env.step(np.zeros(12))
+    data = env.unwrapped.data
+    yaw = math.atan2(2 * (data.qpos[3] * data.qpos[6] + data.qpos[4] * data.qpos[5]), 1 - 2 * (data.qpos[5] ** 2 + data.qpos[6] ** 2))
+    assert math.degrees(yaw - yaw0) > 0.5 * math.degrees(0.3 * 4.0)  # at least half the commanded turn
+    assert obs[49 + 2] == pytest.approx(0.3)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"scenario": "moon"}, "allowed"),
+        ({"forward_speed": 0.8}, r"\[0, 0.5\]"),
+        ({"yaw_rate": -1.0}, "yaw_rate"),
+        ({"slope_deg": 30.0}, "slope_deg"),
+        ({"friction": (0.5, 0.2)}, "friction"),
+        ({"push_duration": 3.0}, "push_duration"),
+        ({"base_policy": "mpc"}, "base_policy"),
+        ({"forward_speed": 0.2, "step_length": 0.1}, "forward_speed"),
+        ({"randomization": {"mass": (1, 2)}}, "allowed"),
+    ],
+)
+def test_bad_scenario_values_raise_at_make_time(kwargs, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        gym.make("QuadTrot-v0", **kwargs)
+
+
+def test_base_policy_pi_adds_the_residual_to_the_pi_action():
+    from controllers import PIAttitudeController
+    from quadtrot_env.evaluation import episode_metrics, run_episode
+
+    residual = gym.make("QuadTrot-v0", base_policy="pi")
+    plain = gym.make("QuadTrot-v0")
+
+    class Zero:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros(12), state
+
+    a = run_episode(residual, Zero(), seed=4)
+    b = run_episode(plain, PIAttitudeController(plain), seed=4)
+    np.testing.assert_array_equal(a.rpy, b.rpy)  # zero residual on the PI = the PI itself
+    assert episode_metrics(a, 1.0, 2.0)["max_abs_roll_deg"] < 0.5
