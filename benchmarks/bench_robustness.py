@@ -127,7 +127,11 @@ def main() -> None:
     for case, row in table.items():
         for policy, r in row.items():
             cells = [f"{r[f'{k}_mean']:.2f} ± {r[f'{k}_std']:.2f}" for k in (*METRICS, "speed_error_mps")]
-            md.append(f"| {case} | {policy} | {r['fall_rate'] * r['episodes']:.0f}/{r['episodes']} | " + " | ".join(cells) + " |")
+            md.append(
+                f"| {case} | {policy} | {r['fall_rate'] * r['episodes']:.0f}/{r['episodes']} | "
+                + " | ".join(cells)
+                + " |"
+            )
     md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", "![robustness](robustness.png)"]
     md += ["", "Produced by `python benchmarks/bench_robustness.py`."]
     RESULTS.mkdir(parents=True, exist_ok=True)

@@ -145,7 +145,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for p, r in row.items():
             cells = " | ".join(f"{r[f'{k}_mean']:.3f} ± {r[f'{k}_std']:.3f}" for k in METRICS)
             md.append(f"| {c} | {p} | {r['falls']}/{r['episodes']} | {cells} |")
-    md += ["", "| case | RMS tilt reduction vs PI | speed difference vs PI | beats PI (≥ 25 %, no more falls, ±10 % speed) |"]
+    md += [
+        "",
+        "| case | RMS tilt reduction vs PI | speed difference vs PI | beats PI (≥ 25 %, no more falls, ±10 % speed) |",
+    ]
     md += ["|---|---|---|---|"]
     md += [
         f"| {c} | {v['rms_tilt_reduction_vs_pi'] * 100:.1f} % | {v['speed_diff_vs_pi'] * 100:.1f} % | {v['beats_pi']} |"

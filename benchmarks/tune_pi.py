@@ -1,10 +1,12 @@
-"""Gain sweep of the PI attitude controller on the paper's flat experiment (how the defaults were chosen).
+"""Gain sweep of the PI attitude controller: how the defaults were chosen. Prints JSON; writes results.
 
-Usage: python benchmarks/tune_pi.py [--seeds 3]
+Usage: python benchmarks/tune_pi.py [--seeds 2] [--workers 2]
 
-For each (kp, ki, stand_gain_scale) the default ``QuadTrot-v0`` episode runs on a few seeds; the
-table reports the worst seed: max |roll| and |pitch| after the first half cycle of trot, forward
-distance and falls. An unstable setting shows up as a large tilt or a fall. Writes
+For each (kp, ki, pitch_gain_scale) — stand-up gains scaled by the default ``stand_gain_scale`` —
+three runs of ``QuadTrot-v0``: the paper's flat experiment, the same with 4 ms of IMU latency, and
+the fastest command (0.5 m/s). The table gives the worst seed's max |roll| / |pitch| after the
+first half cycle of trot; an unstable setting shows up as a large tilt or a fall. The flat run alone
+is a poor target: high ``kp`` looks best there and tips over with a few ms of latency. Writes
 ``benchmarks/results/tune_pi.{json,md}``.
 """
 
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+from concurrent.futures import ProcessPoolExecutor
 
 import gymnasium as gym
 from common import machine, write_results
@@ -21,51 +24,59 @@ import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import PIAttitudeController, PIConfig
 from quadtrot_env.evaluation import episode_metrics, run_episode
 
-KP = (1.0, 2.0, 3.0, 4.0)
-KI = (10.0, 30.0, 60.0, 100.0, 150.0)
-STAND_GAIN_SCALE = (1.0, 0.3)
-WORST = ("max_abs_roll_deg", "max_abs_pitch_deg", "fell")
+KP = (0.5, 1.0, 2.0, 3.0)
+KI = (20.0, 40.0, 60.0, 100.0)
+PITCH_GAIN_SCALE = (1.0, 0.3)
+CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}, "fast_0.5": {"forward_speed": 0.5}}
 
 
-def sweep(seeds: int) -> list[dict]:
-    env = gym.make("QuadTrot-v0")
+def run(kp: float, ki: float, pitch: float, case: str, seeds: int) -> dict[str, float]:
+    env = gym.make("QuadTrot-v0", **CASES[case])
     cfg = env.unwrapped.config
-    rows = []
-    grid = list(itertools.product(STAND_GAIN_SCALE, KP, KI))
-    for scale, kp, ki in tqdm(grid, desc="PI gain sweep"):
-        policy = PIAttitudeController(env, PIConfig(kp=kp, ki=ki, stand_gain_scale=scale))
-        runs = [
-            episode_metrics(run_episode(env, policy, seed=s), cfg.stand_duration, cfg.gait_period) for s in range(seeds)
-        ]
-        row = {"kp": kp, "ki": ki, "stand_gain_scale": scale}
-        row |= {k: max(r[k] for r in runs) for k in WORST}
-        row["forward_distance_m"] = min(r["forward_distance_m"] for r in runs)
-        rows.append(row)
-    return rows
+    policy = PIAttitudeController(env, PIConfig(kp=kp, ki=ki, pitch_gain_scale=pitch))
+    runs = [episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period) for s in range(seeds)]
+    return {
+        "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
+        "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),
+        "falls": sum(r["fell"] for r in runs),
+        "forward_distance_m": min(r["forward_distance_m"] for r in runs),
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    rows = sweep(args.seeds)
+    grid = list(itertools.product(KP, KI, PITCH_GAIN_SCALE))
+    jobs = [(kp, ki, pitch, case, args.seeds) for kp, ki, pitch in grid for case in CASES]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        results = list(tqdm(pool.map(run, *zip(*jobs, strict=True)), total=len(jobs), desc="PI gain sweep"))
+    rows = []
+    for i, (kp, ki, pitch) in enumerate(grid):
+        cells = dict(zip(CASES, results[i * len(CASES) : (i + 1) * len(CASES)], strict=True))
+        rows.append({"kp": kp, "ki": ki, "pitch_gain_scale": pitch, **cells})
     default = PIConfig()
-    result = {"benchmark": "tune_pi", "machine": machine(), "seeds": args.seeds, "default": vars(default), "rows": rows}
+    result = {"benchmark": "tune_pi", "machine": machine(), "seeds": args.seeds, "default": vars(default)}
+    result["cases"] = CASES
+    result["rows"] = rows
     md = [
-        "# PI gain sweep (flat paper experiment, worst of seeds 0.."
-        f"{args.seeds - 1})",
+        f"# PI gain sweep (worst of seeds 0..{args.seeds - 1}; max |roll| / max |pitch| in deg, falls)",
         "",
-        f"Default: kp {default.kp}, ki {default.ki}, stand_gain_scale {default.stand_gain_scale}. "
-        "Actuators: kp 2000 N·m/rad, kv 20 N·m·s/rad, 100 Hz control.",
+        f"Default: kp {default.kp}, ki {default.ki}, pitch_gain_scale {default.pitch_gain_scale}, "
+        f"stand_gain_scale {default.stand_gain_scale}. Actuators 2000 N·m/rad, 20 N·m·s/rad; 100 Hz control.",
         "",
-        "| stand gain scale | kp | ki (1/s) | max roll (deg) | max pitch (deg) | forward (m) | fell |",
-        "|---|---|---|---|---|---|---|",
+        "| kp | ki (1/s) | pitch scale | " + " | ".join(CASES) + " |",
+        "|---|---|---|" + "---|" * len(CASES),
     ]
-    md += [
-        f"| {r['stand_gain_scale']} | {r['kp']} | {r['ki']} | {r['max_abs_roll_deg']:.3f} | "
-        f"{r['max_abs_pitch_deg']:.3f} | {r['forward_distance_m']:.3f} | {int(r['fell'])} |"
-        for r in rows
-    ]
+    for r in rows:
+        cells = [f"{r[c]['max_abs_roll_deg']:.2f} / {r[c]['max_abs_pitch_deg']:.2f} ({r[c]['falls']})" for c in CASES]
+        mark = (
+            " **(default)**"
+            if (r["kp"], r["ki"], r["pitch_gain_scale"]) == (default.kp, default.ki, default.pitch_gain_scale)
+            else ""
+        )
+        md.append(f"| {r['kp']} | {r['ki']} | {r['pitch_gain_scale']}{mark} | " + " | ".join(cells) + " |")
     md += ["", "Produced by `python benchmarks/tune_pi.py`."]
     write_results("tune_pi", result, md)
 

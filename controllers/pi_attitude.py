@@ -64,7 +64,16 @@ class PIConfig:
     heading_control: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki", "max_correction", "stand_gain_scale", "pitch_gain_scale", "heading_kp", "heading_ki", "max_yaw_rate"):
+        for name in (
+            "kp",
+            "ki",
+            "max_correction",
+            "stand_gain_scale",
+            "pitch_gain_scale",
+            "heading_kp",
+            "heading_ki",
+            "max_yaw_rate",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"PIConfig.{name} must be finite and >= 0; got {value!r}")

@@ -31,50 +31,53 @@ def _cmd_paper(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_policy(spec: str, env: Any) -> Any:
-    """``pi``, ``open-loop``, or a path to a stable-baselines3 ``.zip`` (PPO or SAC).
+def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
+    """``(env, policy)`` for ``pi``, ``open-loop``, or a path to a stable-baselines3 agent (its
+    ``model.zip`` or folder; the env then uses the agent's ``env_kwargs.json`` under ``env_kwargs``).
 
     Loading a zip unpickles Python objects: only load files you trust.
     """
-    from controllers import OpenLoopTrot, PIAttitudeController
+    import gymnasium as gym
 
-    if spec == "pi":
-        return PIAttitudeController(env)
-    if spec in ("open-loop", "open_loop"):
-        return OpenLoopTrot(env)
+    from controllers import OpenLoopTrot, PIAttitudeController
+    from quadtrot_env import ENV_ID
+
+    if spec in ("pi", "open-loop", "open_loop"):
+        env = gym.make(ENV_ID, **env_kwargs)
+        return env, PIAttitudeController(env) if spec == "pi" else OpenLoopTrot(env)
     path = Path(spec)
-    if path.suffix != ".zip" or not path.is_file():
-        raise SystemExit(f"--policy must be 'pi', 'open-loop' or an existing SB3 .zip file; got {spec!r}")
-    try:
-        from stable_baselines3 import PPO, SAC
-    except ImportError as exc:  # pragma: no cover - depends on the optional extra
-        raise SystemExit("loading an SB3 model needs the 'rl' extra: pip install 'quadtrot[rl]'") from exc
-    for algo in (PPO, SAC):
-        try:
-            return algo.load(path, device="cpu")
-        except (ValueError, KeyError, RuntimeError):
-            continue
-    raise SystemExit(f"{path} is not a PPO or SAC model")
+    if not (path.is_dir() or (path.suffix == ".zip" and path.is_file())):
+        raise SystemExit(f"--policy must be 'pi', 'open-loop' or an SB3 agent .zip / folder; got {spec!r}")
+    from quadtrot_env.agents import load_agent
+
+    agent = load_agent(path)
+    return gym.make(ENV_ID, **{**agent.env_kwargs, **env_kwargs}), agent
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
-    import gymnasium as gym
     from tqdm.auto import tqdm
 
-    from quadtrot_env import ENV_ID
     from quadtrot_env.evaluation import episode_metrics, run_episode
     from quadtrot_env.experiment import summarize
 
-    env = gym.make(ENV_ID)
-    policy = load_policy(args.policy, env)
+    overrides = dict(args.env_kwargs)
+    if args.scenario:
+        overrides["scenario"] = args.scenario
+    env, policy = load_policy(args.policy, overrides)
     cfg = env.unwrapped.config
     seeds = range(args.seed, args.seed + args.episodes)
     per_seed = [
         episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period)
         for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")
     ]
-    result = {"policy": args.policy, "seeds": list(seeds), "summary": summarize(per_seed), "per_seed": per_seed}
-    text = json.dumps(result, indent=2)
+    result = {
+        "policy": args.policy,
+        "env_kwargs": {k: v for k, v in vars(cfg).items() if k not in ("reward_scales", "randomization")},
+        "seeds": list(seeds),
+        "summary": summarize(per_seed),
+        "per_seed": per_seed,
+    }
+    text = json.dumps(result, indent=2, default=str)
     if args.json:
         Path(args.json).write_text(text)
     print(text)
@@ -105,7 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser("evaluate", help="evaluate a policy on QuadTrot-v0")
-    p.add_argument("--policy", default="pi", help="pi | open-loop | PATH.zip (SB3; trusted files only)")
+    p.add_argument("--policy", default="pi", help="pi | open-loop | PATH.zip or agent folder (trusted files only)")
+    p.add_argument("--scenario", default=None, help="scenario preset (flat, push, payload, ...)")
+    p.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON dict of extra gymnasium.make kwargs")
     p.add_argument("--episodes", type=int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")

@@ -34,9 +34,9 @@ OBSERVATION_STRUCTURE: dict[str, int] = {
 """Observation slices, in order, and their sizes (see :class:`QuadTrotEnv`)."""
 
 _PHYSICS_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
 )
 
 DEFAULT_CAMERA_CONFIG = {
@@ -226,7 +226,9 @@ class QuadTrotEnv(MujocoEnv):
         self._geom_ends_episode = np.zeros(m.ngeom, dtype=bool)
         self._geom_ends_episode[self._fall_geoms] = True
         if len(self._floor_geoms) == 0:
-            raise ValueError(f"model {self._model_path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody")
+            raise ValueError(
+                f"model {self._model_path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody"
+            )
         self._quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
         self._gyro_adr = int(m.sensor_adr[m.sensor(C.IMU_GYRO_SENSOR).id])
 
@@ -386,7 +388,12 @@ class QuadTrotEnv(MujocoEnv):
         self._heading_axes = np.array([[c, s], [-s, c]])  # world xy -> (forward, lateral)
         self._last_action = np.zeros(C.N_JOINTS)
         self._pushes = PushSchedule.sample(
-            self.np_random, cfg.push_force, cfg.push_duration, cfg.push_interval, cfg.stand_duration, cfg.episode_duration
+            self.np_random,
+            cfg.push_force,
+            cfg.push_duration,
+            cfg.push_interval,
+            cfg.stand_duration,
+            cfg.episode_duration,
         )
         self.data.xfrc_applied[self._base_id] = 0.0
         self._imu.reset(self.np_random)
@@ -491,8 +498,9 @@ class QuadTrotEnv(MujocoEnv):
 
     def _physics_diverged(self) -> bool:
         d = self.data
-        warned = any(d.warning[w].number > 0 for w in _PHYSICS_WARNINGS)
-        return warned or not math.isfinite(float(d.qpos.sum() + d.qvel.sum()))
+        counts = d.warning.number  # one array read instead of a wrapper object per warning
+        warned = counts[_PHYSICS_WARNINGS[0]] or counts[_PHYSICS_WARNINGS[1]] or counts[_PHYSICS_WARNINGS[2]]
+        return bool(warned) or not math.isfinite(float(d.qpos.sum() + d.qvel.sum()))
 
     def _floor_contacts(self) -> tuple[np.ndarray, bool]:
         """Foot contacts with the ground ``(4,)`` (1.0/0.0) and whether the trunk or a thigh touches it."""
@@ -553,11 +561,7 @@ class QuadTrotEnv(MujocoEnv):
             torque=d.actuator_force[self._act_ids],
         )
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
-        fell = (
-            tilt > cfg.max_tilt
-            or not cfg.min_height <= base_pos[2] <= cfg.max_height
-            or body_on_floor
-        )
+        fell = tilt > cfg.max_tilt or not cfg.min_height <= base_pos[2] <= cfg.max_height or body_on_floor
         return {
             "time": float(d.time),
             "roll_deg": math.degrees(roll),

@@ -411,9 +411,21 @@ class RobotKinematics:
             tuple(
                 float(v)
                 for v in (
-                    *haa[i], dy[i], ho[i, 0], ho[i, 2], ko[i, 0], ko[i, 2], fo[i, 0], fo[i, 2],
-                    sum_sq[i], two_ab[i], knee0[i], self.knee_sign[i], *self.axis_sign[i],
-                    *self.q_min[i], *self.q_max[i],
+                    *haa[i],
+                    dy[i],
+                    ho[i, 0],
+                    ho[i, 2],
+                    ko[i, 0],
+                    ko[i, 2],
+                    fo[i, 0],
+                    fo[i, 2],
+                    sum_sq[i],
+                    two_ab[i],
+                    knee0[i],
+                    self.knee_sign[i],
+                    *self.axis_sign[i],
+                    *self.q_min[i],
+                    *self.q_max[i],
                 )
             )
             for i in range(C.N_LEGS)

@@ -55,9 +55,7 @@ def _add_missing_imu_sensors(spec: mujoco.MjSpec) -> None:
             spec.add_sensor(name=name, type=kind, objtype=mujoco.mjtObj.mjOBJ_SITE, objname=C.IMU_SITE_NAME)
 
 
-def load_model(
-    path: str | Path | None = None, edit: Callable[[mujoco.MjSpec], None] | None = None
-) -> mujoco.MjModel:
+def load_model(path: str | Path | None = None, edit: Callable[[mujoco.MjSpec], None] | None = None) -> mujoco.MjModel:
     """Compile an ANYmal-like MJCF and check it has every name quadtrot needs.
 
     Args:

@@ -74,6 +74,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=len(EVAL_SEEDS))
     p.add_argument("--checkpoint-freq", type=int, default=200_000, help="env steps between checkpoints")
     p.add_argument("--no-progress", action="store_true", help="hide SB3's progress bar")
+    p.add_argument("--resume", type=Path, default=None, help="agent folder to continue training from (trusted)")
     return p.parse_args(argv)
 
 
@@ -190,11 +191,16 @@ def main(argv: list[str] | None = None) -> Path:
     set_random_seed(args.seed)
     vec_cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
     venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=args.seed, vec_env_cls=vec_cls, env_kwargs=env_kwargs)
-    if normalize:
+    if normalize and args.resume:
+        venv = VecNormalize.load(str(args.resume / VECNORMALIZE_FILE), venv)
+    elif normalize:
         venv = VecNormalize(venv, **(normalize if isinstance(normalize, dict) else {}))
 
     algo = {"ppo": PPO, "sac": SAC}[args.algo]
-    model = algo(policy, venv, seed=args.seed, device="cpu", verbose=0, **hp)
+    if args.resume:
+        model = algo.load(args.resume / MODEL_FILE, env=venv, device="cpu", seed=args.seed)
+    else:
+        model = algo(policy, venv, seed=args.seed, device="cpu", verbose=0, **hp)
     model.set_logger(configure(str(run_dir), ["stdout", "csv", "tensorboard"]))
 
     vecnorm = venv if normalize else None

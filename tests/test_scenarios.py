@@ -166,7 +166,9 @@ def test_yaw_rate_command_turns_the_robot():
     for _ in range(500):
         obs, *_ = env.step(np.zeros(12))
     data = env.unwrapped.data
-    yaw = math.atan2(2 * (data.qpos[3] * data.qpos[6] + data.qpos[4] * data.qpos[5]), 1 - 2 * (data.qpos[5] ** 2 + data.qpos[6] ** 2))
+    yaw = math.atan2(
+        2 * (data.qpos[3] * data.qpos[6] + data.qpos[4] * data.qpos[5]), 1 - 2 * (data.qpos[5] ** 2 + data.qpos[6] ** 2)
+    )
     assert math.degrees(yaw - yaw0) > 0.5 * math.degrees(0.3 * 4.0)  # at least half the commanded turn
     assert obs[49 + 2] == pytest.approx(0.3)
 
