@@ -14,10 +14,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from quadtrot_env.agents import load_agent  # noqa: E402
-from quadtrot_env.evaluation import episode_metrics, run_episode  # noqa: E402
-from quadtrot_env.train import load_hyperparams  # noqa: E402
-from quadtrot_env.train import main as train_main  # noqa: E402
+from quadtrot_env.agents import load_agent
+from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.train import load_hyperparams
+from quadtrot_env.train import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "benchmarks" / "agents" / "ppo_residual_push"
