@@ -65,6 +65,13 @@ def _slices(structure: dict[str, int]) -> dict[str, slice]:
 OBS_SLICES = _slices(OBSERVATION_STRUCTURE)
 
 
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """A slice when ``ids`` are consecutive (a cheap view), else the index array itself."""
+    if len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+        return slice(int(ids[0]), int(ids[0]) + len(ids))
+    return ids
+
+
 class QuadTrotEnv(MujocoEnv):
     """ANYmal C trotting on the paper's quintic gait; the agent adds foot-position offsets.
 
@@ -88,26 +95,26 @@ class QuadTrotEnv(MujocoEnv):
     ``Box(low, high, (52,), float64)`` with finite bounds per slice (rates at ±100 rad/s, joint
     angles at the model's limits); readings are clipped to them. Slices in
     :data:`OBSERVATION_STRUCTURE`. IMU values are the model's ``imu_quat``/``imu_gyro`` sensors as
-    computed at the last physics substep.
+    computed at the last physics substep, after the scenario's IMU faults (noise, bias, latency).
 
     | slice  | name          | meaning                                                  | unit  |
     |--------|---------------|----------------------------------------------------------|-------|
     | 0:3    | gravity       | unit gravity direction in {B} (from ``imu_quat``)        | -     |
-    | 3      | heading_error | yaw minus the yaw at reset, wrapped to [-π, π)           | rad   |
+    | 3      | heading_error | yaw minus the commanded heading, wrapped to [-π, π)      | rad   |
     | 4:7    | gyro          | base angular velocity in {B} (``imu_gyro``)              | rad/s |
     | 7:19   | joint_pos     | joint angles, LF..RH × (HAA, HFE, KFE)                   | rad   |
     | 19:31  | joint_vel     | joint velocities, same order                             | rad/s |
     | 31:33  | phase         | sin, cos of 2π·(gait phase); phase 0 during stand-up     | -     |
     | 33:37  | foot_contact  | 1 if the foot touches the floor, LF..RH                  | -     |
-    | 37:49  | last_action   | the previous (clipped) action                            | -     |
-    | 49:52  | command       | commanded (forward, lateral, yaw rate); v0 once trotting | m/s, rad/s |
+    | 37:49  | last_action   | the previous (clipped) action, the agent's own           | -     |
+    | 49:52  | command       | commanded (forward, lateral, yaw rate); 0 while standing | m/s, rad/s |
 
     ## Rewards
     ``reward = Σ_k scale_k · term_k`` with :class:`~quadtrot_env.config.RewardScales` and
 
     * alive: ``1``
     * attitude: ``-(roll² + pitch²)`` (rad²)
-    * forward_velocity: ``exp(-(v_fwd - v_cmd)² / 0.1²)`` (v along the reset heading, m/s)
+    * forward_velocity: ``exp(-(v_fwd - v_cmd)² / 0.1²)`` (v along the commanded heading, m/s)
     * lateral_drift: ``-v_lat²``
     * heading: ``-heading_error²``
     * height: ``-(z - base_height)²``
@@ -123,14 +130,36 @@ class QuadTrotEnv(MujocoEnv):
     observation is returned). Truncated after ``episode_duration`` s (900 steps by default).
 
     ## Info
-    ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (heading error), ``base_pos`` (m, world),
+    ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (heading error to the commanded heading), ``base_pos`` (m, world),
     ``forward_velocity``, ``lateral_velocity`` (m/s), ``time`` (s), ``ik_clamped`` (a foot target
     was out of reach and was clamped), ``physics_error``, ``fell``, and the reward terms.
 
     ## Arguments
     Every field of :class:`~quadtrot_env.config.QuadTrotConfig`, plus ``render_mode``
     (``"human"``, ``"rgb_array"``, ``"depth_array"``), ``width``, ``height``, ``camera_name``.
-    ``xml_file`` takes any MJCF with quadtrot's joint, foot, base and imu names.
+    ``xml_file`` takes any MJCF with quadtrot's joint, foot, base and imu names and a ground geom.
+
+    ## Scenarios and commands
+    ``scenario=`` picks a preset of :data:`~quadtrot_env.config.SCENARIOS` (every knob is also its
+    own kwarg, and explicit kwargs win). All randomness is drawn from the reset seed.
+
+    | scenario   | knobs (preset values)                                                          |
+    |------------|--------------------------------------------------------------------------------|
+    | flat       | the paper's experiment (default)                                               |
+    | push       | ``push_force`` 200 N for ``push_duration`` 0.1 s, once per ``push_interval`` 2 s of trot, random time and horizontal direction |
+    | payload    | ``payload_mass`` 10 kg point mass, CoM offset uniform in ±``payload_offset`` 0.1 m (x, y) |
+    | slope      | ``slope_deg`` 5°, uphill along +x                                              |
+    | rough      | ``terrain_amplitude`` 0.03 m peak-to-peak seeded smooth heightfield            |
+    | friction   | ``friction`` (0.25, 0.5): foot-ground friction drawn per episode               |
+    | noisy_imu  | ``imu_noise`` 0.002 rad, ``gyro_noise`` 0.02 rad/s, ``imu_bias_drift`` 0.001 rad/√s, ``imu_latency`` 4 ms |
+
+    ``domain_randomization=True`` samples trunk mass, friction, actuator stiffness and IMU latency
+    from :class:`~quadtrot_env.config.DomainRandomization` at every reset. ``forward_speed`` (0 to
+    0.5 m/s) sets the period and step length (:func:`~quadtrot_env.gait.gait_for_speed`);
+    ``yaw_rate`` (±0.5 rad/s) adds a turning stride and turns the heading reference.
+    ``base_policy="pi"`` adds the action to the PI reference controller's (run inside the env),
+    so an agent learns a residual on the classical loop; the default ``"trot"`` adds it to the
+    open-loop trot.
 
     ## Version history
     * v0: initial release.
@@ -212,6 +241,7 @@ class QuadTrotEnv(MujocoEnv):
         base = m.body(C.BASE_BODY_NAME)
         if base.jntnum[0] < 1 or m.jnt_type[base.jntadr[0]] != mujoco.mjtJoint.mjJNT_FREE:
             raise ValueError(f"body {C.BASE_BODY_NAME!r} needs a free joint")
+        self._qpos_sel, self._qvel_sel = _as_slice(self._qpos_ids), _as_slice(self._qvel_ids)
         self._free_qpos = int(m.jnt_qposadr[base.jntadr[0]])
         self._free_qvel = int(m.jnt_dofadr[base.jntadr[0]])
         self._base_id = base.id
@@ -219,12 +249,12 @@ class QuadTrotEnv(MujocoEnv):
         fall_bodies = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
         self._fall_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in fall_bodies])
         self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
-        self._geom_is_floor = np.zeros(m.ngeom, dtype=bool)
-        self._geom_is_floor[self._floor_geoms] = True
-        self._leg_of_geom = np.full(m.ngeom, -1)
-        self._leg_of_geom[self._foot_geoms] = np.arange(C.N_LEGS)
-        self._geom_ends_episode = np.zeros(m.ngeom, dtype=bool)
-        self._geom_ends_episode[self._fall_geoms] = True
+        self._floor_set = frozenset(self._floor_geoms.tolist())
+        self._ends_episode_set = frozenset(self._fall_geoms.tolist())
+        leg_of_geom = [-1] * m.ngeom
+        for leg, g in enumerate(self._foot_geoms.tolist()):
+            leg_of_geom[g] = leg
+        self._leg_of_geom_list = leg_of_geom
         if len(self._floor_geoms) == 0:
             raise ValueError(
                 f"model {self._model_path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody"
@@ -503,39 +533,56 @@ class QuadTrotEnv(MujocoEnv):
         return bool(warned) or not math.isfinite(float(d.qpos.sum() + d.qvel.sum()))
 
     def _floor_contacts(self) -> tuple[np.ndarray, bool]:
-        """Foot contacts with the ground ``(4,)`` (1.0/0.0) and whether the trunk or a thigh touches it."""
+        """Foot contacts with the ground ``(4,)`` (1.0/0.0) and whether the trunk or a thigh touches it.
+
+        A plain loop: a trotting robot has a handful of contacts, where numpy's per-call cost dominates.
+        """
         d = self.data
-        feet = np.zeros(C.N_LEGS)
-        if d.ncon == 0:
-            return feet, False
-        pairs = d.contact.geom[: d.ncon]
-        on_floor = self._geom_is_floor[pairs]  # (ncon, 2)
-        one = on_floor[:, 0] != on_floor[:, 1]
-        other = np.where(on_floor[:, 0], pairs[:, 1], pairs[:, 0])[one]  # the robot geom of each contact
-        leg = self._leg_of_geom[other]
-        feet[leg[leg >= 0]] = 1.0
-        return feet, bool(self._geom_ends_episode[other].any())
+        feet = [0.0] * C.N_LEGS
+        body_on_floor = False
+        if d.ncon:
+            floor, leg_of, ends = self._floor_set, self._leg_of_geom_list, self._ends_episode_set
+            for g1, g2 in d.contact.geom[: d.ncon].tolist():
+                if (g1 in floor) == (g2 in floor):
+                    continue
+                robot = g2 if g1 in floor else g1
+                if leg_of[robot] >= 0:
+                    feet[leg_of[robot]] = 1.0
+                body_on_floor = body_on_floor or robot in ends
+        return np.array(feet), body_on_floor
 
     def _phase(self) -> float:
         return float(self.gait.phase(max(self.data.time - self.config.stand_duration, 0.0)))
 
     def _get_obs(self, last_action: np.ndarray | None = None, feet: np.ndarray | None = None) -> np.ndarray:
-        d, sl = self.data, OBS_SLICES
-        reading = self._imu_reading if self._imu_reading is not None else self._read_imu()
-        quat, gyro = self._imu.read(*reading)
-        w, x, y, z = (float(v) for v in quat)
+        d = self.data
+        if self._imu.idle and self._imu_reading is None:  # plain sensors: no copies needed
+            quat = d.sensordata[self._quat_adr : self._quat_adr + 4]
+            gyro = d.sensordata[self._gyro_adr : self._gyro_adr + 3]
+        else:
+            reading = self._imu_reading if self._imu_reading is not None else self._read_imu()
+            quat, gyro = self._imu.read(*reading)
+        w, x, y, z = quat.tolist()
         yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         phase = 2 * math.pi * self._phase()
-        obs = np.empty(self._obs_size)
-        obs[sl["gravity"]] = (2 * (w * y - x * z), -2 * (w * x + y * z), -(1 - 2 * (x * x + y * y)))
-        obs[sl["heading_error"]] = wrap_angle(yaw - self._heading_reference())
-        obs[sl["gyro"]] = gyro
-        obs[sl["joint_pos"]] = d.qpos[self._qpos_ids]
-        obs[sl["joint_vel"]] = d.qvel[self._qvel_ids]
-        obs[sl["phase"]] = (math.sin(phase), math.cos(phase))
-        obs[sl["foot_contact"]] = self._floor_contacts()[0] if feet is None else feet
-        obs[sl["last_action"]] = self._last_action if last_action is None else last_action
-        obs[sl["command"]] = self.command
+        head = (  # gravity in {B}, heading error
+            2 * (w * y - x * z),
+            -2 * (w * x + y * z),
+            -(1 - 2 * (x * x + y * y)),
+            wrap_angle(yaw - self._heading_reference()),
+        )
+        obs = np.concatenate(
+            (
+                head,
+                gyro,
+                d.qpos[self._qpos_sel],
+                d.qvel[self._qvel_sel],
+                (math.sin(phase), math.cos(phase)),
+                self._floor_contacts()[0] if feet is None else feet,
+                self._last_action if last_action is None else last_action,
+                self.command,
+            )
+        )
         return np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
 
     def _info(self, action: np.ndarray, ik_clamped: bool, physics_error: bool, body_on_floor: bool) -> dict[str, Any]:

@@ -183,6 +183,12 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
         "Definitions: heading drift = |mean heading error over the last gait cycle|; lateral drift = final sideways "
         "displacement along the reset heading; forward distance over the 8 s of trot.",
         "",
+        "## Floors (worst seed)",
+        "",
+        "| floor | value | met |",
+        "|---|---|---|",
+        *[f"| {k} | {v['value']:.3f} | {'yes' if v['met'] else 'NO'} |" for k, v in results["floors"].items()],
+        "",
         "## Controller",
         "",
         f"PI gains: `{results['pi_config']}`; actuators: stiffness {results['env_config']['actuator_kp']} N·m/rad, "
@@ -202,6 +208,31 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
     path = out_dir / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+FLOORS = {
+    "pi max |roll| <= 0.4 deg": ("pi", "max_abs_roll_deg", "max", lambda v: v <= 0.4),
+    "pi max |pitch| <= 1.0 deg": ("pi", "max_abs_pitch_deg", "max", lambda v: v <= 1.0),
+    "pi heading drift <= 0.67 deg": ("pi", "heading_drift_deg", "max", lambda v: v <= 0.67),
+    "pi lateral drift <= 2 cm": ("pi", "lateral_drift_m", "max", lambda v: v <= 0.02),
+    "pi forward distance 0.8 m +- 10 %": ("pi", "forward_distance_m", "min", lambda v: 0.72 <= v <= 0.88),
+    "no fall (pi)": ("pi", "fell", "max", lambda v: v == 0),
+    "no fall (open loop)": ("open_loop", "fell", "max", lambda v: v == 0),
+}
+"""The issue's floors on the default flat experiment, checked on the worst seed."""
+
+
+def check_floors(summary: dict[str, dict[str, dict[str, float]]]) -> dict[str, dict[str, Any]]:
+    """Each floor with its worst-seed value and whether it holds; plus open loop ≥ 2× PI's excursions."""
+    out = {}
+    for name, (policy, key, worst, ok) in FLOORS.items():
+        value = summary[policy][key][worst]
+        out[name] = {"value": value, "met": bool(ok(value))}
+    for axis in ("roll", "pitch"):
+        key = f"max_abs_{axis}_deg"
+        ratio = summary["open_loop"][key]["min"] / summary["pi"][key]["max"]
+        out[f"open-loop {axis} >= 2x pi"] = {"value": ratio, "met": bool(ratio >= 2.0)}
+    return out
 
 
 def run_paper_experiment(out_dir: str | Path, seeds: Sequence[int] = (0, 1, 2), video: bool = True) -> dict[str, Any]:
@@ -238,6 +269,7 @@ def run_paper_experiment(out_dir: str | Path, seeds: Sequence[int] = (0, 1, 2), 
             for axis in ("roll", "pitch", "yaw")
         },
         "paper": PAPER_RESULTS,
+        "floors": check_floors(summary),
         "files": [str(f) for f in files],
     }
     env.close()

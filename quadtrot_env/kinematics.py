@@ -434,7 +434,7 @@ class RobotKinematics:
     def _ik_scalar(self, p: Array) -> tuple[Array, bool]:
         """:meth:`_ik` written with ``math`` on floats, one leg at a time: for a single ``(4, 3)``
         target, numpy's per-call overhead would cost more than the arithmetic."""
-        out = np.empty((C.N_LEGS, 3))
+        out: list[float] = []
         clamped = False
         slack = 1.0 + 1e-12
         for i, (px, py, pz) in enumerate(p.tolist()):
@@ -454,12 +454,12 @@ class RobotKinematics:
             wz = koz + c3 * foz - sn3 * fox
             wx = kox + sn3 * foz + c3 * fox
             t2 = math.atan2(X, Z) - math.atan2(wx, wz)
-            for j, (t, sign, lo, hi) in enumerate(((t1, s1, lo1, hi1), (t2, s2, lo2, hi2), (t3, s3, lo3, hi3))):
+            for t, sign, lo, hi in ((t1, s1, lo1, hi1), (t2, s2, lo2, hi2), (t3, s3, lo3, hi3)):
                 angle = ((t + math.pi) % (2 * math.pi) - math.pi) * sign
                 q = min(max(angle, lo), hi)
                 clamped |= q != angle
-                out[i, j] = q
-        return out, clamped
+                out.append(q)
+        return np.array(out).reshape(C.N_LEGS, 3), clamped
 
     def _ik(self, p: Array, knee_sign: Array | None = None, report_clamp: bool = False) -> Any:
         ks = self.knee_sign if knee_sign is None else knee_sign

@@ -17,7 +17,7 @@ FORWARD_VELOCITY_SIGMA = 0.1
 """Width (m/s) of the Gaussian velocity-tracking kernel."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class RewardState:
     """What the reward reads after a step (base frame = heading-aligned where noted)."""
 
