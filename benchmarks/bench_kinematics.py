@@ -87,9 +87,11 @@ def main() -> None:
                 "ik_call_s": t_ik,
             }
         )
+    p4 = robot_samples(kin, 1, rng)[1][0]
     single = {
         "robot_fk_4_legs_us": rows[0]["fk_call_s"] * 1e6,
         "robot_ik_4_legs_us": rows[0]["ik_call_s"] * 1e6,
+        "robot_solve_4_legs_us (env fast path)": _best_time(lambda: kin.solve(p4), min_time) * 1e6,
         "paper_fk_1_leg_us": _best_time(lambda: mdh_fk(np.array([0.5, 0.5, -1.0])), min_time) * 1e6,
         "paper_ik_1_leg_us": _best_time(lambda: geometric_ik(np.array([0.0, 0.5, 0.05])), min_time) * 1e6,
     }

@@ -13,6 +13,7 @@ Loading an SB3 agent unpickles Python objects: only load trusted files.
 from __future__ import annotations
 
 import argparse
+import functools
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -49,8 +50,14 @@ def env_kwargs(case: str, policy: str, agent_kwargs: dict[str, Any]) -> dict[str
     return {**base, **CASES[case]}
 
 
+@functools.lru_cache(maxsize=2)
+def cached_agent(agent_dir: str) -> Any:
+    """One load per worker process (loading imports torch and unpickles the model)."""
+    return load_agent(agent_dir)
+
+
 def run_one(case: str, policy: str, seed: int, agent_dir: str) -> dict[str, float]:
-    agent = load_agent(agent_dir) if policy == "agent" else None
+    agent = cached_agent(agent_dir) if policy == "agent" else None
     env = gym.make("QuadTrot-v0", **env_kwargs(case, policy, agent.env_kwargs if agent else {}))
     controller = {"agent": agent, "pi": PIAttitudeController, "open_loop": OpenLoopTrot}[policy]
     if policy != "agent":

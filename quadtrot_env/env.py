@@ -242,6 +242,7 @@ class QuadTrotEnv(MujocoEnv):
         if base.jntnum[0] < 1 or m.jnt_type[base.jntadr[0]] != mujoco.mjtJoint.mjJNT_FREE:
             raise ValueError(f"body {C.BASE_BODY_NAME!r} needs a free joint")
         self._qpos_sel, self._qvel_sel = _as_slice(self._qpos_ids), _as_slice(self._qvel_ids)
+        self._act_sel = _as_slice(self._act_ids)
         self._free_qpos = int(m.jnt_qposadr[base.jntadr[0]])
         self._free_qvel = int(m.jnt_dofadr[base.jntadr[0]])
         self._base_id = base.id
@@ -463,7 +464,7 @@ class QuadTrotEnv(MujocoEnv):
     def do_simulation(self, ctrl: np.ndarray, n_frames: int) -> None:
         """Set the joint targets (actuator order) and step the physics ``n_frames`` times; with an
         IMU latency that is not a whole control step, the IMU is read part-way through."""
-        self.data.ctrl[self._act_ids] = ctrl
+        self.data.ctrl[self._act_sel] = ctrl
         split = self._imu_split if n_frames == self.frame_skip else 0
         if split:
             mujoco.mj_step(self.model, self.data, nstep=split)
@@ -605,7 +606,7 @@ class QuadTrotEnv(MujocoEnv):
             height_error=float(base_pos[2]) - cfg.base_height,
             action=action,
             last_action=self._last_action,
-            torque=d.actuator_force[self._act_ids],
+            torque=d.actuator_force[self._act_sel],
         )
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
         fell = tilt > cfg.max_tilt or not cfg.min_height <= base_pos[2] <= cfg.max_height or body_on_floor

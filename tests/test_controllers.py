@@ -92,3 +92,12 @@ def test_paper_floors_flat_one_seed(env):
     assert 0.72 <= pi["forward_distance_m"] <= 0.88
     assert ol["max_abs_roll_deg"] >= 2 * pi["max_abs_roll_deg"]
     assert ol["max_abs_pitch_deg"] >= 2 * pi["max_abs_pitch_deg"]
+
+
+def test_pi_walks_the_menagerie_reference_model_level(reference_xml_path):
+    env = gym.make("QuadTrot-v0", xml_file=str(reference_xml_path))
+    cfg = env.unwrapped.config
+    pi = episode_metrics(run_episode(env, PIAttitudeController(env), seed=0), cfg.stand_duration, cfg.gait_period)
+    ol = episode_metrics(run_episode(env, OpenLoopTrot(env), seed=0), cfg.stand_duration, cfg.gait_period)
+    assert not pi["fell"] and pi["forward_distance_m"] > 0.6
+    assert pi["rms_attitude_deg"] < 0.5 * ol["rms_attitude_deg"]
