@@ -10,14 +10,12 @@ cycle of trot. Writes ``benchmarks/results/robustness.{json,md,png}``.
 from __future__ import annotations
 
 import argparse
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, write_results
-from tqdm import tqdm
+from common import RESULTS, machine, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
@@ -58,8 +56,7 @@ def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
 
 def evaluate(cases: list[str], seeds: int, workers: int) -> dict[str, dict[str, dict[str, float]]]:
     jobs = [(c, p, s) for c in cases for p in POLICIES for s in range(seeds)]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        results = list(tqdm(pool.map(run_case, *zip(*jobs, strict=True)), total=len(jobs), desc="robustness"))
+    results = parallel_map(run_case, jobs, workers, "robustness")
     table: dict[str, dict[str, dict[str, float]]] = {}
     for case in cases:
         table[case] = {

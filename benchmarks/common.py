@@ -5,11 +5,14 @@ from __future__ import annotations
 import json
 import os
 import platform
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
+from tqdm import tqdm
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -22,6 +25,15 @@ def machine() -> dict[str, Any]:
         "mujoco": mujoco.__version__,
         "cpus": os.cpu_count(),
     }
+
+
+def parallel_map(fn: Callable[..., Any], jobs: list[tuple], workers: int, desc: str) -> list[Any]:
+    """``[fn(*job) for job in jobs]`` with a progress bar, over ``workers`` processes (1 = in-process)."""
+    columns = list(zip(*jobs, strict=True))
+    if workers <= 1:
+        return list(tqdm(map(fn, *columns), total=len(jobs), desc=desc))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(tqdm(pool.map(fn, *columns), total=len(jobs), desc=desc))
 
 
 def write_results(name: str, result: dict[str, Any], markdown: list[str], out_dir: Path = RESULTS) -> Path:

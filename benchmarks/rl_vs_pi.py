@@ -14,15 +14,13 @@ from __future__ import annotations
 
 import argparse
 import functools
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, write_results
-from tqdm import tqdm
+from common import RESULTS, machine, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
@@ -53,6 +51,9 @@ def env_kwargs(case: str, policy: str, agent_kwargs: dict[str, Any]) -> dict[str
 @functools.lru_cache(maxsize=2)
 def cached_agent(agent_dir: str) -> Any:
     """One load per worker process (loading imports torch and unpickles the model)."""
+    import torch
+
+    torch.set_num_threads(1)  # one core per worker: tiny MLP, and the workers already fill the cores
     return load_agent(agent_dir)
 
 
@@ -117,8 +118,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = parser.parse_args(argv)
     seeds = range(TEST_SEED0, TEST_SEED0 + args.seeds)
     jobs = [(c, p, s, str(args.agent)) for c in args.cases for p in ("open_loop", "pi", "agent") for s in seeds]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        runs = list(tqdm(pool.map(run_one, *zip(*jobs, strict=True)), total=len(jobs), desc="rl_vs_pi"))
+    runs = parallel_map(run_one, jobs, args.workers, "rl_vs_pi")
     table = {
         c: {
             p: summarise([r for (jc, jp, _, _), r in zip(jobs, runs, strict=True) if (jc, jp) == (c, p)])

@@ -14,11 +14,9 @@ from __future__ import annotations
 
 import argparse
 import itertools
-from concurrent.futures import ProcessPoolExecutor
 
 import gymnasium as gym
-from common import machine, write_results
-from tqdm import tqdm
+from common import machine, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import PIAttitudeController, PIConfig
@@ -50,8 +48,7 @@ def main() -> None:
     args = parser.parse_args()
     grid = list(itertools.product(KP, KI, PITCH_GAIN_SCALE))
     jobs = [(kp, ki, pitch, case, args.seeds) for kp, ki, pitch in grid for case in CASES]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        results = list(tqdm(pool.map(run, *zip(*jobs, strict=True)), total=len(jobs), desc="PI gain sweep"))
+    results = parallel_map(run, jobs, args.workers, "PI gain sweep")
     rows = []
     for i, (kp, ki, pitch) in enumerate(grid):
         cells = dict(zip(CASES, results[i * len(CASES) : (i + 1) * len(CASES)], strict=True))

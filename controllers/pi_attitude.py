@@ -103,6 +103,23 @@ class PIAttitudeController:
         self.max_offset = float(base.config.max_foot_offset)
         self.stand_duration = float(base.config.stand_duration)
         self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal)  # ẑ × p_nominal, (4, 3)
+        self._table = self._stride_table()
+
+    def _stride_table(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The gait's offsets and stride fractions at every control step of one period, when the
+        period is a whole number of steps (then a lookup replaces three quintic evaluations)."""
+        steps = self.gait.period / self.dt
+        if abs(steps - round(steps)) > 1e-9:
+            return None
+        t = np.arange(round(steps)) * self.dt
+        return self.gait.offsets(t).position, self.gait.stride_fraction(t)
+
+    def _stride(self, t_gait: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._table is None:
+            return self.gait.offsets(t_gait).position, self.gait.stride_fraction(t_gait)
+        positions, fractions = self._table
+        k = np.rint(t_gait / self.dt).astype(np.intp) % len(fractions)
+        return positions[k], fractions[k]
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros((n, STATE_SIZE))
@@ -135,12 +152,11 @@ class PIAttitudeController:
 
         sin_phi, cos_phi = obs[:, OBS_SLICES["phase"]].T
         t_gait = np.mod(np.arctan2(sin_phi, cos_phi) / (2 * np.pi), 1.0) * self.gait.period + self.dt
-        stride = self.gait.offsets(t_gait)
-        p_plan = self.nominal + stride.position  # (n, 4, 3)
+        stride, sigma = self._stride(t_gait)  # (n, 4, 3) offsets; (n, 4) place in the stride, −½…½
+        p_plan = self.nominal + stride
         R_c = rotation_xy(u[:, 0], u[:, 1])  # (n, 3, 3)
         delta = np.einsum("nji,nlj->nli", R_c, p_plan) - p_plan  # R_c^T p per leg
-        if cfg.heading_control and self.gait.step_length > 0:
-            sigma = stride.position[..., 0] / self.gait.step_length  # (n, 4), −½…½
+        if cfg.heading_control:
             delta += (sigma * u[:, 2:3] * self.gait.swing_duration)[..., None] * self._turn_dir
 
         actions = np.clip(delta.reshape(n, C.N_JOINTS) / self.max_offset, -1.0, 1.0).astype(np.float32)

@@ -137,17 +137,26 @@ def save_agent(folder: Path, model: Any, vecnorm: Any, env_kwargs: dict[str, Any
     (folder / ENV_KWARGS_FILE).write_text(json.dumps(env_kwargs, indent=2) + "\n")
 
 
-def plot_training_curve(progress_csv: Path, out: Path) -> None:
+def plot_training_curve(progress_csvs: Path | list[Path], out: Path) -> None:
+    """Training return and held-out attitude error (agent vs PI) against env steps. Several
+    ``progress.csv`` files (a run and its ``--resume`` continuations) are joined end to end."""
     import csv
 
     import matplotlib.pyplot as plt
 
-    with progress_csv.open() as f:
-        rows = list(csv.DictReader(f))
+    rows: list[dict[str, float]] = []
+    offset = 0.0
+    for path in [progress_csvs] if isinstance(progress_csvs, Path) else progress_csvs:
+        with path.open() as f:
+            part = [{k: float(v) for k, v in r.items() if v not in (None, "")} for r in csv.DictReader(f)]
+        for r in part:
+            r["steps"] = offset + r["time/total_timesteps"]
+        offset = max((r["steps"] for r in part), default=offset)
+        rows += part
 
     def column(name: str) -> tuple[list[float], list[float]]:
-        kept = [r for r in rows if r.get(name) not in (None, "")]
-        return [float(r["time/total_timesteps"]) for r in kept], [float(r[name]) for r in kept]
+        kept = [r for r in rows if name in r]
+        return [r["steps"] for r in kept], [r[name] for r in kept]
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     axes[0].plot(*column("rollout/ep_rew_mean"))
