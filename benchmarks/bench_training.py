@@ -45,11 +45,10 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=2)
     args = parser.parse_args()
     agent_kwargs = {"scenario": "push", "payload_mass": 10.0, "payload_offset": 0.1, "base_policy": "pi"}
+    quadtrot = "quadtrot_env:QuadTrot-v0"  # the module prefix registers the env in the worker processes
     sps = {
-        "QuadTrot-v0 (base_policy=pi, push+payload)": ppo_steps_per_s(
-            "QuadTrot-v0", agent_kwargs, args.steps, args.n_envs
-        ),
-        "QuadTrot-v0 (default)": ppo_steps_per_s("QuadTrot-v0", {}, args.steps, args.n_envs),
+        "QuadTrot-v0 (base_policy=pi, push+payload)": ppo_steps_per_s(quadtrot, agent_kwargs, args.steps, args.n_envs),
+        "QuadTrot-v0 (default)": ppo_steps_per_s(quadtrot, {}, args.steps, args.n_envs),
         "Ant-v5": ppo_steps_per_s("Ant-v5", {}, args.steps, args.n_envs),
     }
     result = {"benchmark": "training_throughput", "machine": machine(), "steps": args.steps, "n_envs": args.n_envs}

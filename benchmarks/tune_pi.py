@@ -58,7 +58,7 @@ def main() -> None:
     result["cases"] = CASES
     result["rows"] = rows
     md = [
-        f"# PI gain sweep (worst of seeds 0..{args.seeds - 1}; max |roll| / max |pitch| in deg, falls)",
+        f"# PI gain sweep (worst of seeds 0..{args.seeds - 1}; max abs roll / max abs pitch in deg, falls)",
         "",
         f"Default: kp {default.kp}, ki {default.ki}, pitch_gain_scale {default.pitch_gain_scale}, "
         f"stand_gain_scale {default.stand_gain_scale}. Actuators 2000 N·m/rad, 20 N·m·s/rad; 100 Hz control.",
@@ -67,7 +67,10 @@ def main() -> None:
         "|---|---|---|" + "---|" * len(CASES),
     ]
     for r in rows:
-        cells = [f"{r[c]['max_abs_roll_deg']:.2f} / {r[c]['max_abs_pitch_deg']:.2f} ({r[c]['falls']})" for c in CASES]
+        cells = [
+            f"{r[c]['max_abs_roll_deg']:.2f} / {r[c]['max_abs_pitch_deg']:.2f} ({int(r[c]['falls'])} falls)"
+            for c in CASES
+        ]
         mark = (
             " **(default)**"
             if (r["kp"], r["ki"], r["pitch_gain_scale"]) == (default.kp, default.ki, default.pitch_gain_scale)

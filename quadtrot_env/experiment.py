@@ -211,11 +211,11 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
 
 
 FLOORS = {
-    "pi max |roll| <= 0.4 deg": ("pi", "max_abs_roll_deg", "max", lambda v: v <= 0.4),
-    "pi max |pitch| <= 1.0 deg": ("pi", "max_abs_pitch_deg", "max", lambda v: v <= 1.0),
+    "pi max abs roll <= 0.4 deg": ("pi", "max_abs_roll_deg", "max", lambda v: v <= 0.4),
+    "pi max abs pitch <= 1.0 deg": ("pi", "max_abs_pitch_deg", "max", lambda v: v <= 1.0),
     "pi heading drift <= 0.67 deg": ("pi", "heading_drift_deg", "max", lambda v: v <= 0.67),
     "pi lateral drift <= 2 cm": ("pi", "lateral_drift_m", "max", lambda v: v <= 0.02),
-    "pi forward distance 0.8 m +- 10 %": ("pi", "forward_distance_m", "min", lambda v: 0.72 <= v <= 0.88),
+    "pi forward distance 0.8 m ± 10 %": ("pi", "forward_distance_m", "min", lambda v: 0.72 <= v <= 0.88),
     "no fall (pi)": ("pi", "fell", "max", lambda v: v == 0),
     "no fall (open loop)": ("open_loop", "fell", "max", lambda v: v == 0),
 }
