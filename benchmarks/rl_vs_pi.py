@@ -25,6 +25,7 @@ from common import RESULTS, machine, parallel_map, write_results
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
 from quadtrot_env.agents import load_agent
+from quadtrot_env.config import SCENARIO_KNOBS
 from quadtrot_env.evaluation import episode_metrics, run_episode
 
 DEFAULT_AGENT = Path(__file__).resolve().parent / "agents" / "ppo_residual_push"
@@ -36,7 +37,6 @@ CASES: dict[str, dict[str, Any]] = {
     "push+payload": {"scenario": "push", "payload_mass": 10.0, "payload_offset": 0.1},
 }
 """Scenario knobs per case (the training distribution is push+payload)."""
-SCENARIO_KEYS = ("scenario", "push_force", "push_duration", "push_interval", "payload_mass", "payload_offset")
 METRICS = ("rms_attitude_deg", "rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg")
 METRICS += ("heading_drift_deg", "mean_speed_mps")
 
@@ -44,7 +44,7 @@ METRICS += ("heading_drift_deg", "mean_speed_mps")
 def env_kwargs(case: str, policy: str, agent_kwargs: dict[str, Any]) -> dict[str, Any]:
     if policy != "agent":
         return dict(CASES[case])
-    base = {k: v for k, v in agent_kwargs.items() if k not in SCENARIO_KEYS}
+    base = {k: v for k, v in agent_kwargs.items() if k not in SCENARIO_KNOBS}
     return {**base, **CASES[case]}
 
 

@@ -49,9 +49,13 @@ def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
     if not (path.is_dir() or (path.suffix == ".zip" and path.is_file())):
         raise SystemExit(f"--policy must be 'pi', 'open-loop' or an SB3 agent .zip / folder; got {spec!r}")
     from quadtrot_env.agents import load_agent
+    from quadtrot_env.config import SCENARIO_KNOBS
 
     agent = load_agent(path)
-    return gym.make(ENV_ID, **{**agent.env_kwargs, **env_kwargs}), agent
+    own = agent.env_kwargs
+    if "scenario" in env_kwargs:  # a new world: keep only the agent's own settings (base policy, rewards)
+        own = {k: v for k, v in own.items() if k not in SCENARIO_KNOBS}
+    return gym.make(ENV_ID, **{**own, **env_kwargs}), agent
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:

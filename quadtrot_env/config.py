@@ -70,6 +70,13 @@ SCENARIOS: dict[str, dict[str, Any]] = {
 }
 """Scenario presets: each sets some of the :class:`QuadTrotConfig` knobs (explicit kwargs win)."""
 
+SCENARIO_KNOBS: tuple[str, ...] = (
+    "scenario",
+    *sorted({knob for preset in SCENARIOS.values() for knob in preset}),
+    "domain_randomization",
+)
+"""Every kwarg that describes the world rather than the agent (dropped when a scenario is swapped)."""
+
 BASE_POLICIES = ("trot", "pi")
 MAX_YAW_RATE = 0.5
 """Largest commanded yaw rate (rad/s)."""

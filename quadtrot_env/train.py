@@ -199,7 +199,9 @@ def main(argv: list[str] | None = None) -> Path:
 
     set_random_seed(args.seed)
     vec_cls = SubprocVecEnv if n_envs > 1 else DummyVecEnv
-    venv = make_vec_env(f"quadtrot_env:{ENV_ID}", n_envs=n_envs, seed=args.seed, vec_env_cls=vec_cls, env_kwargs=env_kwargs)
+    venv = make_vec_env(
+        f"quadtrot_env:{ENV_ID}", n_envs=n_envs, seed=args.seed, vec_env_cls=vec_cls, env_kwargs=env_kwargs
+    )
     if normalize and args.resume:
         venv = VecNormalize.load(str(args.resume / VECNORMALIZE_FILE), venv)
     elif normalize:
