@@ -101,3 +101,11 @@ def test_pi_walks_the_menagerie_reference_model_level(reference_xml_path):
     ol = episode_metrics(run_episode(env, OpenLoopTrot(env), seed=0), cfg.stand_duration, cfg.gait_period)
     assert not pi["fell"] and pi["forward_distance_m"] > 0.6
     assert pi["rms_attitude_deg"] < 0.5 * ol["rms_attitude_deg"]
+
+
+def test_pi_keeps_the_body_within_2_deg_at_half_a_metre_per_second():
+    env = gym.make("QuadTrot-v0", forward_speed=0.5)
+    cfg = env.unwrapped.config
+    m = episode_metrics(run_episode(env, PIAttitudeController(env), seed=0), cfg.stand_duration, cfg.gait_period)
+    assert not m["fell"] and m["max_abs_roll_deg"] <= 2.0 and m["max_abs_pitch_deg"] <= 2.0
+    assert m["mean_speed_mps"] > 0.3

@@ -56,7 +56,7 @@ def abuse_env():
     return gym.make("QuadTrot-v0", scenario="push", episode_duration=1.5)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     seed=st.integers(0, 2**31 - 1),
     actions=st.lists(arrays(np.float64, 12, elements=ACTION_VALUES), min_size=20, max_size=60),
