@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-from quadtrot_env.config import QuadTrotConfig, RewardScales
+from quadtrot_env.config import SCENARIOS, DomainRandomization, QuadTrotConfig, RewardScales
 from quadtrot_env.env import OBSERVATION_STRUCTURE, QuadTrotEnv
 from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
@@ -26,6 +26,8 @@ __all__ = [
     "ENV_ID",
     "OBSERVATION_STRUCTURE",
     "PAPER_LEG",
+    "SCENARIOS",
+    "DomainRandomization",
     "FootPlanner",
     "IKResult",
     "QuadTrotConfig",

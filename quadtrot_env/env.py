@@ -279,7 +279,7 @@ class QuadTrotEnv(MujocoEnv):
         self._imu_reading = None
         self._imu = ImuModel(cfg.imu_noise, cfg.gyro_noise, cfg.imu_bias_drift, 0, self.dt)
         self._set_imu_latency(cfg.imu_latency)
-        self._pushes = PushSchedule.sample(np.random.default_rng(0), 0.0, 1.0, 1.0, 0.0, 0.0)
+        self._pushes = PushSchedule.empty()
         self.base_policy = None
         if cfg.base_policy == "pi":
             from controllers.pi_attitude import PIAttitudeController  # lazy: controllers import this module

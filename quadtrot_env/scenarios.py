@@ -38,6 +38,10 @@ class PushSchedule:
     duration: float
 
     @classmethod
+    def empty(cls) -> PushSchedule:
+        return cls(starts=np.zeros(0), forces=np.zeros((0, 3)), duration=0.0)
+
+    @classmethod
     def sample(
         cls, rng: np.random.Generator, force: float, duration: float, interval: float, t0: float, t_end: float
     ) -> PushSchedule:
