@@ -88,3 +88,19 @@ def test_rl_vs_pi_runs_on_one_seed(tmp_path):
     row = result["results"]["push"]
     assert set(row) == {"open_loop", "pi", "agent"} and row["agent"]["episodes"] == 1
     assert (tmp_path / "rl_vs_pi.md").is_file() and (tmp_path / "rl_vs_pi.png").is_file()
+
+
+def test_short_sac_run_trains_and_its_agent_loads(tmp_path):
+    hp = tmp_path / "sac.yml"
+    hp.write_text(
+        "QuadTrot-v0:\n  n_envs: 1\n  n_timesteps: 200\n  policy: 'MlpPolicy'\n  learning_starts: 50\n"
+        "  batch_size: 32\n  buffer_size: 1000\n  policy_kwargs: \"dict(net_arch=[16, 16])\"\n"
+    )
+    args = ["--algo", "sac", "--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
+    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.0})])
+    assert run.name.startswith("QuadTrot-v0__sac__0__")
+    agent = load_agent(run)
+    assert agent.obs_rms is None and type(agent.model).__name__ == "SAC"
+    obs, _ = gym.make("QuadTrot-v0").reset(seed=0)
+    action, _ = agent.predict(obs)
+    assert action.shape == (12,) and np.all(np.abs(action) <= 1)
