@@ -94,7 +94,7 @@ def test_short_sac_run_trains_and_its_agent_loads(tmp_path):
     hp = tmp_path / "sac.yml"
     hp.write_text(
         "QuadTrot-v0:\n  n_envs: 1\n  n_timesteps: 200\n  policy: 'MlpPolicy'\n  learning_starts: 50\n"
-        "  batch_size: 32\n  buffer_size: 1000\n  policy_kwargs: \"dict(net_arch=[16, 16])\"\n"
+        '  batch_size: 32\n  buffer_size: 1000\n  policy_kwargs: "dict(net_arch=[16, 16])"\n'
     )
     args = ["--algo", "sac", "--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
     run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.0})])
