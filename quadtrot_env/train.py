@@ -6,7 +6,8 @@ and the PI reference on the same held-out seeds) → learn → save the agent fo
 ``vecnormalize.pkl``, ``env_kwargs.json``, ``hyperparams.yml``, ``command.txt``,
 ``training_curve.png``). Runs are named ``{env}__{algo}__{seed}__{time}``.
 
-Example (the shipped agent)::
+Example (a residual on the PI under pushes; the shipped agent's exact commands are in
+``benchmarks/agents/ppo_residual_push/command.txt``)::
 
     quadtrot train --algo ppo --seed 1 --n-envs 2 --env-kwargs '{"scenario": "push", "base_policy": "pi"}'
 """
