@@ -17,7 +17,7 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import default_scene_path, load_model
-from quadtrot_env.rotations import quat_to_rpy, rpy_scalar, wrap_angle
+from quadtrot_env.rotations import gravity_and_yaw, quat_to_rpy, rpy_scalar, wrap_angle
 from quadtrot_env.scenarios import BodyInertia, ImuModel, PushSchedule, edit_ground, sample_terrain
 
 OBSERVATION_STRUCTURE: dict[str, int] = {
@@ -563,15 +563,9 @@ class QuadTrotEnv(MujocoEnv):
         else:
             reading = self._imu_reading if self._imu_reading is not None else self._read_imu()
             quat, gyro = self._imu.read(*reading)
-        w, x, y, z = quat.tolist()
-        yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+        gx, gy, gz, yaw = gravity_and_yaw(*quat.tolist())
         phase = 2 * math.pi * self._phase()
-        head = (  # gravity in {B}, heading error
-            2 * (w * y - x * z),
-            -2 * (w * x + y * z),
-            -(1 - 2 * (x * x + y * y)),
-            wrap_angle(yaw - self._heading_reference()),
-        )
+        head = (gx, gy, gz, wrap_angle(yaw - self._heading_reference()))
         obs = np.concatenate(
             (
                 head,

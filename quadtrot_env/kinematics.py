@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from functools import cached_property
-from typing import Any, Literal
+from typing import Literal
 
 import mujoco
 import numpy as np
@@ -386,12 +386,13 @@ class RobotKinematics:
 
     @cached_property
     def _ik_constants(self) -> tuple[Array, ...]:
-        """Leg constants of :meth:`_ik`, computed once: lateral offset, link lengths, knee offset."""
+        """Leg constants of :meth:`_ik`, computed once: lateral offset dy, A² + B² and 2AB of the
+        two links, and the knee angle offset."""
         ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
         dy = ho[:, 1] + ko[:, 1] + fo[:, 1]
         nA, nB = np.hypot(ko[:, 2], ko[:, 0]), np.hypot(fo[:, 2], fo[:, 0])
         knee0 = np.arctan2(ko[:, 0], ko[:, 2]) - np.arctan2(fo[:, 0], fo[:, 2])
-        return dy, nA, nB, nA * nA + nB * nB, 2.0 * nA * nB, knee0
+        return dy, nA * nA + nB * nB, 2.0 * nA * nB, knee0
 
     def solve(self, p: Array) -> tuple[Array, bool]:
         """Fast path for validated targets ``(4, 3)`` (m, base frame): joint angles ``(4, 3)`` and
@@ -405,7 +406,7 @@ class RobotKinematics:
     @cached_property
     def _leg_constants(self) -> list[tuple[float, ...]]:
         """Per-leg constants of :meth:`_ik` as plain floats, for the scalar fast path."""
-        dy, _nA, _nB, sum_sq, two_ab, knee0 = self._ik_constants
+        dy, sum_sq, two_ab, knee0 = self._ik_constants
         ho, ko, fo, haa = self.hfe_offset, self.kfe_offset, self.foot_offset, self.haa_pos
         return [
             tuple(
@@ -461,10 +462,10 @@ class RobotKinematics:
                 out.append(q)
         return np.array(out).reshape(C.N_LEGS, 3), clamped
 
-    def _ik(self, p: Array, knee_sign: Array | None = None, report_clamp: bool = False) -> Any:
+    def _ik(self, p: Array, knee_sign: Array | None = None) -> Array:
         ks = self.knee_sign if knee_sign is None else knee_sign
         ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
-        dy, _nA, _nB, sum_sq, two_ab, knee0 = self._ik_constants
+        dy, sum_sq, two_ab, knee0 = self._ik_constants
         v = p - self.haa_pos
         vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
         # HAA: after un-rotating about x the sagittal chain's y is its constant lateral offset dy.
@@ -482,12 +483,7 @@ class RobotKinematics:
         theta2 = np.arctan2(X, Z) - np.arctan2(wx, wz)
         theta = np.stack([theta1, theta2, theta3], axis=-1)
         theta = (np.mod(theta + np.pi, 2 * np.pi) - np.pi) * self.axis_sign  # wrapped to [-π, π)
-        q = np.clip(theta, self.q_min, self.q_max)
-        if not report_clamp:
-            return q
-        slack = 1.0 + 1e-12
-        clamped = bool(np.any(np.abs(dy) > rho * slack) or np.any(np.abs(cos_k) > slack) or np.any(q != theta))
-        return q, clamped
+        return np.clip(theta, self.q_min, self.q_max)
 
     def _elbow_front_knee_hind_branches(self) -> Array:
         """Knee sign per leg so front legs bend as elbows and hind legs as knees.

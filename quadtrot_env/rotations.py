@@ -28,16 +28,15 @@ def rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, float, fl
     w, x, y, z = float(w), float(x), float(y), float(z)
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
+    return roll, pitch, gravity_and_yaw(w, x, y, z)[3]
 
 
-def quat_to_gravity(quat: ArrayLike) -> NDArray[np.float64]:
-    """Unit gravity direction (world -z) seen in the body frame, ``(..., 3)``:
-    ``(sin(pitch), -sin(roll)·cos(pitch), -cos(roll)·cos(pitch))``."""
-    q = np.asarray(quat, dtype=np.float64)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([2 * (w * y - x * z), -2 * (w * x + y * z), -(1 - 2 * (x * x + y * y))], axis=-1)
+def gravity_and_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """Unit gravity direction (world -z) seen in the body frame,
+    ``(sin(pitch), -sin(roll)·cos(pitch), -cos(roll)·cos(pitch))``, and the yaw (rad), of one
+    quaternion in plain floats (the env's observation)."""
+    gravity = (2 * (w * y - x * z), -2 * (w * x + y * z), -(1 - 2 * (x * x + y * y)))
+    return (*gravity, math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
 def gravity_to_roll_pitch(gravity: ArrayLike) -> NDArray[np.float64]:
