@@ -14,7 +14,7 @@ from hypothesis.extra.numpy import arrays
 
 ACTION_VALUES = st.one_of(
     st.floats(-1.0, 1.0),
-    st.sampled_from([-1e3, 1e3, -1.0, 1.0, 0.0, -1e-300, 5.0]),
+    st.sampled_from([-1e3, 1e3, -1.0, 1.0, 0.0, -1e-300, 5.0, 1e308, -1e308]),
 )
 
 
