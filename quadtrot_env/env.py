@@ -522,11 +522,10 @@ class QuadTrotEnv(MujocoEnv):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (C.N_JOINTS,):
             raise ValueError(f"action must have shape ({C.N_JOINTS},); got {a.shape}")
-        if not math.isfinite(float(a.sum())):  # cheap screen: NaN and ±inf propagate (so may overflow)
-            bad = ~np.isfinite(a)
-            if bad.any():
-                i = int(np.argmax(bad))
-                raise ValueError(f"action[{i}] = {a[i]} is not finite; actions must be finite, in [-1, 1]")
+        finite = np.isfinite(a)
+        if not finite.all():
+            i = int(np.argmin(finite))
+            raise ValueError(f"action[{i}] = {a[i]} is not finite; actions must be finite, in [-1, 1]")
         return np.minimum(np.maximum(a, -1.0), 1.0)
 
     def _physics_diverged(self) -> bool:

@@ -28,7 +28,8 @@ def rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, float, fl
     w, x, y, z = float(w), float(x), float(y), float(z)
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    return roll, pitch, gravity_and_yaw(w, x, y, z)[3]
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 def gravity_and_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
