@@ -14,17 +14,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from common import machine, write_results  # noqa: E402
 
 from quadtrot_env.kinematics import PAPER_LEG, RobotKinematics, geometric_ik, mdh_fk  # noqa: E402
 from quadtrot_env.model import load_model  # noqa: E402
 
-RESULTS = Path(__file__).resolve().parent / "results"
 BATCHES_LEGS = (4, 1_000, 1_000_000)
 
 
@@ -98,13 +95,11 @@ def main() -> None:
     big = next(r for r in rows if r["model"].startswith("robot") and r["batch_legs"] == 1_000_000)
     result = {
         "benchmark": "kinematics",
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "numpy": np.__version__},
+        "machine": machine(),
         "rows": rows,
         "single_call_latency_us": single,
         "floor": {"ik_legs_per_s_at_1e6": 1e6, "measured": big["ik_legs_per_s"], "met": big["ik_legs_per_s"] >= 1e6},
     }
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "kinematics.json").write_text(json.dumps(result, indent=2))
     lines = ["# Kinematics throughput", "", "| model | batch (legs) | FK legs/s | IK legs/s |", "|---|---|---|---|"]
     lines += [
         f"| {r['model']} | {r['batch_legs']:,} | {r['fk_legs_per_s']:,.0f} | {r['ik_legs_per_s']:,.0f} |" for r in rows
@@ -115,8 +110,7 @@ def main() -> None:
         "",
         f"Machine: {result['machine']['platform']}; produced by `python benchmarks/bench_kinematics.py`.",
     ]
-    (RESULTS / "kinematics.md").write_text("\n".join(lines) + "\n")
-    print(json.dumps(result, indent=2))
+    write_results("kinematics", result, lines)
 
 
 if __name__ == "__main__":

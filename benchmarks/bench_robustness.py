@@ -15,7 +15,7 @@ from typing import Any
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, parallel_map, write_results
+from common import RESULTS, machine, mean_std, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
@@ -46,9 +46,7 @@ def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
 
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
     out = {"episodes": len(runs), "fall_rate": float(np.mean([r["fell"] or r["physics_error"] for r in runs]))}
-    for k in (*METRICS, "speed_error_mps"):
-        values = np.array([r[k] for r in runs])
-        out[f"{k}_mean"], out[f"{k}_std"] = float(values.mean()), float(values.std())
+    out |= mean_std(runs, (*METRICS, "speed_error_mps"))
     out["max_abs_roll_deg_worst"] = float(max(r["max_abs_roll_deg"] for r in runs))
     out["max_abs_pitch_deg_worst"] = float(max(r["max_abs_pitch_deg"] for r in runs))
     return out

@@ -27,6 +27,15 @@ def machine() -> dict[str, Any]:
     }
 
 
+def mean_std(runs: list[dict[str, float]], keys: tuple[str, ...]) -> dict[str, float]:
+    """``{key}_mean`` and ``{key}_std`` over episodes for each metric in ``keys``."""
+    out = {}
+    for k in keys:
+        values = np.array([r[k] for r in runs])
+        out[f"{k}_mean"], out[f"{k}_std"] = float(values.mean()), float(values.std())
+    return out
+
+
 def parallel_map(fn: Callable[..., Any], jobs: list[tuple], workers: int, desc: str) -> list[Any]:
     """``[fn(*job) for job in jobs]`` with a progress bar, over ``workers`` processes (1 = in-process)."""
     columns = list(zip(*jobs, strict=True))

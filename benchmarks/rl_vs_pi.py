@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, parallel_map, write_results
+from common import RESULTS, machine, mean_std, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
@@ -71,10 +71,7 @@ def run_one(case: str, policy: str, seed: int, agent_dir: str) -> dict[str, floa
 
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
     out = {"episodes": len(runs), "falls": int(sum(r["fell"] or r["physics_error"] for r in runs))}
-    for k in METRICS:
-        v = np.array([r[k] for r in runs])
-        out[f"{k}_mean"], out[f"{k}_std"] = float(v.mean()), float(v.std())
-    return out
+    return out | mean_std(runs, METRICS)
 
 
 def verdict(row: dict[str, dict[str, float]]) -> dict[str, Any]:

@@ -171,17 +171,15 @@ class ImuModel:
     """
 
     def __init__(self, noise: float, gyro_noise: float, bias_drift: float, latency_steps: int, dt: float) -> None:
-        self.noise, self.gyro_noise, self.bias_drift = noise, gyro_noise, bias_drift
-        self.latency_steps, self.dt = latency_steps, dt
-        self.idle = noise == 0 and gyro_noise == 0 and bias_drift == 0 and latency_steps == 0
+        self.noise, self.gyro_noise, self.bias_drift, self.dt = noise, gyro_noise, bias_drift, dt
         self._rng = np.random.default_rng(0)
         self._bias = np.zeros(3)
-        self._buffer: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=latency_steps + 1)
+        self.set_latency_steps(latency_steps)
 
     def set_latency_steps(self, steps: int) -> None:
         self.latency_steps = steps
         self.idle = self.noise == 0 and self.gyro_noise == 0 and self.bias_drift == 0 and steps == 0
-        self._buffer = deque(maxlen=steps + 1)
+        self._buffer: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=steps + 1)
 
     def reset(self, rng: np.random.Generator) -> None:
         self._rng = rng

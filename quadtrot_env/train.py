@@ -186,10 +186,9 @@ def main(argv: list[str] | None = None) -> Path:
 
     args = parse_args(argv)
     hp = load_hyperparams(args.algo, path=args.hyperparams)
-    n_envs = int(args.n_envs or hp.pop("n_envs", 1))
-    hp.pop("n_envs", None)
-    total = int(args.timesteps or hp.pop("n_timesteps"))
-    hp.pop("n_timesteps", None)
+    n_envs_yaml, total_yaml = hp.pop("n_envs", 1), hp.pop("n_timesteps")
+    n_envs = int(args.n_envs or n_envs_yaml)
+    total = int(args.timesteps or total_yaml)
     normalize = hp.pop("normalize", False)
     policy = hp.pop("policy", "MlpPolicy")
     env_kwargs = {**hp.pop("env_kwargs", {}), **args.env_kwargs}
