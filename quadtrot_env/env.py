@@ -12,12 +12,12 @@ from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 from quadtrot_env import constants as C
-from quadtrot_env import rewards
+from quadtrot_env import rewards, step_math
 from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import default_scene_path, load_model
-from quadtrot_env.rotations import gravity_and_yaw, quat_to_rpy, rpy_scalar, wrap_angle
+from quadtrot_env.rotations import quat_to_rpy
 from quadtrot_env.scenarios import BodyInertia, ImuModel, PushSchedule, edit_ground, sample_terrain
 
 OBSERVATION_STRUCTURE: dict[str, int] = {
@@ -214,6 +214,13 @@ class QuadTrotEnv(MujocoEnv):
         self._last_action = np.zeros(C.N_JOINTS)
         self._last_obs = np.zeros(self.observation_space.shape)
         self._yaw0 = 0.0
+        # Buffers the compiled step math writes into (see quadtrot_env.step_math).
+        self._q = np.zeros((C.N_LEGS, 3))
+        self._feet = np.zeros(C.N_LEGS)
+        self._base = np.zeros(step_math.BASE_STATE_SIZE)
+        self._reward_terms = np.zeros(len(rewards.TERM_NAMES))
+        self._reward_scales = rewards.scale_vector(cfg.reward_scales)
+        self._no_command = np.zeros(3)
         self._heading_axes = np.eye(2)
 
     # --- set-up ------------------------------------------------------------------------------
@@ -247,21 +254,26 @@ class QuadTrotEnv(MujocoEnv):
         self._free_qvel = int(m.jnt_dofadr[base.jntadr[0]])
         self._base_id = base.id
         self._foot_geoms = np.array([m.geom(n).id for n in C.FOOT_GEOM_NAMES])
-        fall_bodies = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
-        self._fall_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in fall_bodies])
         self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
-        self._floor_set = frozenset(self._floor_geoms.tolist())
-        self._ends_episode_set = frozenset(self._fall_geoms.tolist())
-        leg_of_geom = [-1] * m.ngeom
-        for leg, g in enumerate(self._foot_geoms.tolist()):
-            leg_of_geom[g] = leg
-        self._leg_of_geom_list = leg_of_geom
+        # Per-geom tables for the contact scan (quadtrot_env.step_math.floor_contacts).
+        ends_episode = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
+        self._is_floor = m.geom_bodyid == 0
+        self._ends_episode = np.isin(m.geom_bodyid, list(ends_episode))
+        self._leg_of_geom = np.full(m.ngeom, -1, dtype=np.int64)
+        self._leg_of_geom[self._foot_geoms] = np.arange(C.N_LEGS)
         if len(self._floor_geoms) == 0:
             raise ValueError(
                 f"model {self._model_path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody"
             )
-        self._quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
-        self._gyro_adr = int(m.sensor_adr[m.sensor(C.IMU_GYRO_SENSOR).id])
+        quat_adr = int(m.sensor_adr[m.sensor(C.IMU_QUAT_SENSOR).id])
+        gyro_adr = int(m.sensor_adr[m.sensor(C.IMU_GYRO_SENSOR).id])
+        # Live views into MjData (its buffers never move), made once: each binding access costs.
+        d = self.data
+        self._quat_view, self._gyro_view = d.sensordata[quat_adr : quat_adr + 4], d.sensordata[gyro_adr : gyro_adr + 3]
+        self._qpos_view, self._qvel_view = d.qpos, d.qvel
+        self._free_qpos_view = d.qpos[self._free_qpos : self._free_qpos + 7]
+        self._free_qvel_view = d.qvel[self._free_qvel : self._free_qvel + 6]
+        self._warning_counts = d.warning.number
 
     def _init_scenario(self) -> None:
         """Fixed scenario set-up (slope, terrain ids, IMU model, base policy) and nominal physics
@@ -395,7 +407,7 @@ class QuadTrotEnv(MujocoEnv):
     def command(self) -> np.ndarray:
         """Commanded (forward m/s, lateral m/s, yaw rate rad/s) at the current time."""
         trotting = self.data.time >= self.config.stand_duration
-        return self._command if trotting else np.zeros(3)
+        return self._command if trotting else self._no_command
 
     def _heading_reference(self) -> float:
         """Commanded heading (rad): the reset yaw, turned at ``yaw_rate`` once trotting."""
@@ -438,22 +450,18 @@ class QuadTrotEnv(MujocoEnv):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = self._validate_action(action)
         applied = a if self.base_policy is None else np.clip(self._base_action() + a, -1.0, 1.0)
-        q, ik_clamped = self.kinematics.solve(self._foot_targets(applied))
+        _, ik_clamped = self.kinematics.solve(self._foot_targets(applied), out=self._q)
         self._apply_push()
-        self.do_simulation(q.reshape(-1), self.frame_skip)
+        self.do_simulation(self._q.reshape(-1), self.frame_skip)
         self._step_index += 1
         physics_error = self._physics_diverged()
-        feet, body_on_floor = self._floor_contacts()
+        body_on_floor = self._floor_contacts(self._feet)
         if physics_error:
             obs = self._last_obs.copy()
         else:
-            obs = self._get_obs(last_action=a, feet=feet)
+            obs = self._get_obs(last_action=a, feet=self._feet)
             self._last_obs = obs
-        info = self._info(a, ik_clamped, physics_error, body_on_floor)
-        terms = [v for k, v in info.items() if k.startswith("reward_")]
-        reward = 0.0 if physics_error else float(sum(terms))
-        if physics_error:
-            info.update({k: 0.0 for k in info if k.startswith("reward_")})
+        reward, info = self._reward_and_info(a, ik_clamped, physics_error, body_on_floor)
         self._last_action = a
         terminated = physics_error or info["fell"]
         truncated = not terminated and self.data.time >= self.config.episode_duration - 1e-9
@@ -476,10 +484,7 @@ class QuadTrotEnv(MujocoEnv):
 
     def _read_imu(self) -> tuple[np.ndarray, np.ndarray]:
         """Orientation quaternion and gyro from the model's IMU sensors, as copies."""
-        d = self.data
-        return d.sensordata[self._quat_adr : self._quat_adr + 4].copy(), d.sensordata[
-            self._gyro_adr : self._gyro_adr + 3
-        ].copy()
+        return self._quat_view.copy(), self._gyro_view.copy()
 
     def close(self) -> None:
         """Close and drop every renderer (and its GL context), so nothing outlives the env."""
@@ -522,102 +527,97 @@ class QuadTrotEnv(MujocoEnv):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (C.N_JOINTS,):
             raise ValueError(f"action must have shape ({C.N_JOINTS},); got {a.shape}")
-        finite = np.isfinite(a)
-        if not finite.all():
-            i = int(np.argmin(finite))
+        clipped = np.empty(C.N_JOINTS)
+        i = step_math.clip_action(a, clipped)
+        if i >= 0:
             raise ValueError(f"action[{i}] = {a[i]} is not finite; actions must be finite, in [-1, 1]")
-        return np.minimum(np.maximum(a, -1.0), 1.0)
+        return clipped
 
     def _physics_diverged(self) -> bool:
-        d = self.data
-        counts = d.warning.number  # one array read instead of a wrapper object per warning
+        counts = self._warning_counts
         warned = counts[_PHYSICS_WARNINGS[0]] or counts[_PHYSICS_WARNINGS[1]] or counts[_PHYSICS_WARNINGS[2]]
-        return bool(warned) or not math.isfinite(float(d.qpos.sum() + d.qvel.sum()))
+        return bool(warned) or not step_math.all_finite(self._qpos_view, self._qvel_view)
 
-    def _floor_contacts(self) -> tuple[np.ndarray, bool]:
-        """Foot contacts with the ground ``(4,)`` (1.0/0.0) and whether the trunk or a thigh touches it.
-
-        A plain loop: a trotting robot has a handful of contacts, where numpy's per-call cost dominates.
-        """
+    def _floor_contacts(self, feet: np.ndarray) -> bool:
+        """Foot contacts with the ground into ``feet (4,)`` (1.0/0.0); whether the trunk or a thigh
+        touches it. A scan of MuJoCo's contact list (contact sensors would cost more physics time)."""
         d = self.data
-        feet = [0.0] * C.N_LEGS
-        body_on_floor = False
-        if d.ncon:
-            floor, leg_of, ends = self._floor_set, self._leg_of_geom_list, self._ends_episode_set
-            for g1, g2 in d.contact.geom[: d.ncon].tolist():
-                if (g1 in floor) == (g2 in floor):
-                    continue
-                robot = g2 if g1 in floor else g1
-                if leg_of[robot] >= 0:
-                    feet[leg_of[robot]] = 1.0
-                body_on_floor = body_on_floor or robot in ends
-        return np.array(feet), body_on_floor
+        pairs = d.contact.geom[: d.ncon]
+        return bool(step_math.floor_contacts(pairs, self._leg_of_geom, self._is_floor, self._ends_episode, feet))
 
     def _phase(self) -> float:
-        return float(self.gait.phase(max(self.data.time - self.config.stand_duration, 0.0)))
+        """Gait phase in ``[0, 1)``; 0 during the stand-up (plain floats: this runs every step)."""
+        return (max(self.data.time - self.config.stand_duration, 0.0) / self.gait.period) % 1.0
 
     def _get_obs(self, last_action: np.ndarray | None = None, feet: np.ndarray | None = None) -> np.ndarray:
         d = self.data
         if self._imu.idle and self._imu_reading is None:  # plain sensors: no copies needed
-            quat = d.sensordata[self._quat_adr : self._quat_adr + 4]
-            gyro = d.sensordata[self._gyro_adr : self._gyro_adr + 3]
+            quat, gyro = self._quat_view, self._gyro_view
         else:
             reading = self._imu_reading if self._imu_reading is not None else self._read_imu()
             quat, gyro = self._imu.read(*reading)
-        gx, gy, gz, yaw = gravity_and_yaw(*quat.tolist())
-        phase = 2 * math.pi * self._phase()
-        head = (gx, gy, gz, wrap_angle(yaw - self._heading_reference()))
-        obs = np.concatenate(
-            (
-                head,
-                gyro,
-                d.qpos[self._qpos_sel],
-                d.qvel[self._qvel_sel],
-                (math.sin(phase), math.cos(phase)),
-                self._floor_contacts()[0] if feet is None else feet,
-                self._last_action if last_action is None else last_action,
-                self.command,
-            )
+        if feet is None:
+            feet = np.zeros(C.N_LEGS)
+            self._floor_contacts(feet)
+        obs = np.empty(self._obs_size)
+        step_math.observation(
+            quat,
+            gyro,
+            d.qpos[self._qpos_sel],
+            d.qvel[self._qvel_sel],
+            self._phase(),
+            feet,
+            self._last_action if last_action is None else last_action,
+            self.command,
+            self._heading_reference(),
+            self._obs_low,
+            self._obs_high,
+            obs,
         )
-        return np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
+        return obs
 
-    def _info(self, action: np.ndarray, ik_clamped: bool, physics_error: bool, body_on_floor: bool) -> dict[str, Any]:
+    def _reward_and_info(
+        self, action: np.ndarray, ik_clamped: bool, physics_error: bool, body_on_floor: bool
+    ) -> tuple[float, dict[str, Any]]:
+        """The reward and the step's ``info`` (the true base state, not the IMU's). After a physics
+        error the state reads as zeros and every reward term is 0."""
         d, cfg = self.data, self.config
-        base = self._free_qpos
-        base_pos = d.qpos[base : base + 3].copy()
-        roll, pitch, yaw = (0.0, 0.0, 0.0) if physics_error else rpy_scalar(*d.qpos[base + 3 : base + 7].tolist())
-        heading_ref = self._heading_reference()
-        heading_error = wrap_angle(float(yaw) - heading_ref)
-        c, s = math.cos(heading_ref), math.sin(heading_ref)
-        vx, vy = d.qvel[self._free_qvel : self._free_qvel + 2].tolist()
-        v_fwd, v_lat = c * vx + s * vy, -s * vx + c * vy
-        state = rewards.RewardState(
-            roll=float(roll),
-            pitch=float(pitch),
-            heading_error=heading_error,
-            forward_velocity=float(v_fwd),
-            lateral_velocity=float(v_lat),
-            command_velocity=float(self.command[0]),
-            height_error=float(base_pos[2]) - cfg.base_height,
-            action=action,
-            last_action=self._last_action,
-            torque=d.actuator_force[self._act_sel],
+        base_pos = self._free_qpos_view[:3].copy()
+        state, terms = self._base, self._reward_terms
+        if physics_error:
+            state[:] = 0.0
+        else:
+            step_math.base_state(
+                self._free_qpos_view, self._free_qvel_view, self._heading_reference(), cfg.base_height, state
+            )
+        reward = rewards.scaled_terms(
+            state,
+            float(self.command[0]),
+            action,
+            self._last_action,
+            d.actuator_force[self._act_sel],
+            self._reward_scales,
+            terms,
         )
+        if physics_error:
+            reward, terms[:] = 0.0, 0.0
+        roll, pitch, heading_error, v_fwd, v_lat, _ = state.tolist()
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
         fell = tilt > cfg.max_tilt or not cfg.min_height <= base_pos[2] <= cfg.max_height or body_on_floor
-        return {
+        info = {
             "time": float(d.time),
             "roll_deg": math.degrees(roll),
             "pitch_deg": math.degrees(pitch),
             "yaw_deg": math.degrees(heading_error),
             "base_pos": base_pos,
-            "forward_velocity": float(v_fwd),
-            "lateral_velocity": float(v_lat),
+            "forward_velocity": v_fwd,
+            "lateral_velocity": v_lat,
             "ik_clamped": ik_clamped,
             "physics_error": physics_error,
             "fell": bool(fell) and not physics_error,
-            **rewards.scaled_terms(state, cfg.reward_scales),
         }
+        info.update(zip(rewards.INFO_KEYS, terms.tolist(), strict=True))
+        return float(reward), info
 
     def _get_reset_info(self) -> dict[str, Any]:
         return {"time": float(self.data.time), "physics_error": False}

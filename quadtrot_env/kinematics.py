@@ -22,6 +22,7 @@ from typing import Literal
 
 import mujoco
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from quadtrot_env import constants as C
@@ -179,6 +180,53 @@ def _rotate(axis: Array, c: Array, s: Array, v: Array) -> Array:
 
 def _wrap(angle: Array) -> Array:
     return np.arctan2(np.sin(angle), np.cos(angle))
+
+
+# Columns of RobotKinematics._ik_table: HAA position (x, y, z), the sagittal chain's lateral offset
+# dy, the (x, z) of the HFE, KFE and foot offsets, A² + B², 2AB, knee angle offset, knee sign, and
+# per joint the axis sign, lower and upper limit.
+_COL_HAA, _COL_DY, _COL_HFE, _COL_KFE, _COL_FOOT = 0, 3, 4, 6, 8
+_COL_SUM_SQ, _COL_TWO_AB, _COL_KNEE0, _COL_KNEE_SIGN, _COL_AXIS_SIGN, _COL_Q_MIN, _COL_Q_MAX = (
+    10,
+    11,
+    12,
+    13,
+    14,
+    17,
+    20,
+)
+_CLAMP_SLACK = 1.0 + 1e-12
+
+
+@njit(cache=True)
+def _ik_closed_form(p: Array, table: Array, q: Array) -> bool:
+    """:meth:`RobotKinematics._ik` for one ``(4, 3)`` target set (m, base frame), compiled: writes
+    the angles into ``q (4, 3)`` and returns whether any target was clamped (out of reach or past
+    a joint limit). For one step of the env, numpy's per-call cost would exceed the arithmetic."""
+    clamped = False
+    for i in range(p.shape[0]):
+        c = table[i]
+        vx, vy, vz = p[i, 0] - c[_COL_HAA], p[i, 1] - c[_COL_HAA + 1], p[i, 2] - c[_COL_HAA + 2]
+        # HAA: after un-rotating about x the sagittal chain's y is its constant lateral offset dy.
+        ratio = c[_COL_DY] / max(math.hypot(vy, vz), 1e-12)
+        clamped |= abs(ratio) > _CLAMP_SLACK
+        t1 = math.atan2(vz, vy) + math.acos(min(max(ratio, -1.0), 1.0))
+        uz = math.cos(t1) * vz - math.sin(t1) * vy
+        # Sagittal two-link chain in the (z, x) plane relative to HFE.
+        Z, X = uz - c[_COL_HFE + 1], vx - c[_COL_HFE]
+        cos_k = (Z * Z + X * X - c[_COL_SUM_SQ]) / c[_COL_TWO_AB]
+        clamped |= abs(cos_k) > _CLAMP_SLACK
+        t3 = c[_COL_KNEE0] + c[_COL_KNEE_SIGN] * math.acos(min(max(cos_k, -1.0), 1.0))
+        c3, s3 = math.cos(t3), math.sin(t3)
+        fx, fz = c[_COL_FOOT], c[_COL_FOOT + 1]
+        wz = c[_COL_KFE + 1] + c3 * fz - s3 * fx
+        wx = c[_COL_KFE] + s3 * fz + c3 * fx
+        q[i, 0], q[i, 1], q[i, 2] = t1, math.atan2(X, Z) - math.atan2(wx, wz), t3
+        for j in range(3):
+            angle = ((q[i, j] + math.pi) % (2 * math.pi) - math.pi) * c[_COL_AXIS_SIGN + j]
+            q[i, j] = min(max(angle, c[_COL_Q_MIN + j]), c[_COL_Q_MAX + j])
+            clamped |= q[i, j] != angle
+    return clamped
 
 
 @dataclass(frozen=True)
@@ -394,73 +442,40 @@ class RobotKinematics:
         knee0 = np.arctan2(ko[:, 0], ko[:, 2]) - np.arctan2(fo[:, 0], fo[:, 2])
         return dy, nA * nA + nB * nB, 2.0 * nA * nB, knee0
 
-    def solve(self, p: Array) -> tuple[Array, bool]:
-        """Fast path for validated targets ``(4, 3)`` (m, base frame): joint angles ``(4, 3)`` and
-        whether any target had to be clamped (out of reach or past a joint limit). Same result as
-        :meth:`inverse`; on exact ±x/±y axes it skips the FK check (the closed form is exact)."""
+    def solve(self, p: Array, out: Array | None = None) -> tuple[Array, bool]:
+        """Fast path for validated targets ``(4, 3)`` (m, base frame): joint angles ``(4, 3)``
+        (written into ``out`` when given) and whether any target had to be clamped (out of reach
+        or past a joint limit). Same result as :meth:`inverse`; on exact ±x/±y axes it runs the
+        closed form compiled (:func:`_ik_closed_form`) and skips the FK check (it is exact)."""
         if not self.ideal_axes:
             result = self.inverse(p)
+            if out is not None:
+                out[...] = result.q
             return result.q, not bool(result.success.all())
-        return self._ik_scalar(p)
+        q = np.empty((C.N_LEGS, 3)) if out is None else out
+        return q, bool(_ik_closed_form(p, self._ik_table, q))
 
     @cached_property
-    def _leg_constants(self) -> list[tuple[float, ...]]:
-        """Per-leg constants of :meth:`_ik` as plain floats, for the scalar fast path."""
+    def _ik_table(self) -> Array:
+        """Per-leg constants of :func:`_ik_closed_form`, ``(4, 23)``, columns as its ``_COL_*``."""
         dy, sum_sq, two_ab, knee0 = self._ik_constants
-        ho, ko, fo, haa = self.hfe_offset, self.kfe_offset, self.foot_offset, self.haa_pos
-        return [
-            tuple(
-                float(v)
-                for v in (
-                    *haa[i],
-                    dy[i],
-                    ho[i, 0],
-                    ho[i, 2],
-                    ko[i, 0],
-                    ko[i, 2],
-                    fo[i, 0],
-                    fo[i, 2],
-                    sum_sq[i],
-                    two_ab[i],
-                    knee0[i],
-                    self.knee_sign[i],
-                    *self.axis_sign[i],
-                    *self.q_min[i],
-                    *self.q_max[i],
-                )
-            )
-            for i in range(C.N_LEGS)
-        ]
-
-    def _ik_scalar(self, p: Array) -> tuple[Array, bool]:
-        """:meth:`_ik` written with ``math`` on floats, one leg at a time: for a single ``(4, 3)``
-        target, numpy's per-call overhead would cost more than the arithmetic."""
-        out: list[float] = []
-        clamped = False
-        slack = 1.0 + 1e-12
-        for i, (px, py, pz) in enumerate(p.tolist()):
-            (hx, hy, hz, dy, hox, hoz, kox, koz, fox, foz, sum_sq, two_ab, knee0, ks,
-             s1, s2, s3, lo1, lo2, lo3, hi1, hi2, hi3) = self._leg_constants[i]  # fmt: skip
-            vx, vy, vz = px - hx, py - hy, pz - hz
-            rho = max(math.hypot(vy, vz), 1e-12)
-            ratio = dy / rho
-            clamped |= abs(ratio) > slack
-            t1 = math.atan2(vz, vy) + math.acos(min(max(ratio, -1.0), 1.0))
-            uz = math.cos(t1) * vz - math.sin(t1) * vy
-            Z, X = uz - hoz, vx - hox
-            cos_k = (Z * Z + X * X - sum_sq) / two_ab
-            clamped |= abs(cos_k) > slack
-            t3 = knee0 + ks * math.acos(min(max(cos_k, -1.0), 1.0))
-            c3, sn3 = math.cos(t3), math.sin(t3)
-            wz = koz + c3 * foz - sn3 * fox
-            wx = kox + sn3 * foz + c3 * fox
-            t2 = math.atan2(X, Z) - math.atan2(wx, wz)
-            for t, sign, lo, hi in ((t1, s1, lo1, hi1), (t2, s2, lo2, hi2), (t3, s3, lo3, hi3)):
-                angle = ((t + math.pi) % (2 * math.pi) - math.pi) * sign
-                q = min(max(angle, lo), hi)
-                clamped |= q != angle
-                out.append(q)
-        return np.array(out).reshape(C.N_LEGS, 3), clamped
+        ho, ko, fo = self.hfe_offset[:, [0, 2]], self.kfe_offset[:, [0, 2]], self.foot_offset[:, [0, 2]]
+        columns = (
+            self.haa_pos,
+            dy,
+            ho,
+            ko,
+            fo,
+            sum_sq,
+            two_ab,
+            knee0,
+            self.knee_sign,
+            self.axis_sign,
+            self.q_min,
+            self.q_max,
+        )
+        table = np.concatenate([np.reshape(c, (C.N_LEGS, -1)) for c in columns], axis=1)
+        return np.ascontiguousarray(table, dtype=np.float64)
 
     def _ik(self, p: Array, knee_sign: Array | None = None) -> Array:
         ks = self.knee_sign if knee_sign is None else knee_sign

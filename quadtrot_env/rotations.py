@@ -23,23 +23,6 @@ def quat_to_rpy(quat: ArrayLike) -> NDArray[np.float64]:
     return np.stack([roll, pitch, yaw], axis=-1)
 
 
-def rpy_scalar(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """:func:`quat_to_rpy` for one quaternion, in plain floats (fast path for the env)."""
-    w, x, y, z = float(w), float(x), float(y), float(z)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def gravity_and_yaw(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
-    """Unit gravity direction (world -z) seen in the body frame,
-    ``(sin(pitch), -sin(roll)·cos(pitch), -cos(roll)·cos(pitch))``, and the yaw (rad), of one
-    quaternion in plain floats (the env's observation)."""
-    gravity = (2 * (w * y - x * z), -2 * (w * x + y * z), -(1 - 2 * (x * x + y * y)))
-    return (*gravity, math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-
-
 def gravity_to_roll_pitch(gravity: ArrayLike) -> NDArray[np.float64]:
     """Roll and pitch (rad) from a body-frame gravity direction ``(..., 3)``; returns ``(..., 2)``."""
     g = np.asarray(gravity, dtype=np.float64)
@@ -61,11 +44,6 @@ def rotation_xy(roll: ArrayLike, pitch: ArrayLike) -> NDArray[np.float64]:
         ],
         axis=-2,
     )
-
-
-def wrap_angle(angle: float) -> float:
-    """Angle wrapped to ``[-π, π)`` (rad)."""
-    return (angle + math.pi) % (2 * math.pi) - math.pi
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -1,0 +1,181 @@
+"""The compiled per-step math: each kernel against its plain-Python source and against independent
+numpy/MuJoCo computations of the same quantities."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+from quadtrot_env import constants as C
+from quadtrot_env import rewards, step_math
+from quadtrot_env.config import RewardScales
+from quadtrot_env.env import OBS_SLICES
+from quadtrot_env.kinematics import _ik_closed_form
+from quadtrot_env.rotations import quat_to_rpy
+
+
+def _unit_quat(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _obs_inputs(rng: np.random.Generator) -> tuple:
+    return (
+        _unit_quat(rng),
+        rng.normal(size=3) * 50,
+        rng.normal(size=12) * 2,
+        rng.normal(size=12) * 80,
+        float(rng.uniform()),
+        rng.integers(0, 2, 4).astype(float),
+        rng.uniform(-1, 1, 12),
+        rng.normal(size=3),
+        float(rng.uniform(-4, 4)),
+        np.full(52, -3.0),
+        np.full(52, 3.0),
+    )
+
+
+def test_compiled_kernels_match_their_python_source():
+    """Same inputs, same outputs to rounding (LLVM's libm may differ from CPython's in the last bit)."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        inputs = _obs_inputs(rng)
+        fast, slow = np.empty(52), np.empty(52)
+        step_math.observation(*inputs, fast)
+        step_math.observation.py_func(*inputs, slow)
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
+
+        qpos, qvel, ref = np.r_[rng.normal(size=3), _unit_quat(rng)], rng.normal(size=6), float(rng.normal())
+        fast, slow = np.empty(6), np.empty(6)
+        step_math.base_state(qpos, qvel, ref, 0.5, fast)
+        step_math.base_state.py_func(qpos, qvel, ref, 0.5, slow)
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
+
+        args = (fast, 0.1, rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 40)
+        scales = rewards.scale_vector(RewardScales())
+        out_fast, out_slow = np.empty(9), np.empty(9)
+        total = rewards.scaled_terms(*args, scales, out_fast)
+        assert total == pytest.approx(rewards.scaled_terms.py_func(*args, scales, out_slow), rel=1e-12)
+        np.testing.assert_allclose(out_fast, out_slow, rtol=1e-12, atol=0)
+
+
+def test_ik_kernel_matches_python_source(our_kin):
+    rng = np.random.default_rng(4)
+    for _ in range(100):
+        p = our_kin.hip_positions + np.array([0.0, 0.0, -0.45]) + rng.uniform(-0.3, 0.3, (4, 3))
+        fast, slow = np.empty((4, 3)), np.empty((4, 3))
+        assert _ik_closed_form(p, our_kin._ik_table, fast) == _ik_closed_form.py_func(p, our_kin._ik_table, slow)
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
+
+
+def test_clip_action_clips_and_names_the_first_non_finite_entry():
+    out = np.empty(12)
+    assert step_math.clip_action(np.linspace(-3, 3, 12), out) == -1
+    np.testing.assert_array_equal(out, np.clip(np.linspace(-3, 3, 12), -1, 1))
+    for bad in (np.nan, np.inf, -np.inf):
+        a = np.zeros(12)
+        a[[4, 9]] = bad
+        assert step_math.clip_action(a, out) == 4
+    assert step_math.clip_action(np.full(12, 1e308), out) == -1 and np.all(out == 1.0)
+
+
+def test_all_finite_spots_any_bad_entry():
+    qpos, qvel = np.zeros(19), np.full(18, 1e308)
+    assert step_math.all_finite(qpos, qvel)
+    for arr, i in ((qpos, 0), (qpos, 18), (qvel, 5)):
+        arr[i] = np.nan
+        assert not step_math.all_finite(qpos, qvel)
+        arr[i] = 0.0
+
+
+def test_reward_terms_come_out_in_named_order():
+    """Entry k of ``scaled_terms`` is scale_k times the term function named ``TERM_NAMES[k]``."""
+    rng = np.random.default_rng(5)
+    roll, pitch, heading, v_fwd, v_lat, dz = rng.normal(size=6) * 0.2
+    a, a_prev, tau = rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 30
+    expected = {
+        "alive": rewards.alive(),
+        "attitude": rewards.attitude(roll, pitch),
+        "forward_velocity": rewards.forward_velocity(v_fwd, 0.1),
+        "lateral_drift": rewards.lateral_drift(v_lat),
+        "heading": rewards.heading(heading),
+        "height": rewards.height(dz),
+        "action": rewards.action(a),
+        "action_rate": rewards.action_rate(a, a_prev),
+        "torque": rewards.torque(tau),
+    }
+    scales = np.arange(1.0, 10.0)
+    out = np.empty(9)
+    total = rewards.scaled_terms(np.array([roll, pitch, heading, v_fwd, v_lat, dz]), 0.1, a, a_prev, tau, scales, out)
+    for k, name in enumerate(rewards.TERM_NAMES):
+        assert out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
+    assert total == pytest.approx(out.sum(), rel=1e-12)
+    assert expected["torque"] == pytest.approx(-float(tau @ tau)) and expected["attitude"] < 0
+
+
+def _python_contacts(env) -> tuple[np.ndarray, bool]:
+    """Reference: walk MuJoCo's contact list by name."""
+    m, d = env.model, env.data
+    feet, touching = np.zeros(4), False
+    for i in range(d.ncon):
+        bodies = [int(m.geom_bodyid[g]) for g in d.contact.geom[i]]
+        if (bodies[0] == 0) == (bodies[1] == 0):
+            continue
+        robot_geom = int(d.contact.geom[i][1] if bodies[0] == 0 else d.contact.geom[i][0])
+        name = m.geom(robot_geom).name
+        if name in C.FOOT_GEOM_NAMES:
+            feet[C.FOOT_GEOM_NAMES.index(name)] = 1.0
+        touching |= m.body(int(m.geom_bodyid[robot_geom])).name in (C.BASE_BODY_NAME, *C.THIGH_BODY_NAMES)
+    return feet, touching
+
+
+def test_observation_slices_and_info_match_independent_readings():
+    """Every observation slice and the info's base state, recomputed from MjData with numpy/MuJoCo."""
+    env = gym.make("QuadTrot-v0", yaw_rate=0.3).unwrapped
+    env.reset(seed=2)
+    rng = np.random.default_rng(2)
+    for k in range(250):
+        a = rng.uniform(-0.4, 0.4, 12)
+        obs, _, _, _, info = env.step(a)
+        if k % 10:
+            continue
+        d = env.data
+        quat = d.sensor(C.IMU_QUAT_SENSOR).data
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, quat)
+        np.testing.assert_allclose(obs[OBS_SLICES["gravity"]], R.reshape(3, 3).T @ [0, 0, -1], atol=1e-12)
+        ref = env._heading_reference()
+        yaw_err = (quat_to_rpy(quat)[2] - ref + math.pi) % (2 * math.pi) - math.pi
+        assert obs[OBS_SLICES["heading_error"]][0] == pytest.approx(yaw_err, abs=1e-12)
+        np.testing.assert_array_equal(obs[OBS_SLICES["gyro"]], d.sensor(C.IMU_GYRO_SENSOR).data)
+        np.testing.assert_array_equal(obs[OBS_SLICES["joint_pos"]], [d.joint(n).qpos[0] for n in C.JOINT_NAMES])
+        np.testing.assert_array_equal(obs[OBS_SLICES["joint_vel"]], [d.joint(n).qvel[0] for n in C.JOINT_NAMES])
+        phase = 2 * math.pi * env.gait.phase(max(d.time - env.config.stand_duration, 0.0))
+        np.testing.assert_allclose(obs[OBS_SLICES["phase"]], [math.sin(phase), math.cos(phase)], atol=1e-12)
+        feet, touching = _python_contacts(env)
+        np.testing.assert_array_equal(obs[OBS_SLICES["foot_contact"]], feet)
+        assert env._floor_contacts(np.empty(4)) == touching
+        np.testing.assert_array_equal(obs[OBS_SLICES["last_action"]], a)
+        np.testing.assert_array_equal(obs[OBS_SLICES["command"]], env.command)
+
+        rpy = quat_to_rpy(d.qpos[3:7])
+        assert info["roll_deg"] == pytest.approx(math.degrees(rpy[0]), abs=1e-10)
+        assert info["pitch_deg"] == pytest.approx(math.degrees(rpy[1]), abs=1e-10)
+        c, s = math.cos(ref), math.sin(ref)
+        assert info["forward_velocity"] == pytest.approx(c * d.qvel[0] + s * d.qvel[1], abs=1e-12)
+        assert info["lateral_velocity"] == pytest.approx(-s * d.qvel[0] + c * d.qvel[1], abs=1e-12)
+
+
+def test_info_after_physics_error_is_finite_and_zero_reward():
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    env.unwrapped.data.qvel[:] = np.nan
+    _, reward, terminated, _, info = env.step(np.zeros(12))
+    assert terminated and info["physics_error"] and reward == 0.0
+    scalars = [v for k, v in info.items() if isinstance(v, float)]
+    assert all(math.isfinite(v) for v in scalars)
+    assert all(info[k] == 0.0 for k in rewards.INFO_KEYS)
