@@ -8,6 +8,8 @@ Usage: python benchmarks/bench_throughput.py [--steps 20000]
   same substeps (``frame_skip``) and the joint targets the env sent, in the same process: the
   physics limit. ``overhead_ratio = env step time / raw physics time`` (floor ≤ 1.25).
 * ``ant_v5``: Gymnasium's ``Ant-v5`` steps/s with a zero action, measured in the same run.
+* ``step_parts_us``: each stage of the env's per-step Python path timed alone (warm caches, so
+  they sum to less than the in-step overhead ``(env - raw) / steps``).
 
 One core: BLAS threads pinned to 1. Best of ``--repeats`` timings. Writes
 ``benchmarks/results/throughput.{json,md}``.
@@ -72,6 +74,32 @@ def time_raw_physics(env: gym.Env, ctrl: np.ndarray, resets_every: int) -> float
     return time.perf_counter() - t0
 
 
+def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
+    """Microseconds per call of each stage of ``env.step`` around the physics, mid-trot."""
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape)
+    for _ in range(300):  # into the trot: swing feet, contacts, commands
+        env.step(zero)
+    targets = env._foot_targets(zero)
+    feet = np.zeros(4)
+    parts = {
+        "action check": lambda: env._validate_action(zero),
+        "foot targets": lambda: env._foot_targets(zero),
+        "IK": lambda: env.kinematics.solve(targets, out=env._q),
+        "divergence check": env._physics_diverged,
+        "contacts": lambda: env._floor_contacts(feet),
+        "observation": lambda: env._get_obs(zero, feet),
+        "reward + info": lambda: env._reward_and_info(zero, False, False, False),
+    }
+    out = {}
+    for name, fn in parts.items():
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        out[name] = (time.perf_counter() - t0) / calls * 1e6
+    return out
+
+
 def best(fn, repeats: int):
     runs = [fn() for _ in range(repeats)]
     return min(runs, key=lambda r: r[0] if isinstance(r, tuple) else r)
@@ -91,6 +119,7 @@ def main() -> None:
     t_pi, _ = best(lambda: time_env(env, steps, PIAttitudeController(env)), args.repeats)
     ant = gym.make("Ant-v5").unwrapped
     t_ant, _ = best(lambda: time_env(ant, steps), args.repeats)
+    parts = time_step_parts(env)
 
     sps = {"env_zero": steps / t_zero, "env_pi": steps / t_pi, "raw_physics": steps / t_raw, "ant_v5": steps / t_ant}
     ratio = t_zero / t_raw
@@ -104,6 +133,9 @@ def main() -> None:
         "overhead_ratio": ratio,
         "overhead_ratio_with_pi": t_pi / t_raw,
         "real_time_factor": sps["env_zero"] * env.dt,
+        "per_step_us": {"env_zero": t_zero / steps * 1e6, "raw_physics": t_raw / steps * 1e6},
+        "python_overhead_us": (t_zero - t_raw) / steps * 1e6,
+        "step_parts_us": parts,
         "floor": {"overhead_ratio_max": 1.25, "met": ratio <= 1.25},
     }
     md = [
@@ -116,6 +148,13 @@ def main() -> None:
         "",
         f"Env step / raw physics of its {env.frame_skip} substeps: **{ratio:.3f}×** (floor ≤ 1.25); "
         f"with the PI computing actions: {t_pi / t_raw:.3f}×.",
+        "",
+        f"Per step: env {t_zero / steps * 1e6:.1f} µs, raw physics {t_raw / steps * 1e6:.1f} µs, so "
+        f"{(t_zero - t_raw) / steps * 1e6:.1f} µs around the physics. Its stages timed alone (warm caches):",
+        "",
+        "| stage | µs per call |",
+        "|---|---|",
+        *(f"| {k} | {v:.2f} |" for k, v in parts.items()),
         "",
         "Produced by `python benchmarks/bench_throughput.py`.",
     ]

@@ -9,8 +9,9 @@ Two models of a leg live here.
   the planar chain is not exact. The geometry (hip, thigh, shank and foot offsets, joint axis signs
   and limits) is read from any MjModel with quadtrot's joint and foot names, and FK/IK are exact.
 
-Everything is vectorised numpy over leading dimensions. Units: metres and radians. Leg order is
-``LF, RF, LH, RH`` (:data:`quadtrot_env.constants.LEG_NAMES`).
+Everything is vectorised numpy over leading dimensions, except the env's one-step IK fast path
+(:meth:`RobotKinematics.solve`), which is compiled with numba. Units: metres and radians. Leg
+order is ``LF, RF, LH, RH`` (:data:`quadtrot_env.constants.LEG_NAMES`).
 """
 
 from __future__ import annotations
@@ -446,7 +447,15 @@ class RobotKinematics:
         """Fast path for validated targets ``(4, 3)`` (m, base frame): joint angles ``(4, 3)``
         (written into ``out`` when given) and whether any target had to be clamped (out of reach
         or past a joint limit). Same result as :meth:`inverse`; on exact ±x/±y axes it runs the
-        closed form compiled (:func:`_ik_closed_form`) and skips the FK check (it is exact)."""
+        closed form compiled (:func:`_ik_closed_form`) and skips the FK check (it is exact).
+
+        Raises:
+            ValueError: ``p`` (or ``out``) is not of shape ``(4, 3)``.
+        """
+        p = np.asarray(p, dtype=np.float64)
+        if p.shape != (C.N_LEGS, 3) or (out is not None and out.shape != (C.N_LEGS, 3)):
+            shapes = f"p {p.shape}" + ("" if out is None else f", out {out.shape}")
+            raise ValueError(f"solve takes foot targets of shape ({C.N_LEGS}, 3); got {shapes}")
         if not self.ideal_axes:
             result = self.inverse(p)
             if out is not None:

@@ -462,3 +462,16 @@ def test_solve_fast_path_matches_inverse(robot, nominal_feet):
             ref = kin.inverse(p)
             np.testing.assert_allclose(q, ref.q, atol=1e-12)
             assert clamped == (not bool(ref.success.all()))
+
+
+def test_solve_rejects_wrong_shapes(robot, nominal_feet):
+    """The compiled fast path does no bounds checks, so ``solve`` checks shapes first."""
+    _, kin = robot
+    p = nominal_feet(kin)
+    with pytest.raises(ValueError, match=r"\(4, 3\).*p \(3, 3\)"):
+        kin.solve(p[:3])
+    with pytest.raises(ValueError, match=r"out \(12,\)"):
+        kin.solve(p, out=np.empty(12))
+    q, clamped = kin.solve(p.tolist())  # any array-like
+    np.testing.assert_allclose(q, kin.inverse(p).q, atol=1e-12)
+    assert not clamped

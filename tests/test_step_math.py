@@ -4,6 +4,9 @@ numpy/MuJoCo computations of the same quantities."""
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import gymnasium as gym
 import mujoco
@@ -179,3 +182,27 @@ def test_info_after_physics_error_is_finite_and_zero_reward():
     scalars = [v for k, v in info.items() if isinstance(v, float)]
     assert all(math.isfinite(v) for v in scalars)
     assert all(info[k] == 0.0 for k in rewards.INFO_KEYS)
+
+
+_ROLLOUT = """
+import gymnasium as gym, numpy as np, sys, quadtrot_env
+env = gym.make("QuadTrot-v0", scenario="push")
+obs, _ = env.reset(seed=1)
+rng = np.random.default_rng(1)
+rows = [obs]
+for _ in range(120):
+    obs, reward, *_ = env.step(rng.uniform(-0.5, 0.5, 12))
+    rows.append(np.r_[obs, reward])
+np.save(sys.argv[1], np.concatenate(rows))
+"""
+
+
+def test_uncompiled_env_walks_the_same_episode(tmp_path):
+    """``NUMBA_DISABLE_JIT=1`` (the debugging mode) runs the same episode as the compiled env."""
+    runs = {}
+    for jit in ("0", "1"):
+        out = tmp_path / f"disable_jit_{jit}.npy"
+        env = {**os.environ, "NUMBA_DISABLE_JIT": jit}
+        subprocess.run([sys.executable, "-c", _ROLLOUT, str(out)], check=True, env=env, timeout=300)
+        runs[jit] = np.load(out)
+    np.testing.assert_allclose(runs["1"], runs["0"], rtol=0, atol=1e-9)
