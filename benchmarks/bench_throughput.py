@@ -1,6 +1,6 @@
 """Env throughput against the physics limit, with Gymnasium's Ant-v5 as a peer. Prints JSON; writes results.
 
-Usage: python benchmarks/bench_throughput.py [--steps 20000]
+Usage: python benchmarks/bench_throughput.py [--steps 2000] [--repeats 30]
 
 * ``env_zero``: ``QuadTrot-v0`` steps/s with the zero action (the open-loop trot), resets included.
 * ``env_pi``: the same with the PI reference computing every action (policy + env).
@@ -11,7 +11,10 @@ Usage: python benchmarks/bench_throughput.py [--steps 20000]
 * ``step_parts_us``: each stage of the env's per-step Python path timed alone (warm caches, so
   they sum to less than the in-step overhead ``(env - raw) / steps``).
 
-One core: BLAS threads pinned to 1. Best of ``--repeats`` timings. Writes
+One core: BLAS threads pinned to 1. The env and raw-physics timings alternate in short rounds
+(``--steps`` each, two episodes and a bit, resets included) and each keeps its best: on a shared
+machine many short rounds find quiet spells that one long run would not. Every round's ratio,
+and their median, are in the JSON too. The PI and Ant-v5 rates are the best of as many rounds. Writes
 ``benchmarks/results/throughput.{json,md}``.
 """
 
@@ -100,25 +103,35 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
     return out
 
 
-def best(fn, repeats: int):
-    runs = [fn() for _ in range(repeats)]
-    return min(runs, key=lambda r: r[0] if isinstance(r, tuple) else r)
+def best(fn, repeats: int) -> float:
+    return min(fn() for _ in range(repeats))
+
+
+def time_env_and_physics(env: gym.Env, steps: int, repeats: int) -> tuple[list[float], list[float]]:
+    """Alternating rounds of the zero-action env and of bare ``mj_step`` over its joint targets."""
+    episode = round(env.config.episode_duration / env.dt)
+    t_env, t_raw = [], []
+    for _ in range(repeats):
+        seconds, ctrl = time_env(env, steps)
+        t_env.append(seconds)
+        t_raw.append(time_raw_physics(env, ctrl, episode))
+    return t_env, t_raw
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20_000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=2_000)
+    parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
     steps = args.steps
 
     env = gym.make("QuadTrot-v0").unwrapped  # no wrappers: the env's own cost
-    episode = round(env.config.episode_duration / env.dt)
-    t_zero, ctrl = best(lambda: time_env(env, steps), args.repeats)
-    t_raw = best(lambda: time_raw_physics(env, ctrl, episode), args.repeats)
-    t_pi, _ = best(lambda: time_env(env, steps, PIAttitudeController(env)), args.repeats)
+    runs_env, runs_raw = time_env_and_physics(env, steps, args.repeats)
+    t_zero, t_raw = min(runs_env), min(runs_raw)
+    ratios = [e / r for e, r in zip(runs_env, runs_raw, strict=True)]
+    t_pi = best(lambda: time_env(env, steps, PIAttitudeController(env))[0], args.repeats)
     ant = gym.make("Ant-v5").unwrapped
-    t_ant, _ = best(lambda: time_env(ant, steps), args.repeats)
+    t_ant = best(lambda: time_env(ant, steps)[0], args.repeats)
     parts = time_step_parts(env)
 
     sps = {"env_zero": steps / t_zero, "env_pi": steps / t_pi, "raw_physics": steps / t_raw, "ant_v5": steps / t_ant}
@@ -131,6 +144,8 @@ def main() -> None:
         "control_dt_s": env.dt,
         "steps_per_s": sps,
         "overhead_ratio": ratio,
+        "overhead_ratio_runs": ratios,
+        "overhead_ratio_median": float(np.median(ratios)),
         "overhead_ratio_with_pi": t_pi / t_raw,
         "real_time_factor": sps["env_zero"] * env.dt,
         "per_step_us": {"env_zero": t_zero / steps * 1e6, "raw_physics": t_raw / steps * 1e6},
@@ -147,7 +162,8 @@ def main() -> None:
         f"| Ant-v5 (peer, its own dt {ant.dt} s) | {sps['ant_v5']:,.0f} | {sps['ant_v5'] * ant.dt:,.1f} |",
         "",
         f"Env step / raw physics of its {env.frame_skip} substeps: **{ratio:.3f}×** (floor ≤ 1.25); "
-        f"with the PI computing actions: {t_pi / t_raw:.3f}×.",
+        f"with the PI computing actions: {t_pi / t_raw:.3f}×. Median over the {len(ratios)} paired rounds: "
+        f"{np.median(ratios):.3f}×.",
         "",
         f"Per step: env {t_zero / steps * 1e6:.1f} µs, raw physics {t_raw / steps * 1e6:.1f} µs, so "
         f"{(t_zero - t_raw) / steps * 1e6:.1f} µs around the physics. Its stages timed alone (warm caches):",
