@@ -2,7 +2,7 @@
 
 An env step runs about 100 µs of MuJoCo physics. The math around it (action check, contacts,
 observation, base state) works on a few dozen numbers, where a numpy call (about 1 µs) costs
-more than the arithmetic. Compiled, each function here costs well under a microsecond a call,
+more than the arithmetic. Compiled, each function here costs about a microsecond a call or less,
 so the env step stays close to the physics (``benchmarks/bench_throughput.py``).
 
 Each function's ``.py_func`` is the same code in plain Python (the tests compare the two), and
