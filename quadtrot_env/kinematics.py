@@ -9,8 +9,9 @@ Two models of a leg live here.
   the planar chain is not exact. The geometry (hip, thigh, shank and foot offsets, joint axis signs
   and limits) is read from any MjModel with quadtrot's joint and foot names, and FK/IK are exact.
 
-Everything is vectorised numpy over leading dimensions, except the env's one-step IK fast path
-(:meth:`RobotKinematics.solve`), which is compiled with numba. Units: metres and radians. Leg
+Everything is vectorised numpy over leading dimensions, except the robot's closed-form IK: one
+numba-compiled loop over the legs of any batch, which :meth:`RobotKinematics.inverse` and the
+env's one-step fast path :meth:`RobotKinematics.solve` share. Units: metres and radians. Leg
 order is ``LF, RF, LH, RH`` (:data:`quadtrot_env.constants.LEG_NAMES`).
 """
 
@@ -183,38 +184,34 @@ def _wrap(angle: Array) -> Array:
     return np.arctan2(np.sin(angle), np.cos(angle))
 
 
-# Columns of RobotKinematics._ik_table: HAA position (x, y, z), the sagittal chain's lateral offset
-# dy, the (x, z) of the HFE, KFE and foot offsets, A² + B², 2AB, knee angle offset, knee sign, and
-# per joint the axis sign, lower and upper limit.
-_COL_HAA, _COL_DY, _COL_HFE, _COL_KFE, _COL_FOOT = 0, 3, 4, 6, 8
-_COL_SUM_SQ, _COL_TWO_AB, _COL_KNEE0, _COL_KNEE_SIGN, _COL_AXIS_SIGN, _COL_Q_MIN, _COL_Q_MAX = (
-    10,
-    11,
-    12,
-    13,
-    14,
-    17,
-    20,
-)
+# Columns of a leg table (RobotKinematics._leg_table): HAA position (x, y, z), the sagittal chain's
+# lateral offset dy, the (x, z) of the HFE, KFE and foot offsets, A² + B², 2AB of the two links,
+# knee angle offset, knee sign, and per joint the axis sign, lower and upper limit.
+_COL_HAA, _COL_DY, _COL_HFE, _COL_KFE, _COL_FOOT, _COL_SUM_SQ, _COL_TWO_AB = 0, 3, 4, 6, 8, 10, 11
+_COL_KNEE0, _COL_KNEE_SIGN, _COL_AXIS_SIGN, _COL_Q_MIN, _COL_Q_MAX = 12, 13, 14, 17, 20
 _CLAMP_SLACK = 1.0 + 1e-12
 
 
 @njit(cache=True)
 def _ik_closed_form(p: Array, table: Array, q: Array) -> bool:
-    """:meth:`RobotKinematics._ik` for one ``(4, 3)`` target set (m, base frame), compiled: writes
-    the angles into ``q (4, 3)`` and returns whether any target was clamped (out of reach or past
-    a joint limit). For one step of the env, numpy's per-call cost would exceed the arithmetic."""
+    """Closed-form IK of foot targets ``p (m, 3)`` (m, base frame; row ``r`` is leg ``r % 4``, so a
+    ``(..., 4, 3)`` batch flattens to rows), compiled: writes the angles into ``q (m, 3)`` and
+    returns whether any target was clamped (out of reach or past a joint limit).
+
+    HAA first: after un-rotating about x, the sagittal chain's y is its constant lateral offset
+    dy. Then HFE and KFE from the two-link chain (links A = KFE offset, B = foot offset) in the
+    (z, x) plane, where a rotation about +y turns (z, x) by +θ, on the branch ``knee_sign``.
+    Angles are wrapped to [-π, π), signed by the joint axes, and clamped to the limits.
+    """
     clamped = False
-    for i in range(p.shape[0]):
-        c = table[i]
-        vx, vy, vz = p[i, 0] - c[_COL_HAA], p[i, 1] - c[_COL_HAA + 1], p[i, 2] - c[_COL_HAA + 2]
-        # HAA: after un-rotating about x the sagittal chain's y is its constant lateral offset dy.
+    for r in range(p.shape[0]):
+        c = table[r % table.shape[0]]
+        vx, vy, vz = p[r, 0] - c[_COL_HAA], p[r, 1] - c[_COL_HAA + 1], p[r, 2] - c[_COL_HAA + 2]
         ratio = c[_COL_DY] / max(math.hypot(vy, vz), 1e-12)
         clamped |= abs(ratio) > _CLAMP_SLACK
         t1 = math.atan2(vz, vy) + math.acos(min(max(ratio, -1.0), 1.0))
         uz = math.cos(t1) * vz - math.sin(t1) * vy
-        # Sagittal two-link chain in the (z, x) plane relative to HFE.
-        Z, X = uz - c[_COL_HFE + 1], vx - c[_COL_HFE]
+        Z, X = uz - c[_COL_HFE + 1], vx - c[_COL_HFE]  # target relative to HFE
         cos_k = (Z * Z + X * X - c[_COL_SUM_SQ]) / c[_COL_TWO_AB]
         clamped |= abs(cos_k) > _CLAMP_SLACK
         t3 = c[_COL_KNEE0] + c[_COL_KNEE_SIGN] * math.acos(min(max(cos_k, -1.0), 1.0))
@@ -222,11 +219,11 @@ def _ik_closed_form(p: Array, table: Array, q: Array) -> bool:
         fx, fz = c[_COL_FOOT], c[_COL_FOOT + 1]
         wz = c[_COL_KFE + 1] + c3 * fz - s3 * fx
         wx = c[_COL_KFE] + s3 * fz + c3 * fx
-        q[i, 0], q[i, 1], q[i, 2] = t1, math.atan2(X, Z) - math.atan2(wx, wz), t3
+        q[r, 0], q[r, 1], q[r, 2] = t1, math.atan2(X, Z) - math.atan2(wx, wz), t3
         for j in range(3):
-            angle = ((q[i, j] + math.pi) % (2 * math.pi) - math.pi) * c[_COL_AXIS_SIGN + j]
-            q[i, j] = min(max(angle, c[_COL_Q_MIN + j]), c[_COL_Q_MAX + j])
-            clamped |= q[i, j] != angle
+            angle = ((q[r, j] + math.pi) % (2 * math.pi) - math.pi) * c[_COL_AXIS_SIGN + j]
+            q[r, j] = min(max(angle, c[_COL_Q_MIN + j]), c[_COL_Q_MAX + j])
+            clamped |= q[r, j] != angle
     return clamped
 
 
@@ -433,21 +430,11 @@ class RobotKinematics:
             foot = np.where(better[..., None], foot_new, foot)
         return q, foot
 
-    @cached_property
-    def _ik_constants(self) -> tuple[Array, ...]:
-        """Leg constants of :meth:`_ik`, computed once: lateral offset dy, A² + B² and 2AB of the
-        two links, and the knee angle offset."""
-        ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
-        dy = ho[:, 1] + ko[:, 1] + fo[:, 1]
-        nA, nB = np.hypot(ko[:, 2], ko[:, 0]), np.hypot(fo[:, 2], fo[:, 0])
-        knee0 = np.arctan2(ko[:, 0], ko[:, 2]) - np.arctan2(fo[:, 0], fo[:, 2])
-        return dy, nA * nA + nB * nB, 2.0 * nA * nB, knee0
-
     def solve(self, p: Array, out: Array | None = None) -> tuple[Array, bool]:
         """Fast path for validated targets ``(4, 3)`` (m, base frame): joint angles ``(4, 3)``
         (written into ``out`` when given) and whether any target had to be clamped (out of reach
         or past a joint limit). Same result as :meth:`inverse`; on exact ±x/±y axes it runs the
-        closed form compiled (:func:`_ik_closed_form`) and skips the FK check (it is exact).
+        same compiled closed form (:func:`_ik_closed_form`) and skips the FK check (it is exact).
 
         Raises:
             ValueError: ``p`` (or ``out``) is not of shape ``(4, 3)``.
@@ -464,50 +451,30 @@ class RobotKinematics:
         q = np.empty((C.N_LEGS, 3)) if out is None else out
         return q, bool(_ik_closed_form(p, self._ik_table, q))
 
-    @cached_property
-    def _ik_table(self) -> Array:
-        """Per-leg constants of :func:`_ik_closed_form`, ``(4, 23)``, columns as its ``_COL_*``."""
-        dy, sum_sq, two_ab, knee0 = self._ik_constants
-        ho, ko, fo = self.hfe_offset[:, [0, 2]], self.kfe_offset[:, [0, 2]], self.foot_offset[:, [0, 2]]
-        columns = (
-            self.haa_pos,
-            dy,
-            ho,
-            ko,
-            fo,
-            sum_sq,
-            two_ab,
-            knee0,
-            self.knee_sign,
-            self.axis_sign,
-            self.q_min,
-            self.q_max,
-        )
+    def _leg_table(self, knee_sign: Array) -> Array:
+        """Per-leg constants of :func:`_ik_closed_form` on the branch ``knee_sign``, ``(4, 23)``,
+        columns as its ``_COL_*``."""
+        ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
+        dy = ho[:, 1] + ko[:, 1] + fo[:, 1]
+        nA, nB = np.hypot(ko[:, 2], ko[:, 0]), np.hypot(fo[:, 2], fo[:, 0])
+        knee0 = np.arctan2(ko[:, 0], ko[:, 2]) - np.arctan2(fo[:, 0], fo[:, 2])
+        xz = [0, 2]
+        columns = (self.haa_pos, dy, ho[:, xz], ko[:, xz], fo[:, xz], nA * nA + nB * nB, 2.0 * nA * nB, knee0)
+        columns += (knee_sign, self.axis_sign, self.q_min, self.q_max)
         table = np.concatenate([np.reshape(c, (C.N_LEGS, -1)) for c in columns], axis=1)
         return np.ascontiguousarray(table, dtype=np.float64)
 
+    @cached_property
+    def _ik_table(self) -> Array:
+        return self._leg_table(self.knee_sign)
+
     def _ik(self, p: Array, knee_sign: Array | None = None) -> Array:
-        ks = self.knee_sign if knee_sign is None else knee_sign
-        ho, ko, fo = self.hfe_offset, self.kfe_offset, self.foot_offset
-        dy, sum_sq, two_ab, knee0 = self._ik_constants
-        v = p - self.haa_pos
-        vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
-        # HAA: after un-rotating about x the sagittal chain's y is its constant lateral offset dy.
-        rho = np.maximum(np.hypot(vy, vz), 1e-12)
-        theta1 = np.arctan2(vz, vy) + np.arccos(np.clip(dy / rho, -1.0, 1.0))
-        uz = np.cos(theta1) * vz - np.sin(theta1) * vy
-        # Sagittal two-link chain in the (z, x) plane, where a rotation about +y turns (z, x) by +θ:
-        # links A = KFE offset, B = foot offset; target (Z, X) relative to HFE.
-        Z, X = uz - ho[:, 2], vx - ho[:, 0]
-        cos_k = (Z * Z + X * X - sum_sq) / two_ab
-        theta3 = knee0 + ks * np.arccos(np.clip(cos_k, -1.0, 1.0))
-        c3, s3 = np.cos(theta3), np.sin(theta3)
-        wz = ko[:, 2] + c3 * fo[:, 2] - s3 * fo[:, 0]
-        wx = ko[:, 0] + s3 * fo[:, 2] + c3 * fo[:, 0]
-        theta2 = np.arctan2(X, Z) - np.arctan2(wx, wz)
-        theta = np.stack([theta1, theta2, theta3], axis=-1)
-        theta = (np.mod(theta + np.pi, 2 * np.pi) - np.pi) * self.axis_sign  # wrapped to [-π, π)
-        return np.clip(theta, self.q_min, self.q_max)
+        """Closed-form angles ``(..., 4, 3)`` for targets ``(..., 4, 3)`` (:func:`_ik_closed_form`)."""
+        table = self._ik_table if knee_sign is None else self._leg_table(knee_sign)
+        p = np.ascontiguousarray(p, dtype=np.float64)
+        q = np.empty_like(p)
+        _ik_closed_form(p.reshape(-1, 3), table, q.reshape(-1, 3))
+        return q
 
     def _elbow_front_knee_hind_branches(self) -> Array:
         """Knee sign per leg so front legs bend as elbows and hind legs as knees.
