@@ -23,6 +23,17 @@ def _sensor_names(model: mujoco.MjModel) -> set[str]:
     return {model.sensor(i).name for i in range(model.nsensor)}
 
 
+def _assert_imu_sensors_on_site(model: mujoco.MjModel):
+    """Each IMU sensor exists with its type, attached to the ``imu`` site; returns the site."""
+    imu = model.site(C.IMU_SITE_NAME)
+    for name, kind in IMU_SENSORS:
+        sensor = model.sensor(name)
+        assert sensor.type[0] == kind, name
+        assert sensor.objtype[0] == mujoco.mjtObj.mjOBJ_SITE, name
+        assert sensor.objid[0] == imu.id, name
+    return imu
+
+
 # --------------------------------------------------------------------------------------------
 # The shipped scene
 # --------------------------------------------------------------------------------------------
@@ -45,12 +56,7 @@ def test_default_scene_exists_and_loads() -> None:
 def test_default_model_has_keyframe_sensors_and_site(our_model: mujoco.MjModel) -> None:
     keys = [our_model.key(i).name for i in range(our_model.nkey)]
     assert "home" in keys
-    imu = our_model.site(C.IMU_SITE_NAME)
-    for name, kind in IMU_SENSORS:
-        sensor = our_model.sensor(name)
-        assert sensor.type[0] == kind, name
-        assert sensor.objtype[0] == mujoco.mjtObj.mjOBJ_SITE, name
-        assert sensor.objid[0] == imu.id, name
+    imu = _assert_imu_sensors_on_site(our_model)
     # The IMU site sits on the base body.
     assert our_model.site_bodyid[imu.id] == our_model.body(C.BASE_BODY_NAME).id
 
@@ -195,12 +201,7 @@ def test_load_model_robot_file_alone(tmp_path: Path) -> None:
 def test_load_model_adds_imu_sensors_to_reference(reference_xml_path: Path, reference_model) -> None:
     raw = mujoco.MjModel.from_xml_path(str(reference_xml_path))
     assert not ({name for name, _ in IMU_SENSORS} & _sensor_names(raw)), "reference unexpectedly has IMU sensors"
-    imu = reference_model.site(C.IMU_SITE_NAME)
-    for name, kind in IMU_SENSORS:
-        sensor = reference_model.sensor(name)
-        assert sensor.type[0] == kind, name
-        assert sensor.objtype[0] == mujoco.mjtObj.mjOBJ_SITE, name
-        assert sensor.objid[0] == imu.id, name
+    _assert_imu_sensors_on_site(reference_model)
     # The added framequat works: it reads the base orientation (rotated 180 deg about z).
     data = mujoco.MjData(reference_model)
     mujoco.mj_forward(reference_model, data)
