@@ -254,10 +254,10 @@ class QuadTrotEnv(MujocoEnv):
         self._free_qvel = int(m.jnt_dofadr[base.jntadr[0]])
         self._base_id = base.id
         self._foot_geoms = np.array([m.geom(n).id for n in C.FOOT_GEOM_NAMES])
-        self._floor_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] == 0])
         # Per-geom tables for the contact scan (quadtrot_env.step_math.floor_contacts).
+        self._is_floor = m.geom_bodyid == 0  # ground = any geom on the world body
+        self._floor_geoms = np.flatnonzero(self._is_floor)
         ends_episode = {base.id, *(m.body(n).id for n in C.THIGH_BODY_NAMES)}
-        self._is_floor = m.geom_bodyid == 0
         self._ends_episode = np.isin(m.geom_bodyid, list(ends_episode))
         self._leg_of_geom = np.full(m.ngeom, -1, dtype=np.int64)
         self._leg_of_geom[self._foot_geoms] = np.arange(C.N_LEGS)
