@@ -8,13 +8,16 @@
   - Units: metres, kilograms, radians, newton-metres.
   - The trunk carries an `imu` site at its centre with framequat, gyro and accelerometer sensors.
   - Only the floor collides with the robot (robot geoms: contype 0, conaffinity 1).
+  - Feet: MuJoCo Menagerie's calibration of ANYmal's rubber feet, unchanged: soft contact (solimp
+    width 31 mm; a loaded foot sinks about 19 mm), condim 6 with torsional and rolling friction
+    (0.02, 0.01), impratio 100. Rolling friction resists the ball foot's roll during stance.
 
   Numbers: link offsets, masses and joint ranges are ANYmal C's published values (the public
   anymal_c_simple_description). Inertias are axis-aligned approximations of the published ones.
 -->
 <mujoco model="anymal_c">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" cone="elliptic" impratio="10"/>
+  <option timestep="0.002" cone="elliptic" impratio="100"/>
 
   <default>
     <default class="anymal_c">
@@ -44,7 +47,7 @@
       <default class="collision">
         <geom contype="0" conaffinity="1" group="3" rgba="0.5 0.5 0.5 0.4"/>
         <default class="foot">
-          <geom type="sphere" size="0.03" priority="1" condim="3" friction="0.8 0.02 0.01"
+          <geom type="sphere" size="0.03" priority="1" condim="6" friction="0.8 0.02 0.01"
               solimp="0.015 1 0.031" rgba="0.1 0.1 0.1 1" group="2"/>
         </default>
       </default>

@@ -20,7 +20,7 @@ from common import RESULTS, machine, mean_std, parallel_map, write_results
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import SCENARIOS
-from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.evaluation import score_episode
 
 SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
     **{name: {"scenario": name} for name in SCENARIOS},
@@ -36,8 +36,7 @@ METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_d
 
 def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
     env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS[case])
-    cfg = env.unwrapped.config
-    m = episode_metrics(run_episode(env, POLICIES[policy](env), seed=seed), cfg.stand_duration, cfg.gait_period)
+    m = score_episode(env, POLICIES[policy](env), seed)
     command = env.unwrapped.gait.speed
     m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
     env.close()

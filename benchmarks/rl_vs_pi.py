@@ -26,7 +26,7 @@ import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
 from quadtrot_env.agents import load_agent
 from quadtrot_env.config import SCENARIO_KNOBS
-from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.evaluation import score_episode
 
 DEFAULT_AGENT = Path(__file__).resolve().parent / "agents" / "ppo_residual_push"
 TEST_SEED0 = 2000
@@ -63,8 +63,7 @@ def run_one(case: str, policy: str, seed: int, agent_dir: str) -> dict[str, floa
     controller = {"agent": agent, "pi": PIAttitudeController, "open_loop": OpenLoopTrot}[policy]
     if policy != "agent":
         controller = controller(env)
-    cfg = env.unwrapped.config
-    m = episode_metrics(run_episode(env, controller, seed=seed), cfg.stand_duration, cfg.gait_period)
+    m = score_episode(env, controller, seed)
     env.close()
     return m
 

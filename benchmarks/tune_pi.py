@@ -20,7 +20,7 @@ from common import machine, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import PIAttitudeController, PIConfig
-from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.evaluation import score_episode
 
 KP = (0.5, 1.0, 2.0, 3.0)
 KI = (20.0, 40.0, 60.0, 100.0)
@@ -30,9 +30,8 @@ CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}, "fast_0.5": {"fo
 
 def run(kp: float, ki: float, pitch: float, case: str, seeds: int) -> dict[str, float]:
     env = gym.make("QuadTrot-v0", **CASES[case])
-    cfg = env.unwrapped.config
     policy = PIAttitudeController(env, PIConfig(kp=kp, ki=ki, pitch_gain_scale=pitch))
-    runs = [episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period) for s in range(seeds)]
+    runs = [score_episode(env, policy, s) for s in range(seeds)]
     return {
         "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
         "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),

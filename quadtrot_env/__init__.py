@@ -8,10 +8,11 @@ from __future__ import annotations
 from gymnasium.envs.registration import register, registry
 
 from quadtrot_env.config import SCENARIOS, DomainRandomization, QuadTrotConfig, RewardScales
-from quadtrot_env.env import OBSERVATION_STRUCTURE, QuadTrotEnv
+from quadtrot_env.env import QuadTrotEnv
 from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
 from quadtrot_env.model import default_scene_path, load_model
+from quadtrot_env.observation import OBSERVATION_STRUCTURE
 
 __version__ = "0.1.0"
 

@@ -61,7 +61,7 @@ def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from quadtrot_env.evaluation import episode_metrics, run_episode
+    from quadtrot_env.evaluation import score_episode
     from quadtrot_env.experiment import summarize
 
     overrides = dict(args.env_kwargs)
@@ -70,10 +70,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     env, policy = load_policy(args.policy, overrides)
     cfg = env.unwrapped.config
     seeds = range(args.seed, args.seed + args.episodes)
-    per_seed = [
-        episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period)
-        for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")
-    ]
+    per_seed = [score_episode(env, policy, s) for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")]
     result = {
         "policy": args.policy,
         "env_kwargs": {k: v for k, v in vars(cfg).items() if k not in ("reward_scales", "randomization")},

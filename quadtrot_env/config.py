@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from quadtrot_env.gait import gait_for_speed
+from quadtrot_env.gait import gait_for_speed, stance_depth_for_period
 
 
 @dataclass(frozen=True)
@@ -96,6 +96,13 @@ class QuadTrotConfig:
         episode_duration: simulated time before truncation (s); the paper runs 9 s.
         stand_duration: stand-up from straight legs to the walking posture (s).
         gait_period: trot period T0 (s). step_height: swing apex h (m). step_length: s (m).
+        handover_fraction: the load-transfer window at each switch of the diagonal pairs, as a
+            fraction of the period (both pairs on the ground; see :class:`~quadtrot_env.gait.TrotGait`);
+            0.05 → 0.1 s at the paper's T0 = 2 s, planned duty factor 0.55. 0 = the paper's ½.
+        stance_depth: how far stance feet are pressed below the planned ground (m): the rubber
+            foot's compression under the robot's weight (about 19 mm with the Menagerie foot
+            contact) plus the legs' sag under load, so that swing feet leave and meet the
+            uncompressed surface on time. Needs ``handover_fraction > 0``.
         base_height: walking-posture height of the base origin above the ground (m).
         max_foot_offset: foot offset (m) per unit of action, per axis; actions are clipped to ±1.
         actuator_kp: position-actuator stiffness (N·m/rad), applied to every joint.
@@ -106,7 +113,8 @@ class QuadTrotConfig:
         reward_scales: weights of the reward terms.
         scenario: preset name from :data:`SCENARIOS`; it only sets defaults of the knobs below.
         forward_speed: commanded speed (m/s) in ``[0, 0.5]``; ``None`` = the paper's ``2s/T0``.
-            When set, ``gait_period`` and ``step_length`` come from :func:`~quadtrot_env.gait.gait_for_speed`.
+            When set, ``gait_period`` and ``step_length`` come from :func:`~quadtrot_env.gait.gait_for_speed`
+            and, unless given, ``stance_depth`` from :func:`~quadtrot_env.gait.stance_depth_for_period`.
         yaw_rate: commanded yaw rate (rad/s) in ``[-0.5, 0.5]``; the feet carry a turning stride.
         push_force, push_duration, push_interval: horizontal force (N) on the trunk, held for
             ``push_duration`` (s, rounded to control steps) once in every ``push_interval`` (s) of
@@ -134,8 +142,10 @@ class QuadTrotConfig:
     gait_period: float = 2.0
     step_height: float = 0.04
     step_length: float = 0.10
+    handover_fraction: float = 0.05
+    stance_depth: float = 0.022
     base_height: float = 0.50
-    max_foot_offset: float = 0.05
+    max_foot_offset: float = 0.08
     actuator_kp: float = 2000.0
     actuator_kv: float = 20.0
     torque_limit: float = 80.0
@@ -175,6 +185,7 @@ class QuadTrotConfig:
         positive = ("episode_duration", "stand_duration", "gait_period", "base_height", "actuator_kp", "torque_limit")
         positive += ("push_duration", "push_interval")
         non_negative = ("step_height", "step_length", "max_foot_offset", "actuator_kv", "reset_noise_scale")
+        non_negative += ("handover_fraction", "stance_depth")
         non_negative += ("push_force", "payload_mass", "payload_offset", "terrain_amplitude", "imu_noise")
         non_negative += ("gyro_noise", "imu_bias_drift", "imu_latency")
         for name in positive + non_negative:
@@ -236,6 +247,7 @@ class QuadTrotConfig:
             if clash:
                 raise ValueError(f"forward_speed derives {clash}; give one or the other")
             kwargs["gait_period"], kwargs["step_length"] = gait_for_speed(float(kwargs["forward_speed"]))
+            kwargs.setdefault("stance_depth", stance_depth_for_period(kwargs["gait_period"]))
         return cls(**kwargs)
 
 

@@ -17,21 +17,9 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import default_scene_path, load_model
+from quadtrot_env.observation import OBSERVATION_STRUCTURE
 from quadtrot_env.rotations import quat_to_rpy
 from quadtrot_env.scenarios import BodyInertia, ImuModel, PushSchedule, edit_ground, sample_terrain
-
-OBSERVATION_STRUCTURE: dict[str, int] = {
-    "gravity": 3,
-    "heading_error": 1,
-    "gyro": 3,
-    "joint_pos": 12,
-    "joint_vel": 12,
-    "phase": 2,
-    "foot_contact": 4,
-    "last_action": 12,
-    "command": 3,
-}
-"""Observation slices, in order, and their sizes (see :class:`QuadTrotEnv`)."""
 
 _PHYSICS_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQACC),
@@ -52,17 +40,6 @@ MAX_ANGULAR_RATE = 100.0
 """Bound (rad/s) of the gyro and joint-velocity observations; larger readings are clipped."""
 MAX_COMMAND = (1.0, 1.0, 2.0)
 """Bounds of the command observation: forward (m/s), lateral (m/s), yaw rate (rad/s)."""
-
-
-def _slices(structure: dict[str, int]) -> dict[str, slice]:
-    out, start = {}, 0
-    for name, size in structure.items():
-        out[name] = slice(start, start + size)
-        start += size
-    return out
-
-
-OBS_SLICES = _slices(OBSERVATION_STRUCTURE)
 
 
 def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
@@ -198,7 +175,13 @@ class QuadTrotEnv(MujocoEnv):
         self.observation_space = self._observation_space()
         self.observation_structure = dict(OBSERVATION_STRUCTURE)
         self.kinematics = RobotKinematics.from_model(self.model)
-        self.gait = TrotGait(cfg.gait_period, cfg.step_height, cfg.step_length)
+        self.gait = TrotGait(
+            cfg.gait_period,
+            cfg.step_height,
+            cfg.step_length,
+            handover=cfg.handover_fraction * cfg.gait_period,
+            stance_depth=cfg.stance_depth,
+        )
         self.nominal_feet = self._nominal_feet()
         self.home_feet = self.kinematics.foot_positions(np.zeros((C.N_LEGS, 3)))
         self.planner = FootPlanner(self.gait, self.nominal_feet, self.home_feet, cfg.stand_duration)
@@ -208,6 +191,7 @@ class QuadTrotEnv(MujocoEnv):
         self._init_scenario()
         steps = math.ceil(cfg.episode_duration / self.dt) + 2
         self._plan_table = self._planned_feet(np.arange(steps) * self.dt)  # (steps, 4, 3)
+        self._swing_table = self.planner.plan(np.arange(steps) * self.dt).swing  # (steps, 4)
         self._step_index = 0
         self._obs_size = self.observation_space.shape[0]
         self._obs_low, self._obs_high = self.observation_space.low, self.observation_space.high
@@ -217,6 +201,7 @@ class QuadTrotEnv(MujocoEnv):
         # Buffers the compiled step math writes into (see quadtrot_env.step_math).
         self._q = np.zeros((C.N_LEGS, 3))
         self._feet = np.zeros(C.N_LEGS)
+        self._foot_force = np.zeros(C.N_LEGS)
         self._base = np.zeros(step_math.BASE_STATE_SIZE)
         self._reward_terms = np.zeros(len(rewards.TERM_NAMES))
         self._reward_scales = rewards.scale_vector(cfg.reward_scales)
@@ -362,6 +347,7 @@ class QuadTrotEnv(MujocoEnv):
             "joint_pos": (joint_range[:, 0], joint_range[:, 1]),
             "joint_vel": ([-MAX_ANGULAR_RATE] * 12, [MAX_ANGULAR_RATE] * 12),
             "phase": ([-1.0] * 2, [1.0] * 2),
+            "stand_progress": ([0.0], [1.0]),
             "foot_contact": ([0.0] * 4, [1.0] * 4),
             "last_action": ([-1.0] * 12, [1.0] * 12),
             "command": ([-c for c in MAX_COMMAND], list(MAX_COMMAND)),
@@ -512,6 +498,11 @@ class QuadTrotEnv(MujocoEnv):
         plan = self._plan_table[k] if k < len(self._plan_table) else self._planned_feet(np.array(k * self.dt))
         return plan + action.reshape(C.N_LEGS, 3) * self.config.max_foot_offset
 
+    def _planned_swing(self) -> np.ndarray:
+        """Which feet the plan has in the air at this step, ``(4,)`` bool."""
+        k = self._step_index
+        return self._swing_table[k].copy() if k < len(self._swing_table) else self.planner.plan(k * self.dt).swing
+
     def _base_action(self) -> np.ndarray:
         """The PI reference's action for the last observation (``base_policy="pi"``)."""
         start = np.array([self._base_state is None])
@@ -539,11 +530,23 @@ class QuadTrotEnv(MujocoEnv):
         return bool(warned) or not step_math.all_finite(self._qpos_view, self._qvel_view)
 
     def _floor_contacts(self, feet: np.ndarray) -> bool:
-        """Foot contacts with the ground into ``feet (4,)`` (1.0/0.0); whether the trunk or a thigh
-        touches it. A scan of MuJoCo's contact list (contact sensors would cost more physics time)."""
+        """Foot contacts with the ground into ``feet (4,)`` (1.0/0.0) and their normal forces into
+        ``self._foot_force``; whether the trunk or a thigh touches the ground. A scan of MuJoCo's
+        contact list (contact sensors would cost more physics time)."""
         d = self.data
-        pairs = d.contact.geom[: d.ncon]
-        return bool(step_math.floor_contacts(pairs, self._leg_of_geom, self._is_floor, self._ends_episode, feet))
+        n = d.ncon
+        return bool(
+            step_math.floor_contacts(
+                d.contact.geom[:n],
+                d.contact.efc_address[:n],
+                d.efc_force,
+                self._leg_of_geom,
+                self._is_floor,
+                self._ends_episode,
+                feet,
+                self._foot_force,
+            )
+        )
 
     def _phase(self) -> float:
         """Gait phase in ``[0, 1)``; 0 during the stand-up (plain floats: this runs every step)."""
@@ -566,6 +569,7 @@ class QuadTrotEnv(MujocoEnv):
             d.qpos[self._qpos_sel],
             d.qvel[self._qvel_sel],
             self._phase(),
+            min(d.time / self.config.stand_duration, 1.0),
             feet,
             self._last_action if last_action is None else last_action,
             self.command,
@@ -615,6 +619,10 @@ class QuadTrotEnv(MujocoEnv):
             "ik_clamped": ik_clamped,
             "physics_error": physics_error,
             "fell": bool(fell) and not physics_error,
+            "foot_contact": self._feet > 0.5,
+            "foot_force": self._foot_force.copy(),
+            "foot_pos": d.geom_xpos[self._foot_geoms].copy(),
+            "planned_swing": self._planned_swing(),
         }
         info.update(zip(rewards.INFO_KEYS, terms.tolist(), strict=True))
         return float(reward), info

@@ -1,6 +1,8 @@
-"""Roll out a policy and score an episode the way the paper reports it (SPEC §7).
+"""Roll out a policy and score an episode: the paper's attitude numbers (SPEC §7) and the gait.
 
-Every metric is measured from the simulator state (``info``), not from the policy's inputs.
+Every metric is measured from the simulator state (``info``), not from the policy's inputs: base
+pose and velocity from the free joint, foot contacts and normal forces from MuJoCo's contact list,
+foot positions from the foot geoms.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
+
+from quadtrot_env import constants as C
 
 
 class Policy(Protocol):
@@ -33,17 +37,24 @@ class Trajectory:
     base_pos: np.ndarray  # (T, 3)
     forward_velocity: np.ndarray  # (T,)
     reward: np.ndarray  # (T,)
+    foot_pos: np.ndarray  # (T, 4, 3) foot-sphere centres
+    foot_contact: np.ndarray  # (T, 4) bool
+    foot_force: np.ndarray  # (T, 4) normal contact force (N)
+    planned_swing: np.ndarray  # (T, 4) bool: the plan has the foot in the air
     fell: bool
     physics_error: bool
     ik_clamped_steps: int
     heading_axes: np.ndarray  # (2, 2) world xy -> (forward, lateral) at reset
+    stand_duration: float
+    gait_period: float
+    weight: float  # robot weight (N), for load fractions
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray] | None = None) -> Trajectory:
     """Run one episode from ``env.reset(seed=seed)`` to its end; optionally collect rendered frames."""
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
-    rows, rewards, clamped = [], [], 0
+    rows, rewards, feet, clamped = [], [], [], 0
     info: dict[str, Any] = {}
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -59,6 +70,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
                 info["forward_velocity"],
             ]
         )
+        feet.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
         rewards.append(reward)
         clamped += int(info["ik_clamped"])
         if frames is not None:
@@ -66,36 +78,144 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         if terminated or truncated:
             break
     arr = np.asarray(rows)
+    base = env.unwrapped
     return Trajectory(
         time=arr[:, 0],
         rpy=arr[:, 1:4],
         base_pos=arr[:, 4:7],
         forward_velocity=arr[:, 7],
         reward=np.asarray(rewards),
+        foot_pos=np.array([f[0] for f in feet]),
+        foot_contact=np.array([f[1] for f in feet], dtype=bool),
+        foot_force=np.array([f[2] for f in feet]),
+        planned_swing=np.array([f[3] for f in feet], dtype=bool),
         fell=bool(info.get("fell", False)),
         physics_error=bool(info.get("physics_error", False)),
         ik_clamped_steps=clamped,
-        heading_axes=env.unwrapped._heading_axes.copy(),
+        heading_axes=base._heading_axes.copy(),
+        stand_duration=float(base.config.stand_duration),
+        gait_period=float(base.gait.period),
+        weight=float(np.sum(base.model.body_mass) * -base.model.opt.gravity[2]),
     )
 
 
-def episode_metrics(traj: Trajectory, stand_duration: float, gait_period: float) -> dict[str, float]:
-    """The paper's numbers for one episode.
+def score_episode(env: gym.Env, policy: Policy, seed: int) -> dict[str, float]:
+    """:func:`episode_metrics` of one :func:`run_episode`."""
+    return episode_metrics(run_episode(env, policy, seed))
+
+
+GAIT_KEYS: tuple[str, ...] = (
+    *(f"{name}_{leg}" for name in ("lift_mm", "duty", "swing_load_N") for leg in C.LEG_NAMES),
+    "min_swing_lift_mm",
+    "diagonal_agreement",
+    "stance_slip_median_mps",
+    "stance_slip_p95_mps",
+    "swing_load_fraction",
+    "min_duty",
+    "max_duty",
+)
+"""Keys of :func:`gait_metrics`."""
+
+
+def gait_window(traj: Trajectory) -> np.ndarray:
+    """Samples counted by the gait metrics: whole gait cycles from ``stand + T0/2`` (after the first
+    half cycle of trot, as the paper's attitude window), so every foot is weighed over full strides."""
+    t, T0 = traj.time, traj.gait_period
+    start = traj.stand_duration + T0 / 2
+    cycles = int(np.floor((t[-1] - start) / T0 + 1e-9))
+    if cycles < 1:
+        return t >= start
+    return (t >= start - 1e-9) & (t < start + cycles * T0 - 1e-9)
+
+
+def gait_metrics(traj: Trajectory) -> dict[str, float]:
+    """What the feet do, from MuJoCo's contacts and foot positions, over :func:`gait_window`.
+
+    Per foot (``_LF`` ... ``_RH``): ``lift_mm`` (highest foot-centre height above the foot's median
+    height in contact), ``duty`` (fraction of the window in contact), ``swing_load_N`` (mean normal
+    force while the plan has the foot in the air). Over all feet: ``min_swing_lift_mm`` (the lowest
+    of every single planned swing's peak above stance height: a foot that drags in one swing shows
+    here), ``diagonal_agreement`` (fraction of time LF and RH, and RF and LH, are each in the same
+    contact state), ``stance_slip_median_mps`` / ``stance_slip_p95_mps`` (horizontal speed of feet
+    in contact, from position differences), ``swing_load_fraction`` (the highest swing load over
+    the robot's weight).
+    """
+    keep = gait_window(traj)
+    if keep.sum() < 3:
+        return dict.fromkeys(GAIT_KEYS, float("nan"))
+    z = traj.foot_pos[keep, :, 2]
+    contact, swing, force = traj.foot_contact[keep], traj.planned_swing[keep], traj.foot_force[keep]
+    out: dict[str, float] = {}
+    stance_height = np.array([np.median(z[contact[:, i], i]) if contact[:, i].any() else np.nan for i in range(4)])
+    for i, leg in enumerate(C.LEG_NAMES):
+        out[f"lift_mm_{leg}"] = float((z[:, i].max() - stance_height[i]) * 1000)
+        out[f"duty_{leg}"] = float(contact[:, i].mean())
+        out[f"swing_load_N_{leg}"] = float(force[swing[:, i], i].mean()) if swing[:, i].any() else 0.0
+    out["min_swing_lift_mm"] = _min_swing_lift(z, swing, stance_height)
+    pair_a, pair_b = (tuple(C.LEG_NAMES.index(n) for n in pair) for pair in C.DIAGONAL_PAIRS)
+    agree = (contact[:, pair_a[0]] == contact[:, pair_a[1]]) & (contact[:, pair_b[0]] == contact[:, pair_b[1]])
+    out["diagonal_agreement"] = float(agree.mean())
+    xy = traj.foot_pos[keep, :, :2]
+    dt = np.diff(traj.time[keep])[:, None]
+    speed = np.linalg.norm(np.diff(xy, axis=0), axis=-1) / dt
+    both = contact[1:] & contact[:-1]
+    slip = speed[both]
+    out["stance_slip_median_mps"] = float(np.median(slip)) if slip.size else float("nan")
+    out["stance_slip_p95_mps"] = float(np.percentile(slip, 95)) if slip.size else float("nan")
+    out["swing_load_fraction"] = max(out[f"swing_load_N_{leg}"] for leg in C.LEG_NAMES) / traj.weight
+    duties = [out[f"duty_{leg}"] for leg in C.LEG_NAMES]
+    out["min_duty"], out["max_duty"] = float(min(duties)), float(max(duties))
+    return out
+
+
+def _min_swing_lift(z: np.ndarray, swing: np.ndarray, stance_height: np.ndarray) -> float:
+    """The lowest peak (mm above stance height) of any single complete planned swing."""
+    lowest = np.inf
+    for i in range(z.shape[1]):
+        edges = np.diff(swing[:, i].astype(np.int8))
+        starts, ends = np.flatnonzero(edges == 1) + 1, np.flatnonzero(edges == -1) + 1
+        for a in starts:
+            after = ends[ends > a]
+            if after.size:
+                lowest = min(lowest, float(z[a : after[0], i].max() - stance_height[i]))
+    return lowest * 1000 if np.isfinite(lowest) else float("nan")
+
+
+def _sideways(t: np.ndarray, lateral: np.ndarray, period: float) -> dict[str, float]:
+    """Drift of the cycle-averaged lateral position, and the sway about it (see :func:`episode_metrics`)."""
+    if t.size < 3:
+        return {"max_sideways_m": 0.0, "lateral_sway_m": 0.0}
+    n = max(round(period / float(np.median(np.diff(t)))), 1)
+    if lateral.size <= n:
+        return {"max_sideways_m": float(np.ptp(lateral)), "lateral_sway_m": 0.0}
+    mean = np.convolve(lateral, np.ones(n) / n, mode="valid")
+    weave = lateral[n // 2 : n // 2 + mean.size] - mean
+    return {"max_sideways_m": float(np.max(np.abs(mean - mean[0]))), "lateral_sway_m": float(np.ptp(weave) / 2)}
+
+
+def episode_metrics(traj: Trajectory) -> dict[str, float]:
+    """The paper's numbers for one episode, plus the gait (:func:`gait_metrics`).
 
     Windows: attitude over ``t ≥ stand + T0/2`` (after the first half cycle of trot); distances
     over the trot (from ``t = stand``). Heading drift is the mean heading error over the last gait
     cycle (the per-step yaw wobble averages out), lateral drift the final sideways displacement.
+    Straightness, for ``t ≥ stand + 1 s``: ``max_yaw_change_deg`` = max |yaw(t) - yaw(stand)|;
+    ``max_sideways_m`` = how far the gait-cycle average of the lateral position (a moving average
+    over one period, which removes the deliberate weave of the body) strays from its first value:
+    drift, not sway; ``lateral_sway_m`` = half the peak-to-peak of the weave itself.
     """
     t = traj.time
-    settled = t >= stand_duration + gait_period / 2
-    trot = t >= stand_duration
-    last_cycle = t >= t[-1] - gait_period
+    stand, period = traj.stand_duration, traj.gait_period
+    settled = t >= stand + period / 2
+    trot = t >= stand
+    last_cycle = t >= t[-1] - period
     if not settled.any():
         settled = np.ones_like(t, dtype=bool)
     local = (traj.base_pos[:, :2] - traj.base_pos[0, :2]) @ traj.heading_axes.T  # (forward, lateral)
     i0 = int(np.argmax(trot)) if trot.any() else 0
+    late = t >= stand + 1.0
     roll, pitch, yaw = (traj.rpy[settled, k] for k in range(3))
-    return {
+    out = {
         "max_abs_roll_deg": float(np.max(np.abs(roll))),
         "max_abs_pitch_deg": float(np.max(np.abs(pitch))),
         "rms_roll_deg": float(np.sqrt(np.mean(roll**2))),
@@ -103,9 +223,11 @@ def episode_metrics(traj: Trajectory, stand_duration: float, gait_period: float)
         "rms_attitude_deg": float(np.sqrt(np.mean(roll**2 + pitch**2))),
         "max_abs_yaw_deg": float(np.max(np.abs(yaw))),
         "heading_drift_deg": float(abs(np.mean(traj.rpy[last_cycle, 2]))),
+        "max_yaw_change_deg": float(np.max(np.abs(traj.rpy[late, 2] - traj.rpy[i0, 2]))) if late.any() else 0.0,
         "forward_distance_m": float(local[-1, 0] - local[i0, 0]),
         "lateral_drift_m": float(abs(local[-1, 1] - local[i0, 1])),
         "max_abs_lateral_m": float(np.max(np.abs(local[trot, 1] - local[i0, 1]))) if trot.any() else 0.0,
+        **_sideways(t[late], local[late, 1], period),
         "height_mean_m": float(np.mean(traj.base_pos[settled, 2])),
         "height_std_m": float(np.std(traj.base_pos[settled, 2])),
         "mean_speed_mps": float(np.mean(traj.forward_velocity[trot])) if trot.any() else 0.0,
@@ -114,3 +236,5 @@ def episode_metrics(traj: Trajectory, stand_duration: float, gait_period: float)
         "fell": float(traj.fell),
         "physics_error": float(traj.physics_error),
     }
+    out.update(gait_metrics(traj))
+    return out

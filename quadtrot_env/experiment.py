@@ -40,10 +40,18 @@ PolicyFactory = Callable[[gym.Env], Policy]
 
 
 def policy_factories() -> dict[str, PolicyFactory]:
-    """The two classical policies of the experiment, by report name."""
-    from controllers import OpenLoopTrot, PIAttitudeController
+    """The experiment's policies, by report name: the reference PI (the paper's loop plus what a
+    real trot needs), the paper's plain PI on the same trot, and the open-loop trot."""
+    from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
 
-    return {"pi": PIAttitudeController, "open_loop": OpenLoopTrot}
+    return {
+        "pi": PIAttitudeController,
+        "paper_pi": lambda env: PIAttitudeController(env, PIConfig.paper()),
+        "open_loop": OpenLoopTrot,
+    }
+
+
+POLICY_LABELS = {"pi": "PI reference", "paper_pi": "paper's plain PI", "open_loop": "open loop"}
 
 
 def evaluate(
@@ -51,13 +59,12 @@ def evaluate(
 ) -> tuple[list[dict[str, float]], Trajectory]:
     """Run one episode per seed; returns per-seed metrics and the first seed's trajectory."""
     env = gym.make(ENV_ID, **(env_kwargs or {}))
-    cfg = env.unwrapped.config
     policy = factory(env)
     metrics, first = [], None
     for seed in tqdm(seeds, desc=desc or "episodes", unit="ep", leave=False):
         traj = run_episode(env, policy, seed)
         first = first or traj
-        metrics.append(episode_metrics(traj, cfg.stand_duration, cfg.gait_period))
+        metrics.append(episode_metrics(traj))
     env.close()
     assert first is not None
     return metrics, first
@@ -83,7 +90,7 @@ def plot_attitude(trajs: dict[str, Trajectory], out_dir: Path) -> list[Path]:
     for k, (name, fig_no) in enumerate((("roll", 18), ("pitch", 19), ("yaw", 20))):
         fig, ax = plt.subplots(figsize=(7, 3.5))
         for label, traj in trajs.items():
-            ax.plot(traj.time, traj.rpy[:, k], label=label.replace("_", "-"))
+            ax.plot(traj.time, traj.rpy[:, k], label=POLICY_LABELS.get(label, label))
         ax.axvline(1.0, color="0.6", ls=":", lw=1)
         ax.set(
             xlabel="t (s)",
@@ -101,12 +108,29 @@ def plot_body_path(trajs: dict[str, Trajectory], out_dir: Path) -> Path:
     for label, traj in trajs.items():
         rel = traj.base_pos - np.array([*traj.base_pos[0, :2], 0.0])
         for k, axis in enumerate("xyz"):
-            axes[k].plot(traj.time, rel[:, k], label=label.replace("_", "-"))
+            axes[k].plot(traj.time, rel[:, k], label=POLICY_LABELS.get(label, label))
             axes[k].set(ylabel=f"{axis} (m)")
     axes[0].set_title("Fig. 21: body-centre path")
     axes[-1].set(xlabel="t (s)")
     axes[0].legend()
     return figures.save_figure(fig, out_dir / "fig21_body_path.png")
+
+
+def plot_foot_heights(trajs: dict[str, Trajectory], out_dir: Path) -> Path:
+    """Foot-centre heights (world z) of every foot, one panel per policy, with contacts shaded."""
+    from quadtrot_env import constants as C
+
+    fig, axes = plt.subplots(len(trajs), 1, figsize=(8, 2.4 * len(trajs)), sharex=True, squeeze=False)
+    for ax, (label, traj) in zip(axes[:, 0], trajs.items(), strict=True):
+        for i, leg in enumerate(C.LEG_NAMES):
+            (line,) = ax.plot(traj.time, traj.foot_pos[:, i, 2] * 1000, lw=1, label=leg)
+            down = np.where(traj.foot_contact[:, i], -4.0 - 3.0 * i, np.nan)
+            ax.plot(traj.time, down, lw=3, color=line.get_color())
+        ax.set(ylabel="foot z (mm)", title=f"{POLICY_LABELS.get(label, label)}: foot heights (bars: in contact)")
+        ax.axvline(1.0, color="0.6", ls=":", lw=1)
+    axes[0, 0].legend(ncol=4, fontsize=8)
+    axes[-1, 0].set(xlabel="t (s)")
+    return figures.save_figure(fig, out_dir / "fig_foot_heights.png")
 
 
 def record_video(factory: PolicyFactory, seed: int, path: Path, env_kwargs: dict[str, Any] | None = None) -> Path:
@@ -137,17 +161,49 @@ def _fmt(s: dict[str, float], unit: str = "", digits: int = 3) -> str:
     return f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}{unit} (max {s['max']:.{digits}f})"
 
 
+GAIT_ROWS = (
+    ("min_swing_lift_mm", "lowest swing lift above stance (mm)", 0),
+    ("min_duty", "contact duty, lowest foot", 2),
+    ("max_duty", "contact duty, highest foot", 2),
+    ("diagonal_agreement", "diagonal pairs in the same contact state", 2),
+    ("stance_slip_median_mps", "median stance-foot slip (m/s)", 3),
+    ("swing_load_fraction", "largest mean swing-foot load / weight", 3),
+)
+ATTITUDE_ROWS = (
+    "max_abs_roll_deg",
+    "max_abs_pitch_deg",
+    "rms_roll_deg",
+    "rms_pitch_deg",
+    "max_abs_yaw_deg",
+    "max_yaw_change_deg",
+    "heading_drift_deg",
+    "forward_distance_m",
+    "lateral_drift_m",
+    "max_sideways_m",
+    "lateral_sway_m",
+    "height_mean_m",
+    "height_std_m",
+    "fell",
+)
+
+
 def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
     """``report.md``: our measured numbers beside the paper's."""
-    pi, ol = results["summary"]["pi"], results["summary"]["open_loop"]
+    summary = results["summary"]
+    pi, ol = summary["pi"], summary["open_loop"]
     extra = results["uncontrolled_minus_controlled_deg"]
     n = results["n_seeds"]
+    names = list(summary)
+    header = "| metric | " + " | ".join(POLICY_LABELS.get(k, k) for k in names) + " |"
+    rule = "|---" * (len(names) + 1) + "|"
     lines = [
         "# QuadTrot-v0: the paper's experiment",
         "",
         f"ANYmal C (quadtrot's MJCF), {n} seeds ({results['seeds'][0]}…{results['seeds'][-1]}), 9 s: 1 s stand-up, then the "
-        "trot with T0 = 2 s, h = 40 mm, s = 100 mm (v0 = 0.1 m/s). Attitude figures are measured from the simulator "
-        "state after the first half cycle of trot (t ≥ 2 s). Produced by `quadtrot paper`.",
+        "trot with T0 = 2 s, h = 40 mm, s = 100 mm (v0 = 0.1 m/s), with a load-transfer window of "
+        f"{results['handover_s']:.2f} s at each switch of the diagonal pairs. Attitude figures are measured from the "
+        "simulator state after the first half cycle of trot (t ≥ 2 s); the gait over the whole gait cycles after it, "
+        "from MuJoCo's contacts. Produced by `quadtrot paper`.",
         "",
         "## Beside the paper",
         "",
@@ -159,29 +215,38 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
         f"| without − with control: max abs pitch | {PAPER_RESULTS['uncontrolled_extra_pitch_deg']}° | {extra['pitch']:.3f}° |",
         f"| without − with control: max abs yaw | {PAPER_RESULTS['uncontrolled_extra_yaw_deg']}° | {extra['yaw']:.3f}° |",
         "",
-        "## Both runs",
+        "The paper's yaw row compares its uncontrolled run with its controlled one, which does not steer; ours "
+        "steers (the heading loop), so the row reads the heading loop's effect, not the attitude loop's. The open "
+        "loop here also drags its hind feet (see the gait table), which props the body up: an uncontrolled trot "
+        "that does not drag tips further.",
         "",
-        "| metric | PI attitude control | open loop |",
-        "|---|---|---|",
+        "## The gait (what the feet do)",
+        "",
+        header,
+        rule,
     ]
-    for key in (
-        "max_abs_roll_deg",
-        "max_abs_pitch_deg",
-        "rms_roll_deg",
-        "rms_pitch_deg",
-        "max_abs_yaw_deg",
-        "heading_drift_deg",
-        "forward_distance_m",
-        "lateral_drift_m",
-        "height_mean_m",
-        "height_std_m",
-        "fell",
-    ):
-        lines.append(f"| {key} | {_fmt(pi[key])} | {_fmt(ol[key])} |")
+    for key, label, digits in GAIT_ROWS:
+        lines.append(f"| {label} | " + " | ".join(_fmt(summary[k][key], digits=digits) for k in names) + " |")
     lines += [
         "",
-        "Definitions: heading drift = |mean heading error over the last gait cycle|; lateral drift = final sideways "
-        "displacement along the reset heading; forward distance over the 8 s of trot.",
+        "Lift = the foot centre's peak height in each planned swing above its median height in contact (the loaded "
+        "rubber foot sinks about 19 mm); duty = fraction of time in contact; slip = horizontal speed of feet in "
+        "contact; swing load = mean normal force on a foot while the plan has it in the air.",
+        "",
+        "## Attitude and path",
+        "",
+        header,
+        rule,
+    ]
+    for key in ATTITUDE_ROWS:
+        lines.append(f"| {key} | " + " | ".join(_fmt(summary[k][key]) for k in names) + " |")
+    lines += [
+        "",
+        "Definitions: heading drift = |mean heading error over the last gait cycle|; max yaw change = max |yaw(t) − "
+        "yaw(1 s)| for t ≥ 2 s; lateral drift = final sideways displacement along the reset heading; max sideways = "
+        "how far the gait-cycle average of the lateral position strays after t = 2 s (drift); lateral sway = half the "
+        "peak-to-peak of the deliberate weave about that average (the body keeps its centre of mass over each "
+        "support diagonal); forward distance over the 8 s of trot.",
         "",
         "## Floors (worst seed)",
         "",
@@ -191,13 +256,13 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
         "",
         "## Controller",
         "",
-        f"PI gains: `{results['pi_config']}`; actuators: stiffness {results['env_config']['actuator_kp']} N·m/rad, "
+        f"PI: `{results['pi_config']}`; actuators: stiffness {results['env_config']['actuator_kp']} N·m/rad, "
         f"damping {results['env_config']['actuator_kv']} N·m·s/rad, limit {results['env_config']['torque_limit']} N·m, "
-        f"control at {1 / results['dt']:.0f} Hz. See `controllers/pi_attitude.py` for the tuning notes. The heading "
-        "correction (not in the paper) turns the stride by a PI on the IMU heading error; without it the heading "
-        f"error's max over the run is {results['heading_off']['max_abs_yaw_deg']['mean']:.3f}° and its last-cycle "
-        f"mean {results['heading_off']['heading_drift_deg']['mean']:.3f}° (with it: "
-        f"{pi['max_abs_yaw_deg']['mean']:.3f}° and {pi['heading_drift_deg']['mean']:.3f}°).",
+        f"control at {1 / results['dt']:.0f} Hz. See `controllers/pi_attitude.py` for what each addition to the "
+        "paper's loop does and why. Without the heading loop the heading error's max over the run is "
+        f"{results['heading_off']['max_abs_yaw_deg']['mean']:.3f}° and its last-cycle mean "
+        f"{results['heading_off']['heading_drift_deg']['mean']:.3f}° (with it: {pi['max_abs_yaw_deg']['mean']:.3f}° "
+        f"and {pi['heading_drift_deg']['mean']:.3f}°).",
         "",
         "## Files",
         "",
@@ -213,13 +278,20 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
 FLOORS = {
     "pi max abs roll <= 0.4 deg": ("pi", "max_abs_roll_deg", "max", lambda v: v <= 0.4),
     "pi max abs pitch <= 1.0 deg": ("pi", "max_abs_pitch_deg", "max", lambda v: v <= 1.0),
-    "pi heading drift <= 0.67 deg": ("pi", "heading_drift_deg", "max", lambda v: v <= 0.67),
-    "pi lateral drift <= 2 cm": ("pi", "lateral_drift_m", "max", lambda v: v <= 0.02),
-    "pi forward distance 0.8 m ± 10 %": ("pi", "forward_distance_m", "min", lambda v: 0.72 <= v <= 0.88),
+    "pi forward distance >= 0.72 m (0.8 m - 10 %)": ("pi", "forward_distance_m", "min", lambda v: v >= 0.72),
+    "pi forward distance <= 0.88 m (0.8 m + 10 %)": ("pi", "forward_distance_m", "max", lambda v: v <= 0.88),
     "no fall (pi)": ("pi", "fell", "max", lambda v: v == 0),
+    "pi every swing lifts >= 30 mm": ("pi", "min_swing_lift_mm", "min", lambda v: v >= 30.0),
+    "pi contact duty >= 0.40 (every foot)": ("pi", "min_duty", "min", lambda v: v >= 0.40),
+    "pi contact duty <= 0.65 (every foot)": ("pi", "max_duty", "max", lambda v: v <= 0.65),
+    "pi diagonal pairs agree >= 75 %": ("pi", "diagonal_agreement", "min", lambda v: v >= 0.75),
+    "pi median stance slip <= 2 cm/s": ("pi", "stance_slip_median_mps", "max", lambda v: v <= 0.02),
+    "pi yaw change from 1 s <= 0.67 deg": ("pi", "max_yaw_change_deg", "max", lambda v: v <= 0.67),
+    "pi sideways drift <= 2 cm": ("pi", "max_sideways_m", "max", lambda v: v <= 0.02),
+    "pi heading drift <= 0.67 deg": ("pi", "heading_drift_deg", "max", lambda v: v <= 0.67),
     "no fall (open loop)": ("open_loop", "fell", "max", lambda v: v == 0),
 }
-"""The issue's floors on the default flat experiment, checked on the worst seed."""
+"""The floors on the default flat experiment, each checked on its worst seed."""
 
 
 def check_floors(summary: dict[str, dict[str, dict[str, float]]]) -> dict[str, dict[str, Any]]:
@@ -249,7 +321,7 @@ def run_paper_experiment(out_dir: str | Path, seeds: Sequence[int] = (0, 1, 2), 
         lambda e: PIAttitudeController(e, PIConfig(heading_control=False)), seeds, desc="pi without heading"
     )
     summary = {name: summarize(m) for name, m in per_seed.items()}
-    files = [*plot_attitude(trajs, out), plot_body_path(trajs, out)]
+    files = [*plot_attitude(trajs, out), plot_body_path(trajs, out), plot_foot_heights(trajs, out)]
     files += [Path(f) for f in figures.write_all(out)["files"]]
     if video:
         files.append(record_video(factories["pi"], seeds[0], out / "walk_pi.mp4"))
@@ -259,6 +331,7 @@ def run_paper_experiment(out_dir: str | Path, seeds: Sequence[int] = (0, 1, 2), 
         "seeds": list(seeds),
         "n_seeds": len(seeds),
         "dt": env.unwrapped.dt,
+        "handover_s": env.unwrapped.gait.handover,
         "env_config": {k: v for k, v in vars(env.unwrapped.config).items() if k != "reward_scales"},
         "pi_config": vars(PIConfig()),
         "per_seed": per_seed,

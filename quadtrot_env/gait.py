@@ -76,53 +76,97 @@ class FootPlan:
 
 @dataclass(frozen=True)
 class TrotGait:
-    """The paper's trot: duty factor ½, diagonal pairs (LF+RH, RF+LH) half a period apart.
+    """The paper's trot: diagonal pairs (LF+RH, RF+LH) half a period apart, with an optional
+    load-transfer window at each switch.
 
     Args:
-        period: gait period T0 (s). Swing lasts ``Ts = T0/2``.
-        step_height: swing apex h (m).
-        step_length: foot travel s in the base frame per half period (m); the body speed is
-            ``v0 = 2·s/T0`` (SPEC §4: periodic only if ``v0·Ts = s``).
+        period: gait period T0 (s). Half a period, ``Ts = T0/2``, separates the two pairs.
+        step_height: swing apex h (m), above the uncompressed ground.
+        step_length: the paper's s (m); the body speed is ``v0 = 2·s/T0`` (SPEC §4: periodic
+            only if ``v0·Ts = s``).
+        handover: load-transfer time τ (s) at each switch of the pairs: at the paper's switch
+            instant k·Ts the landing pair touches down as planned, but the other pair stays on
+            the ground for another τ while the weight moves over (all four feet down), then lifts
+            off. ``0`` is the paper's duty factor ½.
+        stance_depth: how far (m) stance feet are pressed below the planned ground level: the
+            compression of a compliant foot under load. A foot ramps down to ``-depth`` over the
+            τ after it touches down (loading) and back up to 0 over the τ before it lifts off
+            (unloading), so a swing starts and ends on the uncompressed surface. Needs
+            ``handover > 0``.
 
-    Per leg, with local time ``t`` from its lift-off, the x offset runs from ``-s/2`` to ``+s/2``
-    in swing and back in stance; z rises and falls in two quintic halves. Pair LF+RH lifts off at
-    gait time 0, pair RF+LH at ``T0/2``.
+    Per leg, with ``a = Ts - τ`` the airborne time and ``S = v0·(Ts + τ)`` the stance travel
+    (``S = s`` when ``τ = 0``): the foot is in the air for ``a``, from lift-off at ``x = -S/2``
+    to touch-down at ``x = +S/2``, and on the ground for ``Ts + τ``, moving back at ``-v0``.
+    Pair LF+RH starts unloading at gait time 0, lifts off at ``τ`` and lands at ``Ts``; pair
+    RF+LH does the same half a period later.
 
-    * swing x: ``x = x_i - v0·t + D·q(t/Ts)`` with velocity ``-v0`` and zero acceleration at both
-      ends. **[fix]** the paper prints ``D = s + v0·T0``, which misses ``x_j`` at ``t = Ts``; it is
-      ``D = s + v0·Ts``.
-    * swing z: ``h·q(t/(Ts/2))`` up, then ``h·q((Ts - t)/(Ts/2))`` down. **[fix]** the paper prints
-      ``(T0 - t)``, which does not land at the end of swing; it is ``(T0/2 - t)`` = ``(Ts - t)``.
-    * stance: ``x = x_j - v0·(t - Ts)``, ``z = 0``.
+    * swing x: ``x = x_i - v0·t + D·q(t/a)`` with velocity ``-v0`` and zero acceleration at both
+      ends. **[fix]** the paper prints ``D = s + v0·T0``, which misses ``x_j`` at the end of the
+      swing; it is ``D = S + v0·a`` (``s + v0·Ts`` for the paper's τ = 0).
+    * swing z: ``h·q(t/(a/2))`` up, then ``h·q((a - t)/(a/2))`` down. **[fix]** the paper prints
+      ``(T0 - t)``, which does not land at the end of swing; it is ``(T0/2 - t)`` = ``(a - t)``.
+    * stance: ``x = x_j - v0·(t - a)``; ``z = -depth·q(t'/τ)`` for the first τ after touch-down
+      (loading), ``-depth`` until the last τ, then ``-depth·(1 - q(·))`` (unloading); 0 when
+      ``depth = 0``.
 
-    Both swing pieces come from :func:`quintic_coefficients`, i.e. the paper's eq. (18).
+    The swing pieces come from :func:`quintic_coefficients`, the paper's eq. (18); every piece
+    meets its neighbours with equal position, velocity and acceleration.
     """
 
     period: float = 2.0
     step_height: float = 0.04
     step_length: float = 0.10
     pairs: tuple[tuple[str, str], ...] = C.DIAGONAL_PAIRS
+    handover: float = 0.0
+    stance_depth: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("period", "step_height", "step_length"):
+        for name in ("period", "step_height", "step_length", "handover", "stance_depth"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0 or (name == "period" and value == 0):
                 raise ValueError(
                     f"TrotGait.{name} must be finite and {'> 0' if name == 'period' else '>= 0'}; got {value}"
                 )
+        if self.handover >= self.swing_duration:
+            raise ValueError(
+                f"TrotGait.handover must be in [0, {self.swing_duration}) s (less than half the period); "
+                f"got {self.handover}"
+            )
+        if self.stance_depth > 0 and self.handover == 0:
+            raise ValueError("TrotGait.stance_depth > 0 needs handover > 0 (time to load and unload the foot)")
         legs = sorted(leg for pair in self.pairs for leg in pair)
         if len(self.pairs) != 2 or legs != sorted(C.LEG_NAMES):
             raise ValueError(f"pairs must split {C.LEG_NAMES} into two pairs; got {self.pairs}")
 
     @property
     def swing_duration(self) -> float:
-        """Ts = T0/2 (s)."""
+        """Ts = T0/2 (s): the time between the two pairs' lift-offs."""
         return 0.5 * self.period
+
+    @property
+    def air_duration(self) -> float:
+        """Time a foot is in the air, ``Ts - τ`` (s)."""
+        return self.swing_duration - self.handover
+
+    @property
+    def stance_duration(self) -> float:
+        """Time a foot is on the ground, ``Ts + τ`` (s)."""
+        return self.swing_duration + self.handover
 
     @property
     def speed(self) -> float:
         """Body speed v0 = 2·s/T0 (m/s)."""
         return 2.0 * self.step_length / self.period
+
+    @property
+    def stance_length(self) -> float:
+        """Foot travel in the base frame during a stance, ``S = v0·(Ts + τ)`` (m)."""
+        return self.speed * self.stance_duration
+
+    @property
+    def duty_factor(self) -> float:
+        """Planned fraction of the period each foot is on the ground, ``(Ts + τ)/T0``."""
+        return self.stance_duration / self.period
 
     @cached_property
     def phase_offsets(self) -> Array:
@@ -131,12 +175,12 @@ class TrotGait:
 
     @cached_property
     def _swing_x(self) -> Array:
-        s, v0, Ts = self.step_length, self.speed, self.swing_duration
-        return quintic_coefficients(-s / 2, -v0, 0.0, s / 2, -v0, 0.0, Ts)
+        S, v0, a = self.stance_length, self.speed, self.air_duration
+        return quintic_coefficients(-S / 2, -v0, 0.0, S / 2, -v0, 0.0, a)
 
     @cached_property
     def _swing_z(self) -> Array:
-        h, half = self.step_height, self.swing_duration / 2
+        h, half = self.step_height, self.air_duration / 2
         return np.stack(
             [
                 quintic_coefficients(0.0, 0.0, 0.0, h, 0.0, 0.0, half),
@@ -145,32 +189,38 @@ class TrotGait:
         )
 
     def leg_time(self, t: ArrayLike) -> Array:
-        """Time since each leg's last lift-off (s), ``(..., 4)``, in ``[0, T0)``."""
+        """Time since each leg's last switch instant (s), ``(..., 4)``, in ``[0, T0)``: the
+        paper's lift-off time, where the leg starts unloading when ``τ > 0``."""
         t = np.asarray(t, dtype=np.float64)[..., None]
         return np.mod(t + self.phase_offsets * self.period, self.period)
 
     def phase(self, t: ArrayLike) -> Array:
-        """Gait phase in ``[0, 1)`` at time ``t`` (s); 0 = lift-off of the LF+RH pair."""
+        """Gait phase in ``[0, 1)`` at time ``t`` (s); 0 = the LF+RH pair's switch instant."""
         return np.mod(np.asarray(t, dtype=np.float64) / self.period, 1.0)
 
     def stride_fraction(self, t: ArrayLike) -> Array:
         """Each foot's fore-aft place in its stride, ``σ ∈ [-½, ½]``, ``(..., 4)``: the x offset of a
-        gait with unit step length (defined for ``step_length = 0`` too, to steer a trot in place)."""
-        return _unit_stride(self.period).offsets(t).position[..., 0]
+        gait with unit stance travel (defined for ``step_length = 0`` too, to steer a trot in place)."""
+        return _unit_stride(self.period, self.handover).offsets(t).position[..., 0]
 
     def offsets(self, t: ArrayLike) -> FootPlan:
         """Foot offsets from the nominal stance at gait time ``t`` (s), shape ``(..., 4, 3)``."""
+        tau, Ts, T0, a = self.handover, self.swing_duration, self.period, self.air_duration
+        S, v0 = self.stance_length, self.speed
         tl = self.leg_time(t)
-        Ts, s, v0 = self.swing_duration, self.step_length, self.speed
-        swing = tl < Ts
-        xs = quintic_eval(self._swing_x, np.minimum(tl, Ts))
-        x = np.where(swing, xs[0], s / 2 - v0 * (tl - Ts))
+        s_air = tl - tau  # time since lift-off
+        swing = (s_air >= 0.0) & (s_air < a)
+        since = np.mod(tl - Ts, T0)  # time since touch-down (valid in stance)
+        xs = quintic_eval(self._swing_x, np.clip(s_air, 0.0, a))
+        x = np.where(swing, xs[0], S / 2 - v0 * since)
         vx = np.where(swing, xs[1], -v0)
         ax = np.where(swing, xs[2], 0.0)
-        first = tl < Ts / 2
-        up = quintic_eval(self._swing_z[0], np.minimum(tl, Ts / 2))
-        down = quintic_eval(self._swing_z[1], np.clip(tl - Ts / 2, 0.0, Ts / 2))
-        z, vz, az = (np.where(swing, np.where(first, u, d), 0.0) for u, d in zip(up, down, strict=True))
+        sa = np.clip(s_air, 0.0, a)
+        first = sa < a / 2
+        up = quintic_eval(self._swing_z[0], np.minimum(sa, a / 2))
+        down = quintic_eval(self._swing_z[1], np.clip(sa - a / 2, 0.0, a / 2))
+        stance_z = self._stance_z(since)
+        z, vz, az = (np.where(swing, np.where(first, u, d), st) for u, d, st in zip(up, down, stance_z, strict=True))
         zeros = np.zeros_like(x)
         return FootPlan(
             position=np.stack([x, zeros, z], axis=-1),
@@ -179,10 +229,32 @@ class TrotGait:
             swing=swing,
         )
 
+    def _stance_z(self, since: Array) -> tuple[Array, Array, Array]:
+        """Stance height offset, velocity, acceleration at ``since`` s after touch-down: the
+        loading and unloading ramps of ``stance_depth`` (quintic blends over τ)."""
+        d, tau = self.stance_depth, self.handover
+        if d == 0.0:
+            zero = np.zeros_like(since)
+            return zero, zero, zero
+        unload_start = self.stance_duration - tau
+        loading, unloading = since < tau, since > unload_start
+        u = np.where(loading, since / tau, np.where(unloading, (since - unload_start) / tau, 1.0))
+        u = np.clip(u, 0.0, 1.0)
+        q = u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+        dq = 30.0 * u**2 * (1.0 - u) ** 2 / tau
+        ddq = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / tau**2
+        sign = np.where(unloading, -1.0, 1.0)  # unloading runs the blend backwards
+        level = np.where(unloading, 1.0 - q, np.where(loading, q, 1.0))
+        ramp = loading | unloading
+        return -d * level, np.where(ramp, -d * sign * dq, 0.0), np.where(ramp, -d * sign * ddq, 0.0)
+
 
 @functools.lru_cache(maxsize=8)
-def _unit_stride(period: float) -> TrotGait:
-    return TrotGait(period=period, step_height=0.0, step_length=1.0)
+def _unit_stride(period: float, handover: float) -> TrotGait:
+    """A gait with the same timing whose stance travel is 1 (see :meth:`TrotGait.stride_fraction`)."""
+    return TrotGait(
+        period=period, step_height=0.0, step_length=0.5 * period / (0.5 * period + handover), handover=handover
+    )
 
 
 NOMINAL_STEP_LENGTH = 0.10
@@ -191,6 +263,20 @@ PERIOD_RANGE = (0.6, 2.0)
 """Trot periods (s) used by :func:`gait_for_speed`: the paper's 2 s down to 0.6 s."""
 MAX_FORWARD_SPEED = 0.5
 """Largest commanded forward speed (m/s)."""
+
+
+STANCE_DEPTH_RANGE = ((2.0, 0.022), (0.6, 0.026))
+"""``(period s, stance depth m)`` at the slow and fast ends of :data:`PERIOD_RANGE`: the foot is
+pressed 22 mm into its rubber at the paper's 2 s trot and 26 mm at 0.6 s, where the load peaks
+higher and the 30 ms unloading ramp leaves less time to lift off (``benchmarks/bench_gait.py``)."""
+
+
+def stance_depth_for_period(period: float) -> float:
+    """Stance depth (m) for a trot period (s): linear in the cadence ``1/T0`` between the ends of
+    :data:`STANCE_DEPTH_RANGE`, held constant outside them."""
+    (slow_t, slow_d), (fast_t, fast_d) = STANCE_DEPTH_RANGE
+    f = min(max(1.0 / period, 1.0 / slow_t), 1.0 / fast_t)
+    return slow_d + (fast_d - slow_d) * (f - 1.0 / slow_t) / (1.0 / fast_t - 1.0 / slow_t)
 
 
 def gait_for_speed(speed: float) -> tuple[float, float]:
@@ -213,7 +299,9 @@ class FootPlanner:
 
     ``0 ≤ t < stand_duration``: every foot moves on a quintic from ``home`` (straight legs) to the
     trot's first posture ``nominal + gait.offsets(0)``, arriving with the trot's own velocity and
-    acceleration so the hand-over is C² continuous. Afterwards: ``nominal + gait.offsets(t - stand)``.
+    acceleration so the hand-over is C² continuous. Afterwards: ``nominal + gait.offsets(t - stand)``,
+    except that the pair which the periodic trot would be loading during the first ``τ`` (it has
+    just "landed") is already standing: it stays at ``-stance_depth`` instead.
 
     Args:
         gait: the trot.
@@ -231,9 +319,26 @@ class FootPlanner:
         if not (np.isfinite(self.stand_duration) and self.stand_duration > 0):
             raise ValueError(f"stand_duration must be finite and > 0; got {self.stand_duration}")
 
+    def trot(self, t_gait: ArrayLike) -> FootPlan:
+        """The trot's offsets at gait time ``t_gait ≥ 0`` (s), with the first loading ramp skipped."""
+        t_gait = np.asarray(t_gait, dtype=np.float64)
+        plan = self.gait.offsets(t_gait)
+        first = (t_gait < self.gait.handover)[..., None] & (self.gait.phase_offsets > 0)
+        if self.gait.stance_depth == 0.0 or not np.any(first):
+            return plan
+        z = np.where(first, -self.gait.stance_depth, plan.position[..., 2])
+        vz = np.where(first, 0.0, plan.velocity[..., 2])
+        az = np.where(first, 0.0, plan.acceleration[..., 2])
+        return FootPlan(
+            position=np.concatenate([plan.position[..., :2], z[..., None]], axis=-1),
+            velocity=np.concatenate([plan.velocity[..., :2], vz[..., None]], axis=-1),
+            acceleration=np.concatenate([plan.acceleration[..., :2], az[..., None]], axis=-1),
+            swing=plan.swing,
+        )
+
     @cached_property
     def _stand_coeffs(self) -> Array:
-        start = self.gait.offsets(0.0)
+        start = self.trot(0.0)
         return quintic_coefficients(
             self.home, 0.0, 0.0, self.nominal + start.position, start.velocity, start.acceleration, self.stand_duration
         )
@@ -241,7 +346,7 @@ class FootPlanner:
     def plan(self, t: ArrayLike) -> FootPlan:
         """Planned feet at run time ``t`` (s), ``(..., 4, 3)``."""
         t = np.asarray(t, dtype=np.float64)
-        trot = self.gait.offsets(np.maximum(t - self.stand_duration, 0.0))
+        trot = self.trot(np.maximum(t - self.stand_duration, 0.0))
         standing = (t < self.stand_duration)[..., None, None]
         sp, sv, sa = quintic_eval(self._stand_coeffs, np.clip(t, 0.0, self.stand_duration)[..., None, None])
         return FootPlan(

@@ -46,6 +46,17 @@ def rotation_xy(roll: ArrayLike, pitch: ArrayLike) -> NDArray[np.float64]:
     )
 
 
+def turn_back(roll: ArrayLike, pitch: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
+    """``(Rx(roll)·Ry(pitch))^T · p`` for vectors ``p (..., 3)``, with ``roll``/``pitch`` broadcasting
+    against ``p[..., 0]``: the leg-vector compensation's rotation, without building matrices."""
+    p = np.asarray(p, dtype=np.float64)
+    r, q = np.asarray(roll, dtype=np.float64), np.asarray(pitch, dtype=np.float64)
+    cr, sr, cp, sp = np.cos(r), np.sin(r), np.cos(q), np.sin(q)
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
+    y1, z1 = cr * y + sr * z, -sr * y + cr * z  # Rx^T
+    return np.stack([cp * x - sp * z1, y1, sp * x + cp * z1], axis=-1)  # Ry^T
+
+
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` of two quaternions ``(4,)``."""
     out = np.empty(4)

@@ -55,26 +55,42 @@ def all_finite(qpos: np.ndarray, qvel: np.ndarray) -> bool:
 
 @njit(cache=True)
 def floor_contacts(
-    pairs: np.ndarray, leg_of_geom: np.ndarray, is_floor: np.ndarray, ends_episode: np.ndarray, feet: np.ndarray
+    pairs: np.ndarray,
+    efc_address: np.ndarray,
+    efc_force: np.ndarray,
+    leg_of_geom: np.ndarray,
+    is_floor: np.ndarray,
+    ends_episode: np.ndarray,
+    feet: np.ndarray,
+    force: np.ndarray,
 ) -> bool:
-    """Foot-ground contacts and whether a body that ends the episode touches the ground.
+    """Foot-ground contacts, their normal forces, and whether a body that ends the episode
+    touches the ground.
 
     Args:
         pairs: geom ids of the active contacts, ``(ncon, 2)`` (``data.contact.geom``).
+        efc_address: each contact's first constraint row (``data.contact.efc_address``); with
+            elliptic cones that row holds the normal force.
+        efc_force: the constraint forces (``data.efc_force``).
         leg_of_geom: per geom, the leg whose foot it is (0-3), or -1.
         is_floor: per geom, whether it is ground (attached to the world body).
         ends_episode: per geom, whether touching the ground ends the episode (trunk, thighs).
         feet: out, ``(4,)``: 1.0 where the foot touches the ground, else 0.0.
+        force: out, ``(4,)``: normal contact force on each foot (N), 0 off the ground.
     """
     feet[:] = 0.0
+    force[:] = 0.0
     body_on_floor = False
     for k in range(pairs.shape[0]):
         g1, g2 = pairs[k, 0], pairs[k, 1]
         if is_floor[g1] == is_floor[g2]:
             continue
         robot = g2 if is_floor[g1] else g1
-        if leg_of_geom[robot] >= 0:
-            feet[leg_of_geom[robot]] = 1.0
+        leg = leg_of_geom[robot]
+        if leg >= 0:
+            feet[leg] = 1.0
+            if efc_address[k] >= 0:
+                force[leg] += efc_force[efc_address[k]]
         body_on_floor = body_on_floor or ends_episode[robot]
     return body_on_floor
 
@@ -93,6 +109,7 @@ def observation(
     joint_pos: np.ndarray,
     joint_vel: np.ndarray,
     phase: float,
+    stand_progress: float,
     feet: np.ndarray,
     last_action: np.ndarray,
     command: np.ndarray,
@@ -103,10 +120,11 @@ def observation(
 ) -> None:
     """Assemble the observation into ``out``, clipped to ``[low, high]``.
 
-    Slices in :data:`quadtrot_env.env.OBSERVATION_STRUCTURE` order: gravity direction in {B}
+    Slices in :data:`quadtrot_env.observation.OBSERVATION_STRUCTURE` order: gravity direction in {B}
     ``(sin(pitch), -sin(roll)·cos(pitch), -cos(roll)·cos(pitch))`` and heading error (yaw minus
     ``heading_reference``, wrapped), both from the IMU quaternion; gyro; joint angles and
-    velocities; ``sin, cos`` of ``2π·phase``; foot contacts; the last action; the command.
+    velocities; ``sin, cos`` of ``2π·phase``; the stand-up progress; foot contacts; the last
+    action; the command.
     """
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
     out[0] = 2 * (w * y - x * z)
@@ -117,7 +135,8 @@ def observation(
     k = _put(out, k, joint_pos)
     k = _put(out, k, joint_vel)
     out[k], out[k + 1] = math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase)
-    k = _put(out, k + 2, feet)
+    out[k + 2] = stand_progress
+    k = _put(out, k + 3, feet)
     k = _put(out, k, last_action)
     _put(out, k, command)
     for i in range(out.shape[0]):

@@ -26,7 +26,7 @@ import numpy as np
 
 from quadtrot_env import ENV_ID
 from quadtrot_env.agents import ENV_KWARGS_FILE, MODEL_FILE, VECNORMALIZE_FILE, Agent
-from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.evaluation import score_episode
 
 EVAL_SEEDS = tuple(range(1000, 1005))
 """Held-out seeds for the in-training evaluation (training envs are seeded from ``--seed``)."""
@@ -81,8 +81,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def attitude_score(env: Any, policy: Any, seeds: list[int]) -> dict[str, float]:
     """Mean RMS tilt (deg), falls and speed of ``policy`` on ``env`` over ``seeds``."""
-    cfg = env.unwrapped.config
-    runs = [episode_metrics(run_episode(env, policy, s), cfg.stand_duration, cfg.gait_period) for s in seeds]
+    runs = [score_episode(env, policy, s) for s in seeds]
     return {
         "rms_attitude_deg": float(np.mean([r["rms_attitude_deg"] for r in runs])),
         "falls": float(sum(r["fell"] or r["physics_error"] for r in runs)),
