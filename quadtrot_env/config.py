@@ -2,21 +2,98 @@
 
 Every field can be set through ``gymnasium.make("QuadTrot-v0", **kwargs)``; ``reward_scales``
 takes a dict of the :class:`RewardScales` fields to change. Unknown names and bad values raise at
-make time with the allowed values in the message.
+make time with the allowed values in the message. Numeric fields accept Python and numpy numbers
+(stored as ``int``/``float``) and reject bools and strings; their allowed ranges are the tables
+:data:`FIELD_BOUNDS`, :data:`REWARD_SCALE_BOUND` and :data:`RANDOMIZATION_BOUNDS`, checked by one
+helper, :func:`checked_number`.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
+import os
 from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
 from typing import Any
 
-from quadtrot_env.gait import gait_for_speed
+import numpy as np
+
+from quadtrot_env.gait import MAX_FORWARD_SPEED, gait_for_speed
+
+PHYSICS_TIMESTEP = 0.002
+"""MuJoCo timestep (s) the env runs at; a control step is ``frame_skip`` of them."""
+
+
+@dataclass(frozen=True)
+class Bound:
+    """Allowed values of a numeric field: ``low`` to ``high`` (each end closed unless ``open_*``)."""
+
+    low: float
+    high: float
+    unit: str = ""
+    integer: bool = False
+    open_low: bool = False
+    open_high: bool = False
+
+    def contains(self, x: float) -> bool:
+        above = x > self.low if self.open_low else x >= self.low
+        below = x < self.high if self.open_high else x <= self.high
+        return above and below
+
+    @property
+    def interval(self) -> str:
+        """E.g. ``(0, 3600] s``."""
+        text = f"{'(' if self.open_low else '['}{self.low:g}, {self.high:g}{')' if self.open_high else ']'}"
+        return f"{text} {self.unit}" if self.unit else text
+
+    def __str__(self) -> str:
+        return f"{'an integer' if self.integer else 'a finite number'} in {self.interval}"
+
+
+def checked_number(name: str, value: Any, bound: Bound) -> int | float:
+    """``value`` as a plain ``int``/``float`` if it is a real number (numpy scalars included, bools
+    and strings not) within ``bound``; else a ValueError naming the field, the value and the range."""
+    kind = numbers.Integral if bound.integer else numbers.Real
+    if isinstance(value, kind) and not isinstance(value, bool):
+        number = int(value) if bound.integer else float(value)
+        if math.isfinite(number) and bound.contains(number):
+            return number
+    raise ValueError(f"{name} must be {bound}; got {value!r}")
+
+
+def checked_range(name: str, value: Any, bound: Bound) -> tuple[float, float]:
+    """A ``(low, high)`` pair (tuple or list) of numbers within ``bound`` with ``low <= high``."""
+    if not (isinstance(value, (tuple, list)) and len(value) == 2):
+        raise ValueError(f"{name} must be a (low, high) pair, each in {bound.interval}; got {value!r}")
+    low, high = (checked_number(f"{name}[{i}]", v, bound) for i, v in enumerate(value))
+    if low > high:
+        raise ValueError(f"{name} must have low <= high; got {value!r}")
+    return (low, high)
+
+
+def _check_fields(obj: Any, prefix: str, scalars: dict[str, Bound], ranges: dict[str, Bound]) -> None:
+    """Check and normalise the listed fields of a frozen dataclass in place; ``None`` passes only
+    for the fields named in the class's ``_NULLABLE``."""
+    optional = getattr(obj, "_NULLABLE", ())
+    for name, bound in scalars.items():
+        value = getattr(obj, name)
+        if value is not None or name not in optional:
+            object.__setattr__(obj, name, checked_number(prefix + name, value, bound))
+    for name, bound in ranges.items():
+        value = getattr(obj, name)
+        if value is not None or name not in optional:
+            object.__setattr__(obj, name, checked_range(prefix + name, value, bound))
+
+
+REWARD_SCALE_BOUND = Bound(0.0, 1e6)
+"""Every reward weight (each term carries its own sign, see the env docstring)."""
 
 
 @dataclass(frozen=True)
 class RewardScales:
-    """Weight of each reward term (the reward is the sum of weight × term; see the env docstring)."""
+    """Weight of each reward term (the reward is the sum of weight × term; see the env docstring).
+    Each weight is in :data:`REWARD_SCALE_BOUND`."""
 
     alive: float = 1.0
     attitude: float = 20.0
@@ -28,36 +105,55 @@ class RewardScales:
     action_rate: float = 0.5
     torque: float = 2e-5
 
+    def __post_init__(self) -> None:
+        _check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})
+
+
+MAX_IMU_LATENCY = 0.1
+"""Longest IMU delay (s) allowed, fixed or randomised."""
+
+RANDOMIZATION_BOUNDS: dict[str, Bound] = {
+    "trunk_mass_scale": Bound(0.0, 10.0, open_low=True),
+    "friction": Bound(0.0, 10.0, open_low=True),
+    "actuator_gain_scale": Bound(0.0, 10.0, open_low=True),
+    "imu_latency": Bound(0.0, MAX_IMU_LATENCY, "s"),
+}
+"""Allowed values of both ends of each :class:`DomainRandomization` range."""
+
 
 @dataclass(frozen=True)
 class DomainRandomization:
     """Ranges sampled uniformly at every reset when ``domain_randomization=True`` (for RL).
 
+    A range set to ``None`` is not randomised. :meth:`QuadTrotConfig.from_kwargs` sets it to
+    ``None`` for every knob given explicitly (as a kwarg or by the scenario preset): an explicit
+    ``friction``, ``imu_latency`` or ``actuator_kp`` always wins over randomisation. The trunk
+    mass has no knob of its own (``payload_mass`` adds to the randomised trunk).
+
     Attributes:
         trunk_mass_scale: factor on the trunk's mass and inertia.
-        friction: foot-ground sliding friction coefficient.
-        actuator_gain_scale: factor on every actuator's stiffness ``kp`` (damping unchanged).
-        imu_latency: IMU latency (s), rounded to physics steps (2 ms).
+        friction: foot-ground sliding friction coefficient (the ``friction`` knob).
+        actuator_gain_scale: factor on every actuator's stiffness ``actuator_kp`` (damping unchanged).
+        imu_latency: IMU latency (s), rounded to physics steps (2 ms) (the ``imu_latency`` knob).
     """
 
-    trunk_mass_scale: tuple[float, float] = (0.85, 1.15)
-    friction: tuple[float, float] = (0.4, 1.2)
-    actuator_gain_scale: tuple[float, float] = (0.8, 1.2)
-    imu_latency: tuple[float, float] = (0.0, 0.004)
+    _NULLABLE = ("trunk_mass_scale", "friction", "actuator_gain_scale", "imu_latency")
+
+    trunk_mass_scale: tuple[float, float] | None = (0.85, 1.15)
+    friction: tuple[float, float] | None = (0.4, 1.2)
+    actuator_gain_scale: tuple[float, float] | None = (0.8, 1.2)
+    imu_latency: tuple[float, float] | None = (0.0, 0.004)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            _check_range(f"domain randomization {f.name}", getattr(self, f.name), positive=f.name != "imu_latency")
+        _check_fields(self, "randomization.", {}, RANDOMIZATION_BOUNDS)
 
 
-def _check_range(name: str, value: Any, positive: bool) -> None:
-    ok = isinstance(value, tuple) and len(value) == 2 and all(isinstance(v, (int, float)) for v in value)
-    ok = ok and all(math.isfinite(v) for v in value) and value[0] <= value[1]
-    ok = ok and (value[0] > 0 if positive else value[0] >= 0)
-    if not ok:
-        low = "0 <" if positive else "0 <="
-        raise ValueError(f"{name} must be a (low, high) tuple with {low} low <= high; got {value!r}")
-
+RANDOMIZED_KNOBS: dict[str, str] = {
+    "friction": "friction",
+    "imu_latency": "imu_latency",
+    "actuator_kp": "actuator_gain_scale",
+}
+"""Config knob → the :class:`DomainRandomization` range that an explicit value of it switches off."""
 
 SCENARIOS: dict[str, dict[str, Any]] = {
     "flat": {},
@@ -84,16 +180,56 @@ MAX_SLOPE_DEG = 15.0
 """Steepest ground allowed (deg)."""
 MAX_TERRAIN_AMPLITUDE = 0.1
 """Roughest terrain allowed (m, peak to peak)."""
+MAX_EPISODE_DURATION = 3600.0
+"""Longest episode allowed (s)."""
+
+FIELD_BOUNDS: dict[str, Bound] = {
+    "frame_skip": Bound(1, 50, integer=True),
+    "episode_duration": Bound(0.0, MAX_EPISODE_DURATION, "s", open_low=True),
+    "stand_duration": Bound(0.0, 60.0, "s", open_low=True),
+    "gait_period": Bound(0.1, 10.0, "s"),
+    "step_height": Bound(0.0, 1.0, "m"),  # the leg-reach check at make time is the real limit
+    "step_length": Bound(0.0, 1.0, "m"),
+    "base_height": Bound(0.0, 1.5, "m", open_low=True),
+    "max_foot_offset": Bound(0.0, 0.5, "m"),
+    "actuator_kp": Bound(0.0, 1e5, "N·m/rad", open_low=True),
+    "actuator_kv": Bound(0.0, 1e4, "N·m·s/rad"),
+    "torque_limit": Bound(0.0, 1e4, "N·m", open_low=True),
+    "reset_noise_scale": Bound(0.0, 0.5, "rad"),
+    "max_tilt": Bound(0.0, 90.0, "deg", open_low=True, open_high=True),
+    "min_height": Bound(0.0, 5.0, "m"),
+    "max_height": Bound(0.0, 5.0, "m", open_low=True),
+    "forward_speed": Bound(0.0, MAX_FORWARD_SPEED, "m/s"),
+    "yaw_rate": Bound(-MAX_YAW_RATE, MAX_YAW_RATE, "rad/s"),
+    "push_force": Bound(0.0, 2000.0, "N"),
+    "push_duration": Bound(0.0, 60.0, "s", open_low=True),
+    "push_interval": Bound(0.0, MAX_EPISODE_DURATION, "s", open_low=True),
+    "payload_mass": Bound(0.0, 100.0, "kg"),
+    "payload_offset": Bound(0.0, 0.5, "m"),
+    "slope_deg": Bound(-MAX_SLOPE_DEG, MAX_SLOPE_DEG, "deg"),
+    "terrain_amplitude": Bound(0.0, MAX_TERRAIN_AMPLITUDE, "m"),
+    "imu_noise": Bound(0.0, 0.5, "rad"),
+    "gyro_noise": Bound(0.0, 10.0, "rad/s"),
+    "imu_bias_drift": Bound(0.0, 0.5, "rad/√s"),
+    "imu_latency": Bound(0.0, MAX_IMU_LATENCY, "s"),
+}
+"""Allowed values of every numeric :class:`QuadTrotConfig` field (SI units, angles in deg)."""
+
+RANGE_BOUNDS: dict[str, Bound] = {"friction": RANDOMIZATION_BOUNDS["friction"]}
+"""Allowed values of both ends of the ``(low, high)`` fields."""
 
 
 @dataclass(frozen=True)
 class QuadTrotConfig:
     """Parameters of the experiment. Defaults are the paper's (SPEC §7). Units: SI, angles deg.
+    Allowed ranges: :data:`FIELD_BOUNDS` (plus ``min_height < max_height``, ``push_duration <=
+    push_interval`` and ``push_interval`` at least one control step).
 
     Attributes:
         xml_file: MJCF of an ANYmal-like robot on a floor; ``None`` = the shipped ANYmal C scene.
+            A relative path is resolved against the current directory (stored absolute).
         frame_skip: physics steps (``timestep`` 2 ms) per env step; 5 → 100 Hz control.
-        episode_duration: simulated time before truncation (s); the paper runs 9 s.
+        episode_duration: simulated time before truncation (s, at most 3600); the paper runs 9 s.
         stand_duration: stand-up from straight legs to the walking posture (s).
         gait_period: trot period T0 (s). step_height: swing apex h (m). step_length: s (m).
         base_height: walking-posture height of the base origin above the ground (m).
@@ -118,14 +254,16 @@ class QuadTrotConfig:
         friction: foot-ground sliding friction drawn uniformly in ``(low, high)`` per episode;
             ``None`` keeps the model's.
         imu_noise: white orientation noise (rad, std per axis); gyro_noise: white gyro noise (rad/s).
-        imu_bias_drift: random-walk orientation bias (rad/√s). imu_latency: IMU delay (s), rounded
-            to physics steps (2 ms).
+        imu_bias_drift: random-walk orientation bias (rad/√s). imu_latency: IMU delay (s, at most
+            0.1), rounded to physics steps (2 ms).
         domain_randomization: sample :class:`DomainRandomization` ranges at every reset.
         randomization: the ranges used by ``domain_randomization``.
         base_policy: ``"trot"`` (the action adds to the open-loop trot) or ``"pi"`` (the action adds
             to the PI reference controller's action, run inside the env: a residual on the
             classical loop).
     """
+
+    _NULLABLE = ("forward_speed", "friction")
 
     xml_file: str | None = None
     frame_skip: int = 5
@@ -164,52 +302,42 @@ class QuadTrotConfig:
     base_policy: str = "trot"
 
     def __post_init__(self) -> None:
-        self._check_numbers()
-        self._check_scenario_knobs()
+        _check_fields(self, "", FIELD_BOUNDS, RANGE_BOUNDS)
+        self._check_choices()
+        self._check_relations()
+        if self.xml_file is not None:
+            if not isinstance(self.xml_file, (str, os.PathLike)):
+                raise ValueError(f"xml_file must be a path (str) or None; got {self.xml_file!r}")
+            object.__setattr__(self, "xml_file", str(Path(self.xml_file).expanduser().absolute()))
+
+    @property
+    def control_dt(self) -> float:
+        """Length of one env step (s)."""
+        return self.frame_skip * PHYSICS_TIMESTEP
+
+    def _check_choices(self) -> None:
+        if not isinstance(self.scenario, str) or self.scenario not in SCENARIOS:
+            raise ValueError(f"unknown scenario {self.scenario!r}; allowed: {sorted(SCENARIOS)}")
+        if not isinstance(self.base_policy, str) or self.base_policy not in BASE_POLICIES:
+            raise ValueError(f"base_policy must be one of {BASE_POLICIES}; got {self.base_policy!r}")
+        if not isinstance(self.domain_randomization, (bool, np.bool_)):
+            raise ValueError(f"domain_randomization must be True or False; got {self.domain_randomization!r}")
+        object.__setattr__(self, "domain_randomization", bool(self.domain_randomization))
         if not isinstance(self.reward_scales, RewardScales):
             raise TypeError(f"reward_scales must be a RewardScales; got {type(self.reward_scales).__name__}")
         if not isinstance(self.randomization, DomainRandomization):
             raise TypeError(f"randomization must be a DomainRandomization; got {type(self.randomization).__name__}")
 
-    def _check_numbers(self) -> None:
-        positive = ("episode_duration", "stand_duration", "gait_period", "base_height", "actuator_kp", "torque_limit")
-        positive += ("push_duration", "push_interval")
-        non_negative = ("step_height", "step_length", "max_foot_offset", "actuator_kv", "reset_noise_scale")
-        non_negative += ("push_force", "payload_mass", "payload_offset", "terrain_amplitude", "imu_noise")
-        non_negative += ("gyro_noise", "imu_bias_drift", "imu_latency")
-        for name in positive + non_negative:
-            value = getattr(self, name)
-            ok = isinstance(value, (int, float)) and math.isfinite(value)
-            ok = ok and (value > 0 if name in positive else value >= 0)
-            if not ok:
-                bound = "> 0" if name in positive else ">= 0"
-                raise ValueError(f"{name} must be a finite number {bound}; got {value!r}")
-        if not isinstance(self.frame_skip, int) or not 1 <= self.frame_skip <= 50:
-            raise ValueError(f"frame_skip must be an integer in [1, 50]; got {self.frame_skip!r}")
-        if not 0 < self.max_tilt < 90:
-            raise ValueError(f"max_tilt must be in (0, 90) deg; got {self.max_tilt!r}")
-        if not 0 <= self.min_height < self.max_height:
-            raise ValueError(f"need 0 <= min_height < max_height; got {self.min_height!r}, {self.max_height!r}")
-
-    def _check_scenario_knobs(self) -> None:
-        if self.scenario not in SCENARIOS:
-            raise ValueError(f"unknown scenario {self.scenario!r}; allowed: {sorted(SCENARIOS)}")
-        if self.base_policy not in BASE_POLICIES:
-            raise ValueError(f"base_policy must be one of {BASE_POLICIES}; got {self.base_policy!r}")
-        if not (isinstance(self.yaw_rate, (int, float)) and abs(self.yaw_rate) <= MAX_YAW_RATE):
-            raise ValueError(f"yaw_rate must be in [-{MAX_YAW_RATE}, {MAX_YAW_RATE}] rad/s; got {self.yaw_rate!r}")
-        if not (isinstance(self.slope_deg, (int, float)) and abs(self.slope_deg) <= MAX_SLOPE_DEG):
-            raise ValueError(f"slope_deg must be in [-{MAX_SLOPE_DEG}, {MAX_SLOPE_DEG}]; got {self.slope_deg!r}")
-        if self.terrain_amplitude > MAX_TERRAIN_AMPLITUDE:
-            raise ValueError(
-                f"terrain_amplitude must be in [0, {MAX_TERRAIN_AMPLITUDE}] m; got {self.terrain_amplitude!r}"
-            )
+    def _check_relations(self) -> None:
+        if self.min_height >= self.max_height:
+            raise ValueError(f"need min_height < max_height; got {self.min_height!r}, {self.max_height!r}")
         if self.push_duration > self.push_interval:
             raise ValueError(f"push_duration {self.push_duration} must not exceed push_interval {self.push_interval}")
-        if self.friction is not None:
-            _check_range("friction", self.friction, positive=True)
-        if not isinstance(self.domain_randomization, bool):
-            raise ValueError(f"domain_randomization must be True or False; got {self.domain_randomization!r}")
+        if self.push_interval < self.control_dt:
+            raise ValueError(
+                f"push_interval must be at least one control step ({self.control_dt:g} s at "
+                f"frame_skip={self.frame_skip}); got {self.push_interval!r}"
+            )
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> QuadTrotConfig:
@@ -217,25 +345,30 @@ class QuadTrotConfig:
 
         ``scenario`` fills in its preset first, then explicit kwargs override it; ``reward_scales``
         and ``randomization`` also take a dict of the fields to change; ``forward_speed`` derives
-        ``gait_period`` and ``step_length`` (giving them too is an error).
+        ``gait_period`` and ``step_length`` (giving them too is an error). With
+        ``domain_randomization``, every knob of :data:`RANDOMIZED_KNOBS` that the kwargs or the
+        preset set is left out of the randomisation (its range becomes ``None``).
         """
         allowed = {f.name for f in fields(cls)}
         unknown = sorted(set(kwargs) - allowed)
         if unknown:
             raise TypeError(f"unknown QuadTrot-v0 argument(s) {unknown}; allowed: {sorted(allowed)}")
         scenario = kwargs.get("scenario", "flat")
-        if scenario not in SCENARIOS:
+        if not isinstance(scenario, str) or scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {scenario!r}; allowed: {sorted(SCENARIOS)}")
         kwargs = {**SCENARIOS[scenario], **kwargs}
-        if isinstance(kwargs.get("friction"), list):
-            kwargs["friction"] = tuple(kwargs["friction"])
         kwargs["reward_scales"] = _nested(RewardScales, "reward term", kwargs.get("reward_scales"))
-        kwargs["randomization"] = _nested(DomainRandomization, "randomization range", kwargs.get("randomization"))
+        randomization = _nested(DomainRandomization, "randomization range", kwargs.get("randomization"))
+        fixed = {RANDOMIZED_KNOBS[k]: None for k in kwargs if k in RANDOMIZED_KNOBS}
+        kwargs["randomization"] = (
+            replace(randomization, **fixed) if kwargs.get("domain_randomization") else randomization
+        )
         if kwargs.get("forward_speed") is not None:
+            speed = checked_number("forward_speed", kwargs["forward_speed"], FIELD_BOUNDS["forward_speed"])
             clash = sorted({"gait_period", "step_length"} & set(kwargs))
             if clash:
                 raise ValueError(f"forward_speed derives {clash}; give one or the other")
-            kwargs["gait_period"], kwargs["step_length"] = gait_for_speed(float(kwargs["forward_speed"]))
+            kwargs["gait_period"], kwargs["step_length"] = gait_for_speed(speed)
         return cls(**kwargs)
 
 
@@ -249,5 +382,4 @@ def _nested(cls: type, what: str, value: Any) -> Any:
     bad = sorted(set(value) - names)
     if bad:
         raise TypeError(f"unknown {what}(s) {bad}; allowed: {sorted(names)}")
-    value = {k: tuple(v) if isinstance(v, list) else v for k, v in value.items()}
     return replace(cls(), **value)

@@ -54,6 +54,11 @@ MAX_COMMAND = (1.0, 1.0, 2.0)
 """Bounds of the command observation: forward (m/s), lateral (m/s), yaw rate (rad/s)."""
 
 
+def _draw(rng: np.random.Generator, bounds: tuple[float, float] | None, default: float) -> float:
+    """A uniform draw in ``bounds``, or ``default`` for a knob that is not randomised."""
+    return float(rng.uniform(*bounds)) if bounds is not None else default
+
+
 def _slices(structure: dict[str, int]) -> dict[str, slice]:
     out, start = {}, 0
     for name, size in structure.items():
@@ -154,7 +159,9 @@ class QuadTrotEnv(MujocoEnv):
     | noisy_imu  | ``imu_noise`` 0.002 rad, ``gyro_noise`` 0.02 rad/s, ``imu_bias_drift`` 0.001 rad/√s, ``imu_latency`` 4 ms |
 
     ``domain_randomization=True`` samples trunk mass, friction, actuator stiffness and IMU latency
-    from :class:`~quadtrot_env.config.DomainRandomization` at every reset. ``forward_speed`` (0 to
+    from :class:`~quadtrot_env.config.DomainRandomization` at every reset, except the knobs given
+    explicitly (``friction``, ``imu_latency``, ``actuator_kp``, as kwargs or by the preset), which
+    stay as given. ``forward_speed`` (0 to
     0.5 m/s) sets the period and step length (:func:`~quadtrot_env.gait.gait_for_speed`);
     ``yaw_rate`` (±0.5 rad/s) adds a turning stride and turns the heading reference.
     ``base_policy="pi"`` adds the action to the PI reference controller's (run inside the env),
@@ -303,7 +310,7 @@ class QuadTrotEnv(MujocoEnv):
         """Draw this episode's trunk mass, payload, friction, actuator gain, IMU latency and terrain."""
         cfg, m, rng = self.config, self.model, self.np_random
         dr = cfg.randomization if cfg.domain_randomization else None
-        body = self._nominal_base.scaled(rng.uniform(*dr.trunk_mass_scale) if dr else 1.0)
+        body = self._nominal_base.scaled(_draw(rng, dr and dr.trunk_mass_scale, 1.0))
         if cfg.payload_mass > 0:
             offset = rng.uniform(-cfg.payload_offset, cfg.payload_offset, size=2)
             body = body.with_point_mass(cfg.payload_mass, self._nominal_base.ipos + np.array([*offset, 0.0]))
@@ -312,10 +319,10 @@ class QuadTrotEnv(MujocoEnv):
         friction_range = cfg.friction or (dr.friction if dr else None)
         if friction_range is not None:
             m.geom_friction[self._contact_geoms, 0] = rng.uniform(*friction_range)
-        kp = cfg.actuator_kp * (rng.uniform(*dr.actuator_gain_scale) if dr else 1.0)
+        kp = cfg.actuator_kp * _draw(rng, dr and dr.actuator_gain_scale, 1.0)
         m.actuator_gainprm[self._act_ids, 0] = kp
         m.actuator_biasprm[self._act_ids, 1] = -kp
-        if dr:
+        if dr and dr.imu_latency is not None:
             self._set_imu_latency(rng.uniform(*dr.imu_latency))
         if self._terrain is not None:
             n, k = int(m.hfield_nrow[self._terrain]), int(m.hfield_ncol[self._terrain])

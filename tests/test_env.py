@@ -163,7 +163,7 @@ def test_wrong_action_shape_raises():
 def test_unknown_kwarg_and_bad_values_raise_at_make_time():
     with pytest.raises(TypeError, match=r"unknown QuadTrot-v0 argument.*allowed"):
         gym.make("QuadTrot-v0", gait_perod=2.0)
-    with pytest.raises(ValueError, match="gait_period must be a finite number > 0"):
+    with pytest.raises(ValueError, match=r"gait_period must be a finite number in \[0.1, 10\] s; got -1.0"):
         gym.make("QuadTrot-v0", gait_period=-1.0)
     with pytest.raises(ValueError, match="out of the leg's reach"):
         gym.make("QuadTrot-v0", step_height=0.5)

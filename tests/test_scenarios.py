@@ -207,3 +207,24 @@ def test_base_policy_pi_adds_the_residual_to_the_pi_action():
     b = run_episode(plain, PIAttitudeController(plain), seed=4)
     np.testing.assert_array_equal(a.rpy, b.rpy)  # zero residual on the PI = the PI itself
     assert episode_metrics(a, 1.0, 2.0)["max_abs_roll_deg"] < 0.5
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "reading"),
+    [
+        ({"imu_latency": 0.02}, lambda u: (u._imu.latency_steps, u._imu_split) == (2, 0)),
+        ({"scenario": "noisy_imu"}, lambda u: (u._imu.latency_steps, u._imu_split) == (0, 3)),  # the preset's 4 ms
+        ({"actuator_kp": 1500.0}, lambda u: np.all(u.model.actuator_gainprm[:, 0] == 1500.0)),
+        ({"friction": (0.3, 0.3)}, lambda u: np.all(u.model.geom_friction[u._foot_geoms, 0] == 0.3)),
+        ({"friction": None}, lambda u: np.all(u.model.geom_friction[:, 0] == u._nominal_friction)),
+    ],
+    ids=["imu_latency", "preset_imu_latency", "actuator_kp", "friction", "friction_none"],
+)
+def test_explicit_knobs_win_over_domain_randomization(kwargs, reading):
+    env = gym.make("QuadTrot-v0", domain_randomization=True, **kwargs).unwrapped
+    masses = set()
+    for seed in range(4):
+        env.reset(seed=seed)
+        assert reading(env), f"seed {seed}: domain randomisation overrode {kwargs}"
+        masses.add(float(env.model.body_mass[env._base_id]))
+    assert len(masses) == 4  # the knobs left alone are still randomised
