@@ -17,10 +17,12 @@ __version__ = "0.1.0"
 
 ENV_ID = "QuadTrot-v0"
 MAX_EPISODE_STEPS = 900
-"""9 s at the default 100 Hz control rate."""
+"""Steps of the default episode (9 s at 100 Hz). The id is registered without a ``TimeLimit``: the
+env truncates itself after ``episode_duration`` s, and ``env.spec.max_episode_steps`` says how many
+steps that is for the kwargs given."""
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=MAX_EPISODE_STEPS)
+    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=None)
 
 __all__ = [
     "ENV_ID",

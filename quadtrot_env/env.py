@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any, ClassVar
@@ -10,6 +11,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.utils import EzPickle
 
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
@@ -40,7 +43,7 @@ _PHYSICS_WARNINGS = (
 )
 
 DEFAULT_CAMERA_CONFIG = {
-    "trackbodyid": 1,
+    "type": mujoco.mjtCamera.mjCAMERA_TRACKING,  # follows the base body (its id is set per model)
     "distance": 2.6,
     "elevation": -18.0,
     "azimuth": 135.0,
@@ -54,9 +57,18 @@ MAX_COMMAND = (1.0, 1.0, 2.0)
 """Bounds of the command observation: forward (m/s), lateral (m/s), yaw rate (rad/s)."""
 
 
+MAX_PLAN_TABLE_STEPS = 60_000
+"""Steps of foot plan computed at start-up (10 min at 100 Hz); longer episodes plan the rest per step."""
+
+
 def _draw(rng: np.random.Generator, bounds: tuple[float, float] | None, default: float) -> float:
     """A uniform draw in ``bounds``, or ``default`` for a knob that is not randomised."""
     return float(rng.uniform(*bounds)) if bounds is not None else default
+
+
+def _given_path(kwargs: dict[str, Any], cfg: QuadTrotConfig) -> dict[str, Any]:
+    """The config's absolute ``xml_file`` where the kwargs gave one (for the constructor record)."""
+    return {"xml_file": cfg.xml_file} if kwargs.get("xml_file") is not None else {}
 
 
 def _slices(structure: dict[str, int]) -> dict[str, slice]:
@@ -77,7 +89,7 @@ def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
     return ids
 
 
-class QuadTrotEnv(MujocoEnv):
+class QuadTrotEnv(MujocoEnv, EzPickle):
     """ANYmal C trotting on the paper's quintic gait; the agent adds foot-position offsets.
 
     ## Description
@@ -132,17 +144,27 @@ class QuadTrotEnv(MujocoEnv):
     Terminated when the base tilts more than ``max_tilt`` from vertical, its height leaves
     ``[min_height, max_height]``, the trunk or a thigh touches the floor, or the physics diverges
     (MuJoCo warning or non-finite state; then ``info["physics_error"] = True`` and the last finite
-    observation is returned). Truncated after ``episode_duration`` s (900 steps by default).
+    observation is returned). Truncated by the env itself after ``episode_duration`` s, i.e.
+    :attr:`max_episode_steps` ``= ceil(episode_duration / dt)`` steps (900 by default), whatever
+    ``frame_skip`` is. The registered id has no ``TimeLimit``; ``env.spec.max_episode_steps`` reports
+    that same count (a ``max_episode_steps`` given to ``gymnasium.make`` adds a ``TimeLimit`` as usual).
 
     ## Info
     ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (heading error to the commanded heading), ``base_pos`` (m, world),
     ``forward_velocity``, ``lateral_velocity`` (m/s), ``time`` (s), ``ik_clamped`` (a foot target
-    was out of reach and was clamped), ``physics_error``, ``fell``, and the reward terms.
+    was out of reach and was clamped), ``physics_error``, ``fell``, and the reward terms. After a
+    physics divergence these report the last finite state (its time, base pose, attitude and
+    velocities), not the state MuJoCo resets the simulation to; the reward terms are 0.
 
     ## Arguments
     Every field of :class:`~quadtrot_env.config.QuadTrotConfig`, plus ``render_mode``
     (``"human"``, ``"rgb_array"``, ``"depth_array"``), ``width``, ``height``, ``camera_name``.
     ``xml_file`` takes any MJCF with quadtrot's joint, foot, base and imu names and a ground geom.
+    Without ``camera_name`` the camera tracks the base body.
+
+    ## Copies
+    ``copy.deepcopy`` and pickling rebuild the env from its constructor arguments (Gymnasium's
+    ``EzPickle``): the copy is a new, independent env, to be reset before use.
 
     ## Scenarios and commands
     ``scenario=`` picks a preset of :data:`~quadtrot_env.config.SCENARIOS` (every knob is also its
@@ -184,6 +206,8 @@ class QuadTrotEnv(MujocoEnv):
     ) -> None:
         self.config = QuadTrotConfig.from_kwargs(**kwargs)
         cfg = self.config
+        # Copies rebuild from these arguments (the xml_file made absolute, so any cwd works).
+        EzPickle.__init__(self, render_mode, width, height, camera_name, **{**kwargs, **_given_path(kwargs, cfg)})
         path = default_scene_path() if cfg.xml_file is None else cfg.xml_file
         self._model_path = path
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / (0.002 * cfg.frame_skip))}
@@ -200,6 +224,10 @@ class QuadTrotEnv(MujocoEnv):
             default_camera_config=None if camera_name else DEFAULT_CAMERA_CONFIG,
         )
         self.metadata["render_fps"] = round(1.0 / self.dt)
+        if camera_name is None:  # track the base; camera id None keeps gymnasium from resetting it to free
+            base_id = self.model.body(C.BASE_BODY_NAME).id
+            self.mujoco_renderer.default_cam_config = {**DEFAULT_CAMERA_CONFIG, "trackbodyid": base_id}
+            self.mujoco_renderer.camera_id = None
         self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
         self._lookup_ids()
         self.observation_space = self._observation_space()
@@ -213,7 +241,8 @@ class QuadTrotEnv(MujocoEnv):
         self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal_feet)  # ẑ × p_nominal, (4, 3)
         self._command = np.array([self.gait.speed, 0.0, cfg.yaw_rate])
         self._init_scenario()
-        steps = math.ceil(cfg.episode_duration / self.dt) + 2
+        self._max_steps = max(1, math.ceil(cfg.episode_duration / self.dt - 1e-6))  # tolerates dt's rounding
+        steps = min(self._max_steps, MAX_PLAN_TABLE_STEPS) + 2  # later steps are planned as they come
         self._plan_table = self._planned_feet(np.arange(steps) * self.dt)  # (steps, 4, 3)
         self._step_index = 0
         self._obs_size = self.observation_space.shape[0]
@@ -225,6 +254,9 @@ class QuadTrotEnv(MujocoEnv):
         self._q = np.zeros((C.N_LEGS, 3))
         self._feet = np.zeros(C.N_LEGS)
         self._base = np.zeros(step_math.BASE_STATE_SIZE)
+        self._finite_base = np.zeros(step_math.BASE_STATE_SIZE)  # the last finite state, for info after a divergence
+        self._finite_pos = np.zeros(3)
+        self._finite_time = 0.0
         self._reward_terms = np.zeros(len(rewards.TERM_NAMES))
         self._reward_scales = rewards.scale_vector(cfg.reward_scales)
         self._no_command = np.zeros(3)
@@ -406,6 +438,31 @@ class QuadTrotEnv(MujocoEnv):
     # --- Gymnasium API -----------------------------------------------------------------------
 
     @property
+    def max_episode_steps(self) -> int:
+        """Steps in a full episode: ``episode_duration / dt``, rounded up."""
+        return self._max_steps
+
+    _spec: EnvSpec | None = None
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """Gymnasium's spec, with ``max_episode_steps`` filled in where no ``TimeLimit`` set it."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        if value is not None and value.max_episode_steps is None:
+            value = dataclasses.replace(value, max_episode_steps=self._max_steps)
+        self._spec = value
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**EzPickle.__getstate__(self), "spec": self._spec}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        EzPickle.__setstate__(self, state)  # a new env from the constructor arguments
+        self._spec = state.get("spec")
+
+    @property
     def time(self) -> float:
         """Simulated time since reset (s)."""
         return float(self.data.time)
@@ -451,6 +508,10 @@ class QuadTrotEnv(MujocoEnv):
         self._imu_reading = None
         self._step_index = 0
         mujoco.mj_forward(self.model, self.data)
+        step_math.base_state(
+            self._free_qpos_view, self._free_qvel_view, self._heading_reference(), cfg.base_height, self._finite_base
+        )
+        self._finite_pos[:], self._finite_time = self._free_qpos_view[:3], 0.0
         self._last_obs = self._get_obs()
         return self._last_obs
 
@@ -471,7 +532,7 @@ class QuadTrotEnv(MujocoEnv):
         reward, info = self._reward_and_info(a, ik_clamped, physics_error, body_on_floor)
         self._last_action = a
         terminated = physics_error or info["fell"]
-        truncated = not terminated and self.data.time >= self.config.episode_duration - 1e-9
+        truncated = not terminated and self._step_index >= self._max_steps
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, truncated, info
@@ -587,16 +648,17 @@ class QuadTrotEnv(MujocoEnv):
         self, action: np.ndarray, ik_clamped: bool, physics_error: bool, body_on_floor: bool
     ) -> tuple[float, dict[str, Any]]:
         """The reward and the step's ``info`` (the true base state, not the IMU's). After a physics
-        error the state reads as zeros and every reward term is 0."""
+        error the state is the last finite one (MuJoCo may have reset the data) and every reward term is 0."""
         d, cfg = self.data, self.config
-        base_pos = self._free_qpos_view[:3].copy()
         state, terms = self._base, self._reward_terms
         if physics_error:
-            state[:] = 0.0
+            state[:], base_pos, time = self._finite_base, self._finite_pos.copy(), self._finite_time
         else:
             step_math.base_state(
                 self._free_qpos_view, self._free_qvel_view, self._heading_reference(), cfg.base_height, state
             )
+            base_pos, time = self._free_qpos_view[:3].copy(), float(d.time)
+            self._finite_base[:], self._finite_pos[:], self._finite_time = state, base_pos, time
         reward = rewards.scaled_terms(
             state,
             float(self.command[0]),
@@ -612,7 +674,7 @@ class QuadTrotEnv(MujocoEnv):
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
         fell = tilt > cfg.max_tilt or not cfg.min_height <= base_pos[2] <= cfg.max_height or body_on_floor
         info = {
-            "time": float(d.time),
+            "time": time,
             "roll_deg": math.degrees(roll),
             "pitch_deg": math.degrees(pitch),
             "yaw_deg": math.degrees(heading_error),

@@ -11,6 +11,7 @@ import pytest
 
 import quadtrot_env
 from quadtrot_env.env import OBS_SLICES, OBSERVATION_STRUCTURE
+from quadtrot_env.evaluation import run_episode
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -215,3 +216,85 @@ def test_reference_model_runs(reference_xml_path):
     # the reference starts facing -x: forward progress is along the reset heading, not world x
     assert info["base_pos"][0] < -0.05
     assert abs(info["yaw_deg"]) < 10
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "steps"),
+    [({"episode_duration": 12.0}, 1200), ({"frame_skip": 1}, 4500), ({"frame_skip": 3, "episode_duration": 1.0}, 167)],
+)
+def test_episode_lasts_episode_duration_whatever_frame_skip(kwargs, steps):
+    env = gym.make("QuadTrot-v0", **kwargs)
+    assert env.spec.max_episode_steps == env.unwrapped.max_episode_steps == steps
+    env.reset(seed=0)
+    n, info, truncated = 0, {}, False
+    while not truncated:
+        _, _, terminated, truncated, info = env.step(np.zeros(12))
+        assert not terminated
+        n += 1
+    duration = env.unwrapped.config.episode_duration
+    assert n == steps and duration - 1e-9 <= info["time"] < duration + env.unwrapped.dt
+
+
+def test_vector_envs_truncate_at_episode_duration():
+    from gymnasium.utils.env_checker import check_env
+
+    envs = gym.make_vec("QuadTrot-v0", num_envs=2, episode_duration=0.5)
+    envs.reset(seed=0)
+    for k in range(50):
+        _, _, terminated, truncated, _ = envs.step(np.zeros((2, 12)))
+        assert not terminated.any() and truncated.all() == (k == 49)
+    envs.close()
+    env_util = pytest.importorskip("stable_baselines3.common.env_util")
+    venv = env_util.make_vec_env("QuadTrot-v0", n_envs=1, env_kwargs={"episode_duration": 0.3})
+    venv.reset()
+    dones = [venv.step(np.zeros((1, 12)))[2][0] for _ in range(30)]
+    assert dones == [False] * 29 + [True]
+    check_env(gym.make("QuadTrot-v0", episode_duration=0.3).unwrapped, skip_render_check=True)
+
+
+def test_copies_are_independent_envs_that_replay_a_fresh_one(tmp_path, monkeypatch):
+    import copy
+    import pickle
+    import shutil
+
+    from quadtrot_env.model import assets_dir
+
+    for name in ("scene.xml", "anymal_c.xml"):
+        shutil.copy(assets_dir() / name, tmp_path / name)
+    monkeypatch.chdir(tmp_path)
+    kwargs = {"xml_file": "scene.xml", "scenario": "noisy_imu", "base_policy": "pi", "episode_duration": 1.5}
+    env = gym.make("QuadTrot-v0", **kwargs)  # a relative xml_file resolves against the current directory
+    fresh, _ = rollout(gym.make("QuadTrot-v0", **kwargs), seed=5, steps=120)
+    env.reset(seed=1)
+    for _ in range(30):
+        env.step(np.full(12, 0.1))
+    state = env.unwrapped.data.qpos.copy()
+    blob = pickle.dumps(env)
+    assert len(blob) < 4096  # the constructor arguments, not MuJoCo's buffers
+    monkeypatch.chdir(tmp_path.parent)  # the copy does not depend on the current directory
+    for twin in (copy.deepcopy(env), pickle.loads(blob)):
+        assert twin.unwrapped.data is not env.unwrapped.data and twin.spec == env.spec
+        replay, _ = rollout(twin, seed=5, steps=120)
+        np.testing.assert_array_equal(replay, fresh)  # IMU, heading and all: live, not frozen copies
+        np.testing.assert_array_equal(env.unwrapped.data.qpos, state)  # the original is untouched
+    _, _, _, _, info = env.step(np.full(12, 0.1))  # and still steps from where it was
+    assert info["time"] == pytest.approx(0.31)
+
+
+def test_rgb_array_camera_follows_the_robot():
+    from controllers import PIAttitudeController
+
+    env = gym.make("QuadTrot-v0", render_mode="rgb_array", width=160, height=120, forward_speed=0.5)
+    traj = run_episode(env, PIAttitudeController(env), seed=0)
+    assert traj.base_pos[-1, 0] - traj.base_pos[0, 0] > 2.0  # far from where the episode started
+    u = env.unwrapped
+    frame = env.render()
+    rgba = u.model.geom_rgba.copy()
+    u.model.geom_rgba[u.model.geom_bodyid != 0, 3] = 0.0  # the same view without the robot
+    empty = env.render()
+    u.model.geom_rgba[:] = rgba
+    env.close()
+    robot = np.abs(frame.astype(int) - empty.astype(int)).sum(axis=-1) > 30
+    rows, cols = np.nonzero(robot)
+    assert robot.mean() > 0.02, "the robot is not in the last frame"
+    assert 40 < cols.mean() < 120 and 30 < rows.mean() < 90  # near the centre of the 160×120 frame

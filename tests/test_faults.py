@@ -30,6 +30,31 @@ def test_physics_divergence_ends_the_episode_with_a_flag():
     np.testing.assert_array_equal(obs, obs0)
 
 
+def test_info_after_a_divergence_reports_the_last_finite_state():
+    from quadtrot_env.evaluation import episode_metrics, run_episode
+
+    class BlowUpAt:  # zero actions, and a blow-up injected before step ``k``
+        def __init__(self, env, k):
+            self.env, self.k, self.n = env, k, 0
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            self.n += 1
+            if self.n == self.k:
+                self.env.unwrapped.data.qvel[:] = 1e12
+            return np.zeros(12), state
+
+    env = gym.make("QuadTrot-v0")
+    traj = run_episode(env, BlowUpAt(env, 151), seed=0)
+    assert traj.physics_error and len(traj.time) == 151
+    # MuJoCo has reset its data to the spawn pose at t ≈ 0; info keeps the state before the blow-up
+    np.testing.assert_array_equal(traj.time[-1], traj.time[-2])
+    np.testing.assert_array_equal(traj.base_pos[-1], traj.base_pos[-2])
+    np.testing.assert_array_equal(traj.rpy[-1], traj.rpy[-2])
+    assert traj.time[-1] == pytest.approx(1.5) and env.unwrapped.data.time < 0.1
+    m = episode_metrics(traj, 1.0, 2.0)
+    assert m["duration_s"] == pytest.approx(1.5) and m["forward_distance_m"] > 0.0
+
+
 def test_unreachable_foot_targets_are_clamped_and_flagged():
     env = gym.make("QuadTrot-v0", max_foot_offset=0.4)
     env.reset(seed=0)
