@@ -3,7 +3,13 @@
 Importing the package registers ``QuadTrot-v0``.
 """
 
+# ruff: noqa: E402  (the GL backend is chosen before any import that may load mujoco)
 from __future__ import annotations
+
+# First: MuJoCo picks its OpenGL backend when first imported (see quadtrot_env.display).
+from quadtrot_env.display import select_gl_backend
+
+select_gl_backend()
 
 from gymnasium.envs.registration import register, registry
 
@@ -11,9 +17,11 @@ from quadtrot_env.config import SCENARIOS, DomainRandomization, QuadTrotConfig, 
 from quadtrot_env.env import OBSERVATION_STRUCTURE, QuadTrotEnv
 from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
-from quadtrot_env.model import default_scene_path, load_model
+from quadtrot_env.model import default_scene_path, load_model, route_mujoco_warnings
 
 __version__ = "0.1.0"
+
+route_mujoco_warnings()  # to logging, not to MUJOCO_LOG.TXT in the user's current directory
 
 ENV_ID = "QuadTrot-v0"
 MAX_EPISODE_STEPS = 900

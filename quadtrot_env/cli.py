@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -89,7 +88,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     from quadtrot_env.rendering import render_robot_picture
 
     print(render_robot_picture(args.out))
@@ -123,13 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("train", help="train PPO/SAC with stable-baselines3 (see quadtrot train --help)")
 
     p = sub.add_parser("render", help="render a picture of the robot (PNG)")
-    p.add_argument("--out", type=Path, default=Path("docs/anymal_c.png"))
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT / "anymal_c.png")
     p.set_defaults(func=_cmd_render)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    os.environ.setdefault("MUJOCO_GL", "egl")
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["train"]:  # its own parser: quadtrot train --help
         from quadtrot_env.train import main as train_main

@@ -17,6 +17,7 @@ from gymnasium.utils import EzPickle
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
 from quadtrot_env.config import QuadTrotConfig
+from quadtrot_env.display import has_display, require_display
 from quadtrot_env.gait import FootPlanner, TrotGait
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import default_scene_path, load_model
@@ -160,7 +161,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     Every field of :class:`~quadtrot_env.config.QuadTrotConfig`, plus ``render_mode``
     (``"human"``, ``"rgb_array"``, ``"depth_array"``), ``width``, ``height``, ``camera_name``.
     ``xml_file`` takes any MJCF with quadtrot's joint, foot, base and imu names and a ground geom.
-    Without ``camera_name`` the camera tracks the base body.
+    Without ``camera_name`` the camera tracks the base body. ``render_mode="human"`` needs a display
+    (a RuntimeError says so where there is none, and ``metadata["render_modes"]`` then omits it).
 
     ## Copies
     ``copy.deepcopy`` and pickling rebuild the env from its constructor arguments (Gymnasium's
@@ -206,11 +208,15 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     ) -> None:
         self.config = QuadTrotConfig.from_kwargs(**kwargs)
         cfg = self.config
+        if render_mode == "human":
+            require_display()  # before MujocoEnv: GLFW without a display aborts the process
         # Copies rebuild from these arguments (the xml_file made absolute, so any cwd works).
         EzPickle.__init__(self, render_mode, width, height, camera_name, **{**kwargs, **_given_path(kwargs, cfg)})
         path = default_scene_path() if cfg.xml_file is None else cfg.xml_file
         self._model_path = path
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / (0.002 * cfg.frame_skip))}
+        if not has_display():
+            self.metadata["render_modes"] = [m for m in self.metadata["render_modes"] if m != "human"]
         if not Path(path).expanduser().is_file():  # before MujocoEnv, which raises a bare OSError
             raise FileNotFoundError(f"MJCF model file not found: {path}")
         super().__init__(

@@ -8,12 +8,29 @@ the file lacks them, so models without sensors (such as the Menagerie reference)
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
 
 from quadtrot_env import constants as C
+
+MUJOCO_LOGGER = logging.getLogger("quadtrot_env.mujoco")
+"""Where MuJoCo's warnings go once :func:`route_mujoco_warnings` ran (importing quadtrot_env runs it)."""
+
+
+def route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings (e.g. a diverging simulation) to :data:`MUJOCO_LOGGER` instead of
+    MuJoCo's default handler, which prints them and appends them to ``MUJOCO_LOG.TXT`` in the
+    current directory. A warning handler installed before (the user's own) is left in place."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_log_mujoco_warning)
+
+
+def _log_mujoco_warning(message: str) -> None:
+    MUJOCO_LOGGER.warning("MuJoCo: %s", message)
+
 
 _SCENE_FILE = "scene.xml"
 _ROBOT_FILE = "anymal_c.xml"

@@ -30,7 +30,7 @@ def test_physics_divergence_ends_the_episode_with_a_flag():
     np.testing.assert_array_equal(obs, obs0)
 
 
-def test_info_after_a_divergence_reports_the_last_finite_state():
+def test_info_after_a_divergence_reports_the_last_finite_state(tmp_path, monkeypatch, caplog):
     from quadtrot_env.evaluation import episode_metrics, run_episode
 
     class BlowUpAt:  # zero actions, and a blow-up injected before step ``k``
@@ -43,8 +43,10 @@ def test_info_after_a_divergence_reports_the_last_finite_state():
                 self.env.unwrapped.data.qvel[:] = 1e12
             return np.zeros(12), state
 
+    monkeypatch.chdir(tmp_path)
     env = gym.make("QuadTrot-v0")
-    traj = run_episode(env, BlowUpAt(env, 151), seed=0)
+    with caplog.at_level("WARNING", logger="quadtrot_env.mujoco"):
+        traj = run_episode(env, BlowUpAt(env, 151), seed=0)
     assert traj.physics_error and len(traj.time) == 151
     # MuJoCo has reset its data to the spawn pose at t ≈ 0; info keeps the state before the blow-up
     np.testing.assert_array_equal(traj.time[-1], traj.time[-2])
@@ -53,6 +55,9 @@ def test_info_after_a_divergence_reports_the_last_finite_state():
     assert traj.time[-1] == pytest.approx(1.5) and env.unwrapped.data.time < 0.1
     m = episode_metrics(traj, 1.0, 2.0)
     assert m["duration_s"] == pytest.approx(1.5) and m["forward_distance_m"] > 0.0
+    # MuJoCo's warning goes to logging, and no MUJOCO_LOG.TXT is dropped into the current directory
+    assert any("unstable" in r.getMessage() for r in caplog.records)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 def test_unreachable_foot_targets_are_clamped_and_flagged():
