@@ -27,6 +27,7 @@ import numpy as np
 from quadtrot_env import ENV_ID
 from quadtrot_env.agents import ENV_KWARGS_FILE, MODEL_FILE, VECNORMALIZE_FILE, Agent
 from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.zoo import load_yaml, parse_hyperparams
 
 EVAL_SEEDS = tuple(range(1000, 1005))
 """Held-out seeds for the in-training evaluation (training envs are seeded from ``--seed``)."""
@@ -41,25 +42,19 @@ def hyperparams_dir() -> Path:
 
 def raw_hyperparams(algo: str, env_id: str = ENV_ID, path: Path | None = None) -> dict[str, Any]:
     """The entry for ``env_id`` in ``hyperparams/{algo}.yml`` (or ``path``) as written."""
-    import yaml
-
     file = path or hyperparams_dir() / f"{algo}.yml"
-    entries = yaml.safe_load(file.read_text())
-    if env_id not in entries:
-        raise KeyError(f"{file} has no entry for {env_id}; it has {sorted(entries)}")
+    entries = load_yaml(file)
+    if not isinstance(entries, dict) or env_id not in entries:
+        have = sorted(entries) if isinstance(entries, dict) else []
+        raise KeyError(f"{file} has no entry for {env_id}; it has {have}")
     return dict(entries[env_id])
 
 
 def load_hyperparams(algo: str, env_id: str = ENV_ID, path: Path | None = None) -> dict[str, Any]:
     """The rl-zoo3 style entry for ``env_id`` in ``hyperparams/{algo}.yml``, with its string-valued
-    ``policy_kwargs`` / ``normalize`` parsed (only ``dict`` and ``torch.nn`` names are allowed)."""
-    import torch
-
-    hp = raw_hyperparams(algo, env_id, path)
-    for key in ("policy_kwargs", "normalize"):
-        if isinstance(hp.get(key), str):
-            hp[key] = eval(hp[key], {"__builtins__": {}}, {"dict": dict, "nn": torch.nn})  # our own file
-    return hp
+    ``policy_kwargs`` / ``normalize`` parsed without eval (:func:`quadtrot_env.zoo.parse_expression`)."""
+    file = path or hyperparams_dir() / f"{algo}.yml"
+    return parse_hyperparams(raw_hyperparams(algo, env_id, file), str(file))
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

@@ -36,10 +36,48 @@ QuadTrot-v0:
 
 
 def test_zoo_hyperparams_parse_for_both_algorithms():
+    import torch
+
     for algo in ("ppo", "sac"):
         hp = load_hyperparams(algo)
         assert hp["policy"] == "MlpPolicy" and isinstance(hp["policy_kwargs"], dict)
         assert hp["n_timesteps"] > 0
+    shipped = load_hyperparams("ppo", path=SHIPPED / "hyperparams.yml")  # a string YAML wraps over two lines
+    assert shipped["policy_kwargs"] == {
+        "log_std_init": -3.5,
+        "ortho_init": True,
+        "activation_fn": torch.nn.ELU,
+        "net_arch": {"pi": [128, 128], "vf": [128, 128]},
+    }
+    assert shipped["normalize"] == {"norm_obs": True, "norm_reward": True, "gamma": 0.99}
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "__import__('os').system('touch pwned')",
+        "dict(net_arch=().__class__.__base__.__subclasses__())",
+        "dict(activation_fn=nn.Module)",
+        "dict(**{'a': 1})",
+        "dict(f=(lambda: 1))",
+        "dict(net_arch=[64, 64]",
+    ],
+)
+def test_hyperparams_strings_are_parsed_not_evaluated(tmp_path, text):
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(f"QuadTrot-v0:\n  n_timesteps: 10\n  policy_kwargs: {json.dumps(text)}\n")
+    with pytest.raises(ValueError, match=r"ppo.yml: policy_kwargs: .*(is not allowed|is not a Python expression)"):
+        load_hyperparams("ppo", path=hp)
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_hyperparams_may_be_yaml_mappings(tmp_path):
+    import torch
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text("QuadTrot-v0:\n  policy_kwargs: {activation_fn: nn.Tanh, net_arch: [8]}\n  normalize: true\n")
+    parsed = load_hyperparams("ppo", path=hp)
+    assert parsed["policy_kwargs"] == {"activation_fn": torch.nn.Tanh, "net_arch": [8]} and parsed["normalize"] is True
 
 
 def test_short_ppo_run_trains_saves_loads_and_evaluates(tmp_path):
