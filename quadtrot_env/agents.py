@@ -1,8 +1,19 @@
 """Learned agents as policies: an SB3 model plus what it needs to act (obs normalisation, env kwargs).
 
-An agent folder holds ``model.zip`` (SB3 PPO or SAC), optionally ``vecnormalize.pkl`` (the
-observation statistics it was trained with) and ``env_kwargs.json`` (the exact
-``gymnasium.make("QuadTrot-v0", **kwargs)`` it was trained on, e.g. ``base_policy="pi"``).
+An agent is found from any of: a ``quadtrot train`` run folder or its ``best/`` folder
+(``model.zip``), a checkpoint (``checkpoints/model_N_steps.zip``), an rl-zoo3 run folder
+(``QuadTrot-v0.zip`` or ``best_model.zip``) or checkpoint (``rl_model_N_steps.zip``). Its pieces are
+looked up in the model's folder, then in its parents up to the run folder (:func:`find_agent_files`):
+
+* VecNormalize statistics: a checkpoint's own ``{prefix}_vecnormalize_N_steps.pkl`` (SB3's
+  CheckpointCallback), else ``vecnormalize.pkl`` or rl-zoo3's ``QuadTrot-v0/vecnormalize.pkl``;
+* env kwargs: ``env_kwargs.json`` (the exact ``gymnasium.make("QuadTrot-v0", **kwargs)``), or
+  the ``env_kwargs`` of rl-zoo3's ``QuadTrot-v0/args.yml``;
+* whether it was trained with normalisation: ``normalize`` in ``hyperparams.yml`` or rl-zoo3's
+  ``QuadTrot-v0/config.yml``.
+
+A missing piece is an error naming the files looked for: an agent is never run on inputs it was
+not trained on.
 
 **Security:** SB3 zips and VecNormalize pickles unpickle Python objects. Load only files you trust.
 """
@@ -11,15 +22,28 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from quadtrot_env import ENV_ID
+from quadtrot_env.zoo import load_yaml, normalizes_observations
+
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 ENV_KWARGS_FILE = "env_kwargs.json"
+HYPERPARAMS_FILE = "hyperparams.yml"
+COMMAND_FILE = "command.txt"
+ZOO_MODEL_FILES = (f"{ENV_ID}.zip", "best_model.zip")
+"""rl-zoo3's final and best models in its run folder (its statistics are in ``QuadTrot-v0/``)."""
+CHECKPOINT = re.compile(r"^(?P<prefix>.+)_(?P<steps>\d+)_steps\.zip$")
+"""SB3 CheckpointCallback's model files, ``{prefix}_{N}_steps.zip``."""
+MAX_PARENTS = 3
+"""How far above the model's folder the run folder may be."""
 
 
 @dataclass
@@ -49,13 +73,20 @@ class Agent:
         return self.model.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
 
 
+@dataclass(frozen=True)
+class AgentFiles:
+    """An agent's pieces: its SB3 zip, its VecNormalize statistics (``None``: trained without) and
+    its env kwargs, as found by :func:`find_agent_files`."""
+
+    model: Path
+    vecnormalize: Path | None
+    env_kwargs: dict[str, Any]
+
+
 def load_agent(path: str | Path) -> Agent:
-    """Load an agent from its folder or its ``model.zip`` (trusted files only; see the module doc)."""
-    path = Path(path)
-    folder = path if path.is_dir() else path.parent
-    zip_path = folder / MODEL_FILE if path.is_dir() else path
-    if not zip_path.is_file():
-        raise FileNotFoundError(f"SB3 model not found: {zip_path}")
+    """Load an agent from a run folder, ``best/`` folder, checkpoint or rl-zoo3 run (trusted files
+    only; see the module doc). Raises FileNotFoundError naming whatever is missing."""
+    files = find_agent_files(path)
     try:
         from stable_baselines3 import PPO, SAC
     except ImportError as exc:  # pragma: no cover - depends on the optional extra
@@ -63,19 +94,117 @@ def load_agent(path: str | Path) -> Agent:
     model = None
     for algo in (PPO, SAC):
         try:
-            model = algo.load(zip_path, device="cpu")
+            model = algo.load(files.model, device="cpu")
             break
         except (ValueError, KeyError, RuntimeError, TypeError):
             continue
     if model is None:
-        raise ValueError(f"{zip_path} is not a stable-baselines3 PPO or SAC model")
-    agent = Agent(model)
-    norm = folder / VECNORMALIZE_FILE
-    if norm.is_file():
-        with norm.open("rb") as f:
-            vecnorm = pickle.load(f)  # trusted files only
-        agent.obs_rms, agent.clip_obs, agent.epsilon = vecnorm.obs_rms, vecnorm.clip_obs, vecnorm.epsilon
-    kwargs = folder / ENV_KWARGS_FILE
-    if kwargs.is_file():
-        agent.env_kwargs = json.loads(kwargs.read_text())
+        raise ValueError(f"{files.model} is not a stable-baselines3 PPO or SAC model")
+    agent = Agent(model, env_kwargs=files.env_kwargs)
+    if files.vecnormalize is not None:
+        vecnorm = read_vecnormalize(files.vecnormalize)
+        if vecnorm.norm_obs:
+            agent.obs_rms, agent.clip_obs, agent.epsilon = vecnorm.obs_rms, vecnorm.clip_obs, vecnorm.epsilon
     return agent
+
+
+def read_vecnormalize(path: Path) -> Any:
+    """The VecNormalize object pickled at ``path`` (without a venv), or a ValueError naming the file."""
+    try:
+        with path.open("rb") as f:
+            vecnorm = pickle.load(f)  # trusted files only
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, IndexError, TypeError) as exc:
+        raise ValueError(f"{path}: not readable VecNormalize statistics ({type(exc).__name__}: {exc})") from None
+    if not hasattr(vecnorm, "obs_rms"):
+        raise ValueError(f"{path}: not VecNormalize statistics (a {type(vecnorm).__name__})")
+    return vecnorm
+
+
+def find_agent_files(path: str | Path) -> AgentFiles:
+    """Find an agent's model, statistics and env kwargs (see the module doc for where)."""
+    model = _model_file(Path(path))
+    folders = search_folders(model.parent)
+    where = ", ".join(str(f) for f in folders)
+    env_kwargs = _env_kwargs(folders)
+    if env_kwargs is None:
+        raise FileNotFoundError(
+            f"no env kwargs for {model}: looked for {ENV_KWARGS_FILE} or {ENV_ID}/args.yml in {where}"
+        )
+    stats, looked_for = _vecnormalize(model, folders)
+    normalized = _trained_normalized(folders)
+    if stats is None and normalized is not False:
+        why = "it was trained with normalize" if normalized else f"no {HYPERPARAMS_FILE} says it was not"
+        raise FileNotFoundError(
+            f"no VecNormalize statistics for {model} ({why}): looked for {', '.join(looked_for)} in {where}"
+        )
+    return AgentFiles(model, stats, env_kwargs)
+
+
+def search_folders(start: Path) -> list[Path]:
+    """``start``, then its parents up to the run folder (the first with ``command.txt``,
+    ``hyperparams.yml`` or an rl-zoo3 ``QuadTrot-v0/`` folder); just ``start`` if there is none."""
+    chain = [start, *list(start.resolve().parents)[:MAX_PARENTS]]
+    for i, folder in enumerate(chain):
+        if _is_run_folder(folder):
+            return chain[: i + 1]
+    return [start]
+
+
+def _is_run_folder(folder: Path) -> bool:
+    markers = (COMMAND_FILE, HYPERPARAMS_FILE, f"{ENV_ID}/config.yml", f"{ENV_ID}/args.yml")
+    return any((folder / m).is_file() for m in markers)
+
+
+def _model_file(path: Path) -> Path:
+    if path.is_file():
+        return path
+    if path.is_dir():
+        for name in (MODEL_FILE, *ZOO_MODEL_FILES):
+            if (path / name).is_file():
+                return path / name
+        raise FileNotFoundError(
+            f"SB3 model not found in {path}: looked for {', '.join((MODEL_FILE, *ZOO_MODEL_FILES))}"
+        )
+    raise FileNotFoundError(f"SB3 model not found: {path}")
+
+
+def _env_kwargs(folders: list[Path]) -> dict[str, Any] | None:
+    for folder in folders:
+        if (folder / ENV_KWARGS_FILE).is_file():
+            return json.loads((folder / ENV_KWARGS_FILE).read_text())
+        zoo_args = folder / ENV_ID / "args.yml"
+        if zoo_args.is_file():
+            return dict(load_yaml(zoo_args).get("env_kwargs") or {})
+    return None
+
+
+def _trained_normalized(folders: list[Path]) -> bool | None:
+    """Whether the run normalised observations, from its hyperparameters; ``None`` if unknown."""
+    for folder in folders:
+        if (folder / HYPERPARAMS_FILE).is_file():
+            entry = load_yaml(folder / HYPERPARAMS_FILE).get(ENV_ID, {})
+            return normalizes_observations(entry.get("normalize", False))
+        if (folder / ENV_ID / "config.yml").is_file():
+            return normalizes_observations(load_yaml(folder / ENV_ID / "config.yml").get("normalize", False))
+    return None
+
+
+def _vecnormalize(model: Path, folders: list[Path]) -> tuple[Path | None, list[str]]:
+    """The statistics file for ``model`` and the names looked for: a checkpoint's own first, then
+    the folder's (for a checkpoint: the run's, from the end of training)."""
+    names = [VECNORMALIZE_FILE, f"{ENV_ID}/{VECNORMALIZE_FILE}"]
+    match = CHECKPOINT.match(model.name)
+    if match:
+        own = model.with_name(f"{match['prefix']}_vecnormalize_{match['steps']}_steps.pkl")
+        if own.is_file():
+            return own, [own.name]
+        names.insert(0, own.name)
+    for folder in folders:
+        for name in names[1:] if match else names:
+            if (folder / name).is_file():
+                if match:
+                    warnings.warn(
+                        f"{model}: no {names[0]} beside it; using {folder / name} (the run's statistics)", stacklevel=3
+                    )
+                return folder / name, names
+    return None, names

@@ -15,6 +15,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from quadtrot_env.agents import load_agent
+from quadtrot_env.cli import main
 from quadtrot_env.evaluation import episode_metrics, run_episode
 from quadtrot_env.train import load_hyperparams
 from quadtrot_env.train import main as train_main
@@ -80,12 +81,19 @@ def test_hyperparams_may_be_yaml_mappings(tmp_path):
     assert parsed["policy_kwargs"] == {"activation_fn": torch.nn.Tanh, "net_arch": [8]} and parsed["normalize"] is True
 
 
-def test_short_ppo_run_trains_saves_loads_and_evaluates(tmp_path):
-    hp = tmp_path / "ppo.yml"
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory) -> Path:
+    """A tiny PPO run: a residual on the PI, 1.5 s episodes, checkpoints and an eval every 128 steps."""
+    tmp = tmp_path_factory.mktemp("ppo")
+    hp = tmp / "ppo.yml"
     hp.write_text(TINY_PPO)
-    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "128"]
-    args += ["--eval-episodes", "1", "--env-kwargs", json.dumps({"episode_duration": 1.5, "base_policy": "pi"})]
-    run = train_main(args)
+    args = ["--hyperparams", str(hp), "--out", str(tmp), "--no-progress", "--eval-freq", "128"]
+    args += ["--checkpoint-freq", "128", "--eval-episodes", "1"]
+    return train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.5, "base_policy": "pi"})])
+
+
+def test_short_ppo_run_trains_saves_loads_and_evaluates(ppo_run):
+    run = ppo_run
     assert run.name.startswith("QuadTrot-v0__ppo__0__")
     for name in ("model.zip", "vecnormalize.pkl", "env_kwargs.json", "hyperparams.yml", "training_curve.png"):
         assert (run / name).is_file(), name
@@ -97,6 +105,84 @@ def test_short_ppo_run_trains_saves_loads_and_evaluates(tmp_path):
     assert np.isfinite(m["rms_attitude_deg"])
 
 
+def test_init_from_starts_a_new_run_from_an_agent(ppo_run, tmp_path):
+    from stable_baselines3 import PPO
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO)
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0", "--seed", "3"]
+    run = train_main([*args, "--timesteps", "128", "--init-from", str(ppo_run / "best")])
+    assert run.parent == tmp_path and run != ppo_run
+    assert PPO.load(run / "model.zip").num_timesteps == 128  # its own step count
+    from quadtrot_env.agents import read_vecnormalize
+
+    before = read_vecnormalize(ppo_run / "best" / "vecnormalize.pkl").obs_rms.count
+    after = read_vecnormalize(run / "vecnormalize.pkl").obs_rms.count
+    assert before + 128 <= after <= before + 130  # the agent's statistics went on, not from scratch
+
+
+def _stats_mean(path: Path) -> np.ndarray:
+    from quadtrot_env.agents import read_vecnormalize
+
+    return read_vecnormalize(path).obs_rms.mean
+
+
+def test_checkpoints_and_best_folder_load_with_their_own_normalization(ppo_run):
+    ckpt = ppo_run / "checkpoints"
+    agent = load_agent(ckpt / "model_128_steps.zip")
+    np.testing.assert_array_equal(agent.obs_rms.mean, _stats_mean(ckpt / "model_vecnormalize_128_steps.pkl"))
+    assert not np.array_equal(agent.obs_rms.mean, _stats_mean(ppo_run / "vecnormalize.pkl"))
+    assert agent.env_kwargs == json.loads((ppo_run / "env_kwargs.json").read_text())  # from the run folder
+    best = load_agent(ppo_run / "best")
+    np.testing.assert_array_equal(best.obs_rms.mean, _stats_mean(ppo_run / "best" / "vecnormalize.pkl"))
+    assert best.env_kwargs["base_policy"] == "pi"
+
+
+def test_an_agent_without_its_statistics_or_env_kwargs_does_not_load(ppo_run, tmp_path):
+    import shutil
+
+    lone = tmp_path / "copy" / "checkpoints"
+    lone.mkdir(parents=True)
+    shutil.copy(ppo_run / "checkpoints" / "model_128_steps.zip", lone)
+    with pytest.raises(FileNotFoundError, match=r"no env kwargs .*env_kwargs.json"):
+        load_agent(lone / "model_128_steps.zip")
+    shutil.copy(ppo_run / "env_kwargs.json", lone.parent)
+    shutil.copy(ppo_run / "hyperparams.yml", lone.parent)  # says normalize: the statistics must be found
+    with pytest.raises(FileNotFoundError, match=r"trained with normalize.*model_vecnormalize_128_steps.pkl"):
+        load_agent(lone / "model_128_steps.zip")
+    (lone / "model_vecnormalize_128_steps.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(ValueError, match=r"model_vecnormalize_128_steps.pkl: not readable VecNormalize statistics"):
+        load_agent(lone / "model_128_steps.zip")
+    with pytest.raises(ValueError, match=r"model_vecnormalize_128_steps.pkl: not readable"):
+        main(["evaluate", "--policy", str(lone / "model_128_steps.zip"), "--episodes", "1"])
+
+
+def test_rl_zoo3_run_folders_and_checkpoints_load_with_their_statistics(ppo_run, tmp_path):
+    import shutil
+    from collections import OrderedDict
+
+    import yaml
+
+    zoo = tmp_path / "logs" / "ppo" / "QuadTrot-v0_1"  # rl-zoo3's layout (written as rl-zoo3 writes it)
+    (zoo / "QuadTrot-v0").mkdir(parents=True)
+    shutil.copy(ppo_run / "model.zip", zoo / "QuadTrot-v0.zip")
+    shutil.copy(ppo_run / "checkpoints" / "model_128_steps.zip", zoo / "rl_model_128_steps.zip")
+    shutil.copy(ppo_run / "vecnormalize.pkl", zoo / "QuadTrot-v0" / "vecnormalize.pkl")
+    config = OrderedDict([("n_timesteps", 256), ("normalize", "dict(norm_obs=True, norm_reward=True)")])
+    args = OrderedDict([("algo", "ppo"), ("env", "QuadTrot-v0"), ("env_kwargs", {"base_policy": "pi"})])
+    (zoo / "QuadTrot-v0" / "config.yml").write_text(yaml.dump(config))
+    (zoo / "QuadTrot-v0" / "args.yml").write_text(yaml.dump(args))
+    final = load_agent(zoo)
+    np.testing.assert_array_equal(final.obs_rms.mean, _stats_mean(ppo_run / "vecnormalize.pkl"))
+    assert final.env_kwargs == {"base_policy": "pi"}
+    with pytest.warns(UserWarning, match="using .*QuadTrot-v0/vecnormalize.pkl"):  # rl-zoo3 keeps one set
+        checkpoint = load_agent(zoo / "rl_model_128_steps.zip")
+    assert checkpoint.obs_rms is not None and checkpoint.env_kwargs == {"base_policy": "pi"}
+    (zoo / "QuadTrot-v0" / "vecnormalize.pkl").unlink()
+    with pytest.raises(FileNotFoundError, match="trained with normalize"):
+        load_agent(zoo)
+
+
 def test_shipped_agent_loads_and_runs_one_episode():
     agent = load_agent(SHIPPED / "model.zip")
     assert (SHIPPED / "model.zip").stat().st_size < 5 * 2**20
@@ -106,8 +192,6 @@ def test_shipped_agent_loads_and_runs_one_episode():
 
 
 def test_evaluate_cli_runs_the_shipped_agent(tmp_path, capsys):
-    from quadtrot_env.cli import main
-
     out = tmp_path / "eval.json"
     assert main(["evaluate", "--policy", str(SHIPPED / "model.zip"), "--episodes", "1", "--json", str(out)]) == 0
     result = json.loads(out.read_text())
@@ -142,3 +226,75 @@ def test_short_sac_run_trains_and_its_agent_loads(tmp_path):
     obs, _ = gym.make("QuadTrot-v0").reset(seed=0)
     action, _ = agent.predict(obs)
     assert action.shape == (12,) and np.all(np.abs(action) <= 1)
+
+
+TINY_SAC = """
+QuadTrot-v0:
+  n_envs: 1
+  n_timesteps: 2400
+  policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_starts: 100
+  train_freq: 20
+  batch_size: 32
+  buffer_size: 5000
+  policy_kwargs: "dict(net_arch=[16, 16])"
+"""
+
+
+def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
+    import csv
+    import signal
+    import subprocess
+    import time
+
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    hp = tmp_path / "sac.yml"
+    hp.write_text(TINY_SAC)
+    args = ["--algo", "sac", "--hyperparams", str(hp), "--out", str(tmp_path / "runs"), "--no-progress"]
+    args += ["--eval-freq", "0", "--checkpoint-freq", "400", "--env-kwargs", json.dumps({"episode_duration": 1.0})]
+    proc = subprocess.Popen([sys.executable, "-m", "quadtrot_env.cli", "train", *args], stdout=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    try:
+        while not list(tmp_path.glob("runs/*/checkpoints/model_vecnormalize_800_steps.pkl")):
+            assert proc.poll() is None and time.monotonic() < deadline, "training ended before its second checkpoint"
+            time.sleep(0.05)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    (run,) = (tmp_path / "runs").iterdir()
+    for name in ("command.txt", "env_kwargs.json", "hyperparams.yml"):  # written before the first step
+        assert (run / name).is_file(), name
+    assert not (run / "model.zip").exists()
+    killed_at = max(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("model_*_steps.zip"))
+
+    with pytest.raises(SystemExit, match=r"refusing .*--env-kwargs \{\"episode_duration\": 2.0\}"):
+        train_main(["--resume", str(run), "--env-kwargs", json.dumps({"episode_duration": 2.0})])
+    with pytest.raises(SystemExit, match=r"refusing .*--timesteps"):
+        train_main(["--resume", str(run), "--timesteps", "5000"])
+    assert train_main([*args, "--resume", str(run)]) == run  # the original options, repeated, are fine
+
+    stats = json.loads((run / "training_stats.json").read_text())
+    assert stats["env_steps"] == 2400 and stats["resumed_at_env_steps"] >= killed_at >= 800
+    steps = sorted(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("model_*_steps.zip"))
+    assert steps == list(range(400, 2401, 400))  # numbering went on from the checkpoint
+    buffer = load_from_pkl(run / "checkpoints" / "model_replay_buffer_2400_steps.pkl")
+    # the killed run's transitions were carried over (SB3 checkpoints before storing that step's own)
+    assert buffer.size() == 2400 - 2
+    with (run / f"resumed_{stats['resumed_at_env_steps']}_steps" / "progress.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[0]["time/total_timesteps"]) > stats["resumed_at_env_steps"]
+    assert {float(r["rollout/ep_len_mean"]) for r in rows} == {100.0}  # the run's own 1 s episodes
+    assert load_agent(run).obs_rms is not None and (run / "training_curve.png").is_file()
+
+
+def test_a_run_that_cannot_start_leaves_no_folder(tmp_path):
+    hp = tmp_path / "sac.yml"
+    hp.write_text(TINY_SAC)
+    base = ["--algo", "sac", "--hyperparams", str(hp), "--out", str(tmp_path / "runs"), "--no-progress"]
+    with pytest.raises(ValueError, match="episode_duration"):
+        train_main([*base, "--env-kwargs", json.dumps({"episode_duration": -1})])
+    with pytest.raises(SystemExit, match="not a quadtrot train run folder"):
+        train_main(["--resume", str(tmp_path)])
+    assert not (tmp_path / "runs").exists()
