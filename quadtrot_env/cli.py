@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -57,12 +58,59 @@ def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
     return gym.make(ENV_ID, **{**own, **env_kwargs}), agent
 
 
+SUMMARY_METRICS = (
+    "rms_attitude_deg",
+    "max_abs_roll_deg",
+    "max_abs_pitch_deg",
+    "heading_drift_deg",
+    "forward_distance_m",
+    "lateral_drift_m",
+    "mean_speed_mps",
+    "episode_return",
+    "duration_s",
+    "fell",
+    "physics_error",
+)
+"""Rows of ``quadtrot evaluate``'s printed summary (the JSON has every metric)."""
+
+
+def summary_table(summary: dict[str, dict[str, float]], digits: int = 3) -> str:
+    """A fixed-width table of mean, std, min and max per metric, rounded to ``digits``."""
+    lines = [f"{'metric':<20}" + "".join(f"{c:>12}" for c in ("mean", "std", "min", "max"))]
+    for name in SUMMARY_METRICS:
+        s = summary[name]
+        lines.append(f"{name:<20}" + "".join(f"{s[c]:>12.{digits}f}" for c in ("mean", "std", "min", "max")))
+    return "\n".join(lines)
+
+
+def _writable_file(path: Path) -> Path:
+    """``path`` with its folder created, checked before any episode runs (an error after the
+    work would lose it)."""
+    if path.is_dir():
+        raise SystemExit(f"--json {path}: is a folder; give a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SystemExit(f"--json {path}: cannot create its folder ({exc})") from None
+    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise SystemExit(f"--json {path}: not writable")
+    return path
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1; got {value}")
+    return value
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
     from quadtrot_env.evaluation import episode_metrics, run_episode
     from quadtrot_env.experiment import summarize
 
+    json_path = _writable_file(args.json) if args.json else None
     overrides = dict(args.env_kwargs)
     if args.scenario:
         overrides["scenario"] = args.scenario
@@ -81,9 +129,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "per_seed": per_seed,
     }
     text = json.dumps(result, indent=2, default=str)
-    if args.json:
-        Path(args.json).write_text(text)
-    print(text)
+    if json_path is None:
+        print(text)
+    else:
+        json_path.write_text(text + "\n")
+    print(f"{args.policy}: {len(per_seed)} episode(s), seeds {seeds.start}-{seeds.stop - 1}")
+    print(summary_table(result["summary"]))
+    if json_path is not None:
+        print(f"wrote {json_path}")
     return 0
 
 
@@ -113,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", default="pi", help="pi | open-loop | PATH.zip or agent folder (trusted files only)")
     p.add_argument("--scenario", default=None, help="scenario preset (flat, push, payload, ...)")
     p.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON dict of extra gymnasium.make kwargs")
-    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--episodes", type=_positive_int, default=5, help="number of episodes (at least 1)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
     p.set_defaults(func=_cmd_evaluate)
