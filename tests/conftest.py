@@ -1,11 +1,14 @@
 """Shared fixtures: the shipped model, the Menagerie reference model and their kinematics.
 
-The reference model lives in the ``shared/`` folder beside the repository checkout (read-only,
-never copied into the repo). Tests that need it are skipped with a clear reason when it is absent.
+The reference model (README, "Run the tests") lives in ``shared/reference/`` beside the repository
+checkout (read-only, never copied into the repo): the nearest folder above the checkout that has
+it, or the file named by ``QUADTROT_REFERENCE_XML``. Tests that need it are skipped with a clear
+reason when it is absent.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -17,7 +20,18 @@ from quadtrot_env import constants as C
 from quadtrot_env.kinematics import RobotKinematics
 from quadtrot_env.model import load_model
 
-REFERENCE_XML = Path(__file__).resolve().parents[2] / "shared" / "reference" / "anymal_c_menagerie_collision.xml"
+REFERENCE_IN_SHARED = Path("shared") / "reference" / "anymal_c_menagerie_collision.xml"
+
+
+def _reference_xml() -> Path:
+    if os.environ.get("QUADTROT_REFERENCE_XML"):
+        return Path(os.environ["QUADTROT_REFERENCE_XML"]).expanduser()
+    checkout = Path(__file__).resolve().parents[1]
+    found = [folder / REFERENCE_IN_SHARED for folder in checkout.parents if (folder / REFERENCE_IN_SHARED).is_file()]
+    return found[0] if found else checkout.parent / REFERENCE_IN_SHARED  # the documented place
+
+
+REFERENCE_XML = _reference_xml()
 
 ROBOTS = ("ours", "reference")
 
@@ -26,7 +40,10 @@ ROBOTS = ("ours", "reference")
 def reference_xml_path() -> Path:
     """Path of the Menagerie ANYmal C reference (skips the test when it is missing)."""
     if not REFERENCE_XML.is_file():
-        pytest.skip(f"reference model not found at {REFERENCE_XML} (the shared/ folder beside the checkout)")
+        pytest.skip(
+            f"reference model not found at {REFERENCE_XML} (shared/reference/ beside the checkout, or "
+            "QUADTROT_REFERENCE_XML; see README)"
+        )
     return REFERENCE_XML
 
 
