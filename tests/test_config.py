@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import fields
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -106,3 +107,16 @@ def test_randomization_ranges_are_bounded_and_may_be_off(name):
     assert getattr(DomainRandomization(**{name: [np.float32(bound.high / 4), bound.high / 2]}), name) == pytest.approx(
         (bound.high / 4, bound.high / 2)
     )
+
+
+def test_a_relative_xml_file_resolves_against_the_current_directory(tmp_path, monkeypatch):
+    import shutil
+
+    from quadtrot_env.model import assets_dir
+
+    for name in ("scene.xml", "anymal_c.xml"):
+        shutil.copy(assets_dir() / name, tmp_path / name)
+    monkeypatch.chdir(tmp_path)
+    env = gym.make("QuadTrot-v0", xml_file="scene.xml")  # not looked up inside gymnasium's package
+    assert Path(env.unwrapped.config.xml_file) == (tmp_path / "scene.xml").resolve()
+    assert np.isfinite(env.reset(seed=0)[0]).all()
