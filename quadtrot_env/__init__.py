@@ -3,7 +3,13 @@
 Importing the package registers ``QuadTrot-v0``.
 """
 
+# ruff: noqa: E402  (the GL backend is chosen before any import that may load mujoco)
 from __future__ import annotations
+
+# First: MuJoCo picks its OpenGL backend when first imported (see quadtrot_env.display).
+from quadtrot_env.display import select_gl_backend
+
+select_gl_backend()
 
 from gymnasium.envs.registration import register, registry
 
@@ -11,17 +17,21 @@ from quadtrot_env.config import SCENARIOS, DomainRandomization, QuadTrotConfig, 
 from quadtrot_env.env import QuadTrotEnv
 from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
-from quadtrot_env.model import default_scene_path, load_model
+from quadtrot_env.model import default_scene_path, load_model, route_mujoco_warnings
 from quadtrot_env.observation import OBSERVATION_STRUCTURE
 
 __version__ = "0.1.0"
 
+route_mujoco_warnings()  # to logging, not to MUJOCO_LOG.TXT in the user's current directory
+
 ENV_ID = "QuadTrot-v0"
 MAX_EPISODE_STEPS = 900
-"""9 s at the default 100 Hz control rate."""
+"""Steps of the default episode (9 s at 100 Hz). The id is registered without a ``TimeLimit``: the
+env truncates itself after ``episode_duration`` s, and ``env.spec.max_episode_steps`` says how many
+steps that is for the kwargs given."""
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=MAX_EPISODE_STEPS)
+    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=None)
 
 __all__ = [
     "ENV_ID",
