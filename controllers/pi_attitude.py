@@ -32,10 +32,12 @@ physics needs (each addition is a field, so each can be switched off and measure
   error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
   σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's place in its stride (−½…½).
 
-Gains (``kp = 1``, ``ki = 60`` 1/s on roll, pitch ×0.3, ×0.3 during the straight-leg stand-up): the
-leg-vector correction turns the body within a control step, so the loop is delay-limited; the
-integral term is accumulated in output units (``I += ki·e·dt``) so a gain change never makes the
-output jump. See ``benchmarks/tune_pi.py``.
+Gains (``kp = 1``, ``ki = 60`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
+within a control step, so the loop is delay-limited; the pitch loop, with its long fore-aft lever
+arms, has the smaller margin. The integral term is accumulated in output units (``I += ki·e·dt``)
+so a gain change never makes the output jump. ``stand_gain_scale`` scales both gains during the
+stand-up; it was 0.3 for the shuffling gait of earlier versions and is 1 now (at 0.3 the stand-up
+tilts more). See ``benchmarks/tune_pi.py``.
 """
 
 from __future__ import annotations
@@ -72,7 +74,7 @@ class PIConfig:
     kp: float = 1.0
     ki: float = 60.0
     max_correction: float = 0.17
-    stand_gain_scale: float = 0.3
+    stand_gain_scale: float = 1.0
     pitch_gain_scale: float = 0.3
     heading_kp: float = 1.0
     heading_ki: float = 0.3

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import quadtrot_env
-from quadtrot_env.env import OBS_SLICES, OBSERVATION_STRUCTURE
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, OBSERVATION_STRUCTURE
 from quadtrot_env.evaluation import run_episode
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -198,9 +198,9 @@ def test_rgb_array_frame_renders():
 def test_make_vec_steps():
     envs = gym.make_vec("QuadTrot-v0", num_envs=2)
     obs, _ = envs.reset(seed=0)
-    assert obs.shape == (2, 52)
+    assert obs.shape == (2, OBS_SIZE)
     obs, rewards, _terminated, _truncated, _ = envs.step(np.zeros((2, 12)))
-    assert obs.shape == (2, 52) and rewards.shape == (2,)
+    assert obs.shape == (2, OBS_SIZE) and rewards.shape == (2,)
     assert np.all(np.isfinite(obs))
     envs.close()
 

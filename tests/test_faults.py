@@ -53,7 +53,7 @@ def test_info_after_a_divergence_reports_the_last_finite_state(tmp_path, monkeyp
     np.testing.assert_array_equal(traj.base_pos[-1], traj.base_pos[-2])
     np.testing.assert_array_equal(traj.rpy[-1], traj.rpy[-2])
     assert traj.time[-1] == pytest.approx(1.5) and env.unwrapped.data.time < 0.1
-    m = episode_metrics(traj, 1.0, 2.0)
+    m = episode_metrics(traj)
     assert m["duration_s"] == pytest.approx(1.5) and m["forward_distance_m"] > 0.0
     # MuJoCo's warning goes to logging, and no MUJOCO_LOG.TXT is dropped into the current directory
     assert any("unstable" in r.getMessage() for r in caplog.records)

@@ -101,7 +101,7 @@ def test_short_ppo_run_trains_saves_loads_and_evaluates(ppo_run):
     agent = load_agent(run)
     assert agent.env_kwargs["base_policy"] == "pi" and agent.obs_rms is not None
     env = gym.make("QuadTrot-v0", **agent.env_kwargs)
-    m = episode_metrics(run_episode(env, agent, seed=0), 1.0, 2.0)
+    m = episode_metrics(run_episode(env, agent, seed=0))
     assert np.isfinite(m["rms_attitude_deg"])
 
 

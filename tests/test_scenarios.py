@@ -11,6 +11,7 @@ import pytest
 from quadtrot_env import constants as C
 from quadtrot_env.config import SCENARIOS, QuadTrotConfig
 from quadtrot_env.gait import gait_for_speed
+from quadtrot_env.observation import OBS_SLICES
 
 
 def rollout(env: gym.Env, seed: int, steps: int) -> tuple[np.ndarray, list[dict]]:
@@ -170,7 +171,7 @@ def test_yaw_rate_command_turns_the_robot():
         2 * (data.qpos[3] * data.qpos[6] + data.qpos[4] * data.qpos[5]), 1 - 2 * (data.qpos[5] ** 2 + data.qpos[6] ** 2)
     )
     assert math.degrees(yaw - yaw0) > 0.5 * math.degrees(0.3 * 4.0)  # at least half the commanded turn
-    assert obs[49 + 2] == pytest.approx(0.3)
+    assert obs[OBS_SLICES["command"]][2] == pytest.approx(0.3)
 
 
 @pytest.mark.parametrize(
@@ -206,7 +207,7 @@ def test_base_policy_pi_adds_the_residual_to_the_pi_action():
     a = run_episode(residual, Zero(), seed=4)
     b = run_episode(plain, PIAttitudeController(plain), seed=4)
     np.testing.assert_array_equal(a.rpy, b.rpy)  # zero residual on the PI = the PI itself
-    assert episode_metrics(a, 1.0, 2.0)["max_abs_roll_deg"] < 0.5
+    assert episode_metrics(a)["max_abs_roll_deg"] < 0.5
 
 
 @pytest.mark.parametrize(

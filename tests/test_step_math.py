@@ -16,7 +16,7 @@ import pytest
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
 from quadtrot_env.config import RewardScales
-from quadtrot_env.env import OBS_SLICES
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
 from quadtrot_env.kinematics import _ik_closed_form
 from quadtrot_env.rotations import quat_to_rpy
 
@@ -33,12 +33,13 @@ def _obs_inputs(rng: np.random.Generator) -> tuple:
         rng.normal(size=12) * 2,
         rng.normal(size=12) * 80,
         float(rng.uniform()),
+        float(rng.uniform()),
         rng.integers(0, 2, 4).astype(float),
         rng.uniform(-1, 1, 12),
         rng.normal(size=3),
         float(rng.uniform(-4, 4)),
-        np.full(52, -3.0),
-        np.full(52, 3.0),
+        np.full(OBS_SIZE, -3.0),
+        np.full(OBS_SIZE, 3.0),
     )
 
 
@@ -47,7 +48,7 @@ def test_compiled_kernels_match_their_python_source():
     rng = np.random.default_rng(3)
     for _ in range(50):
         inputs = _obs_inputs(rng)
-        fast, slow = np.empty(52), np.empty(52)
+        fast, slow = np.empty(OBS_SIZE), np.empty(OBS_SIZE)
         step_math.observation(*inputs, fast)
         step_math.observation.py_func(*inputs, slow)
         np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
@@ -120,10 +121,10 @@ def test_reward_terms_come_out_in_named_order():
     assert expected["torque"] == pytest.approx(-float(tau @ tau)) and expected["attitude"] < 0
 
 
-def _python_contacts(env) -> tuple[np.ndarray, bool]:
-    """Reference: walk MuJoCo's contact list by name."""
+def _python_contacts(env) -> tuple[np.ndarray, bool, np.ndarray]:
+    """Reference: walk MuJoCo's contact list by name; normal forces from ``mj_contactForce``."""
     m, d = env.model, env.data
-    feet, touching = np.zeros(4), False
+    feet, touching, force = np.zeros(4), False, np.zeros(4)
     for i in range(d.ncon):
         bodies = [int(m.geom_bodyid[g]) for g in d.contact.geom[i]]
         if (bodies[0] == 0) == (bodies[1] == 0):
@@ -132,8 +133,11 @@ def _python_contacts(env) -> tuple[np.ndarray, bool]:
         name = m.geom(robot_geom).name
         if name in C.FOOT_GEOM_NAMES:
             feet[C.FOOT_GEOM_NAMES.index(name)] = 1.0
+            wrench = np.zeros(6)
+            mujoco.mj_contactForce(m, d, i, wrench)
+            force[C.FOOT_GEOM_NAMES.index(name)] += wrench[0]
         touching |= m.body(int(m.geom_bodyid[robot_geom])).name in (C.BASE_BODY_NAME, *C.THIGH_BODY_NAMES)
-    return feet, touching
+    return feet, touching, force
 
 
 def test_observation_slices_and_info_match_independent_readings():
@@ -159,8 +163,13 @@ def test_observation_slices_and_info_match_independent_readings():
         np.testing.assert_array_equal(obs[OBS_SLICES["joint_vel"]], [d.joint(n).qvel[0] for n in C.JOINT_NAMES])
         phase = 2 * math.pi * env.gait.phase(max(d.time - env.config.stand_duration, 0.0))
         np.testing.assert_allclose(obs[OBS_SLICES["phase"]], [math.sin(phase), math.cos(phase)], atol=1e-12)
-        feet, touching = _python_contacts(env)
+        assert obs[OBS_SLICES["stand_progress"]][0] == min(d.time / env.config.stand_duration, 1.0)
+        feet, touching, force = _python_contacts(env)
         np.testing.assert_array_equal(obs[OBS_SLICES["foot_contact"]], feet)
+        np.testing.assert_array_equal(info["foot_contact"], feet > 0)
+        np.testing.assert_allclose(info["foot_force"], force, rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(info["foot_pos"], [d.geom(n).xpos for n in C.FOOT_GEOM_NAMES])
+        np.testing.assert_array_equal(info["planned_swing"], env.planner.plan(d.time).swing)
         assert env._floor_contacts(np.empty(4)) == touching
         np.testing.assert_array_equal(obs[OBS_SLICES["last_action"]], a)
         np.testing.assert_array_equal(obs[OBS_SLICES["command"]], env.command)
