@@ -32,6 +32,7 @@ SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
 
 POLICIES = {"pi": PIAttitudeController, "open_loop": OpenLoopTrot}
 METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg", "heading_drift_deg")
+GAIT = ("diagonal_agreement", "min_swing_lift_mm")
 
 
 def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
@@ -39,13 +40,28 @@ def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
     m = score_episode(env, POLICIES[policy](env), seed)
     command = env.unwrapped.gait.speed
     m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
+    m["trots"] = float(trots(m, slip=0.02 if command <= 0.1 else 0.05))
     env.close()
     return m
 
 
+def trots(m: dict[str, float], slip: float) -> bool:
+    """The trot floors (see ``benchmarks/bench_gait.py``): every swing clears 30 mm, duty 0.40-0.65,
+    diagonal pairs together ≥ 75 %, median stance slip within ``slip``, no fall."""
+    return bool(
+        not (m["fell"] or m["physics_error"])
+        and m["min_swing_lift_mm"] >= 30.0
+        and m["min_duty"] >= 0.40
+        and m["max_duty"] <= 0.65
+        and m["diagonal_agreement"] >= 0.75
+        and m["stance_slip_median_mps"] <= slip
+    )
+
+
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
     out = {"episodes": len(runs), "fall_rate": float(np.mean([r["fell"] or r["physics_error"] for r in runs]))}
-    out |= mean_std(runs, (*METRICS, "speed_error_mps"))
+    out |= mean_std(runs, (*METRICS, *GAIT, "speed_error_mps"))
+    out["trots"] = int(sum(r["trots"] for r in runs))
     out["max_abs_roll_deg_worst"] = float(max(r["max_abs_roll_deg"] for r in runs))
     out["max_abs_pitch_deg_worst"] = float(max(r["max_abs_pitch_deg"] for r in runs))
     return out
@@ -112,19 +128,21 @@ def main() -> None:
     md = [
         f"# Robustness: PI reference vs open-loop trot ({args.seeds} seeds per cell)",
         "",
-        "Mean ± std over seeds; attitude after the first half cycle of trot; speed error = |mean speed − command|.",
+        "Mean ± std over seeds; attitude after the first half cycle of trot; speed error = |mean speed − command|; "
+        "trots = episodes meeting every trot floor (swing lift ≥ 30 mm, duty 0.40-0.65, diagonal pairs together "
+        "≥ 75 %, stance slip ≤ 2 cm/s, or 5 cm/s at 0.5 m/s, no fall); diagonal pairs = mean fraction of time each "
+        "diagonal pair is in one contact state.",
         "",
-        "| scenario | policy | falls | RMS roll (deg) | RMS pitch (deg) | max roll (deg) | max pitch (deg) "
-        "| heading drift (deg) | speed error (m/s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| scenario | policy | falls | trots | diagonal pairs | RMS roll (deg) | RMS pitch (deg) | max roll (deg) "
+        "| max pitch (deg) | heading drift (deg) | speed error (m/s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for case, row in table.items():
         for policy, r in row.items():
             cells = [f"{r[f'{k}_mean']:.2f} ± {r[f'{k}_std']:.2f}" for k in (*METRICS, "speed_error_mps")]
             md.append(
                 f"| {case} | {policy} | {r['fall_rate'] * r['episodes']:.0f}/{r['episodes']} | "
-                + " | ".join(cells)
-                + " |"
+                f"{r['trots']}/{r['episodes']} | {r['diagonal_agreement_mean']:.2f} | " + " | ".join(cells) + " |"
             )
     md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", "![robustness](robustness.png)"]
     md += ["", "Produced by `python benchmarks/bench_robustness.py`."]

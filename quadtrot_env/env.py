@@ -72,10 +72,15 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
 
     ## Description
     Reproduces Fang & Li (2023): 1 s stand-up from straight legs to the walking posture, then a
-    trot (duty ½, diagonal pairs LF+RH / RF+LH) with period T0 = 2 s, step height h = 40 mm and
-    step length s = 100 mm, so the body should walk at v0 = 2s/T0 = 0.1 m/s; 9 s in all. Each
-    step the planned foot positions (base frame) plus the action's offsets go through exact
-    closed-form IK to joint targets for the position actuators. Zero action = the open-loop trot.
+    trot (diagonal pairs LF+RH / RF+LH) with period T0 = 2 s, step height h = 40 mm and step
+    length s = 100 mm, so the body should walk at v0 = 2s/T0 = 0.1 m/s; 9 s in all. At each switch
+    of the pairs both stay on the ground for ``handover_fraction·T0`` (0.1 s) while the weight moves
+    over, and stance feet are pressed ``stance_depth`` (22 mm) into the compliant rubber foot so that
+    swing feet leave and meet the uncompressed ground on time (planned duty factor 0.55; see
+    :class:`~quadtrot_env.gait.TrotGait`). Each step the planned foot positions (base frame) plus the
+    action's offsets go through exact closed-form IK to joint targets for the position actuators.
+    Zero action = the open-loop trot (which, left alone, tips about its support diagonals and
+    drags its hind feet; the PI reference in :mod:`controllers` keeps it a trot).
 
     ## Action space
     ``Box(-1, 1, (12,), float32)``; values outside are clipped (documented, not an error).
@@ -87,9 +92,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     | 3i+2  | z offset of foot i                             | ``max_foot_offset`` m   |
 
     ## Observation space
-    ``Box(low, high, (52,), float64)`` with finite bounds per slice (rates at ±100 rad/s, joint
+    ``Box(low, high, (53,), float64)`` with finite bounds per slice (rates at ±100 rad/s, joint
     angles at the model's limits); readings are clipped to them. Slices in
-    :data:`OBSERVATION_STRUCTURE`. IMU values are the model's ``imu_quat``/``imu_gyro`` sensors as
+    :data:`~quadtrot_env.observation.OBSERVATION_STRUCTURE` (by name: ``OBS_SLICES``). IMU values are the model's ``imu_quat``/``imu_gyro`` sensors as
     computed at the last physics substep, after the scenario's IMU faults (noise, bias, latency).
 
     | slice  | name          | meaning                                                  | unit  |
@@ -100,9 +105,10 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     | 7:19   | joint_pos     | joint angles, LF..RH × (HAA, HFE, KFE)                   | rad   |
     | 19:31  | joint_vel     | joint velocities, same order                             | rad/s |
     | 31:33  | phase         | sin, cos of 2π·(gait phase); phase 0 during stand-up     | -     |
-    | 33:37  | foot_contact  | 1 if the foot touches the floor, LF..RH                  | -     |
-    | 37:49  | last_action   | the previous (clipped) action, the agent's own           | -     |
-    | 49:52  | command       | commanded (forward, lateral, yaw rate); 0 while standing | m/s, rad/s |
+    | 33     | stand_progress| time / stand_duration, capped at 1 (0 only at reset)     | -     |
+    | 34:38  | foot_contact  | 1 if the foot touches the floor, LF..RH                  | -     |
+    | 38:50  | last_action   | the previous (clipped) action, the agent's own           | -     |
+    | 50:53  | command       | commanded (forward, lateral, yaw rate); 0 while standing | m/s, rad/s |
 
     ## Rewards
     ``reward = Σ_k scale_k · term_k`` with :class:`~quadtrot_env.config.RewardScales` and
@@ -130,7 +136,10 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     ## Info
     ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (heading error to the commanded heading), ``base_pos`` (m, world),
     ``forward_velocity``, ``lateral_velocity`` (m/s), ``time`` (s), ``ik_clamped`` (a foot target
-    was out of reach and was clamped), ``physics_error``, ``fell``, and the reward terms. After a
+    was out of reach and was clamped), ``physics_error``, ``fell``, the reward terms, and per foot
+    (LF..RH, ``(4,)``): ``foot_contact`` (bool, from MuJoCo's contact list), ``foot_force`` (normal
+    contact force, N), ``foot_pos`` (``(4, 3)`` foot-sphere centres, m, world) and
+    ``planned_swing`` (the plan has the foot in the air). After a
     physics divergence these report the last finite state (its time, base pose, attitude and
     velocities), not the state MuJoCo resets the simulation to; the reward terms are 0.
 
@@ -170,7 +179,10 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     open-loop trot.
 
     ## Version history
-    * v0: initial release.
+    * v0: initial release; the trot gained its load-transfer window and stance depth, the model
+      Menagerie's rolling-friction feet, the observation ``stand_progress``, the info the per-foot
+      readings, and ``max_foot_offset`` went from 0.05 to 0.08 m (the PI reference's sway and
+      compensation need it).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

@@ -21,7 +21,7 @@ from quadtrot_env.train import load_hyperparams
 from quadtrot_env.train import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ROOT / "benchmarks" / "agents" / "ppo_residual_push"
+SHIPPED = ROOT / "benchmarks" / "agents" / "ppo_residual_push" / "seed_1"
 
 TINY_PPO = """
 QuadTrot-v0:
@@ -204,11 +204,14 @@ def test_rl_vs_pi_runs_on_one_seed(tmp_path):
         spec = importlib.util.spec_from_file_location("rl_vs_pi", ROOT / "benchmarks" / "rl_vs_pi.py")
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
-        result = module.main(["--seeds", "1", "--cases", "push", "--workers", "1", "--out", str(tmp_path)])
+        result = module.main(
+            ["--agents", str(SHIPPED), "--seeds", "1", "--cases", "push", "--workers", "1", "--out", str(tmp_path)]
+        )
     finally:
         sys.path.remove(str(ROOT / "benchmarks"))
     row = result["results"]["push"]
-    assert set(row) == {"open_loop", "pi", "agent"} and row["agent"]["episodes"] == 1
+    assert set(row) == {"open_loop", "pi", "per_agent", "agents"} and row["per_agent"][0]["episodes"] == 1
+    assert row["agents"]["training_seeds"] == 1
     assert (tmp_path / "rl_vs_pi.md").is_file() and (tmp_path / "rl_vs_pi.png").is_file()
 
 

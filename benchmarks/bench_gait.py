@@ -1,0 +1,122 @@
+"""Is it a trot? What the feet do for each policy, on both robot models, at the paper's gait and at
+0.5 m/s, on seeds never used for tuning. Prints JSON; writes ``benchmarks/results/gait.{json,md}``.
+
+Usage: python benchmarks/bench_gait.py [--seeds 10] [--seed0 100] [--workers 2]
+
+Each episode is the 9 s protocol of ``QuadTrot-v0``; the gait is measured from MuJoCo's own contacts
+and foot positions over the whole gait cycles after the first half cycle of trot
+(:func:`quadtrot_env.evaluation.gait_metrics`). The floors are the issue's: every swing lifts
+≥ 30 mm above stance, contact duty per foot in [0.40, 0.65], diagonal pairs in the same contact
+state ≥ 75 % of the time, median stance slip ≤ 2 cm/s at the paper's gait and ≤ 5 cm/s at 0.5 m/s;
+for the reference PI on our model also max |roll| ≤ 0.4°, max |pitch| ≤ 1.0° and 0.8 m ± 10 %.
+The Menagerie reference model is read from ``../shared/reference/`` beside the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from common import machine, parallel_map, write_results
+
+import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
+from quadtrot_env.evaluation import score_episode
+
+REFERENCE_XML = Path(__file__).resolve().parents[2] / "shared" / "reference" / "anymal_c_menagerie_collision.xml"
+MODELS = {"ours": {}, "menagerie": {"xml_file": str(REFERENCE_XML)}}
+GAITS = {"paper": {}, "0.5 m/s": {"forward_speed": 0.5}}
+POLICIES = {
+    "pi": PIAttitudeController,
+    "paper_pi": lambda env: PIAttitudeController(env, PIConfig.paper()),
+    "open_loop": OpenLoopTrot,
+}
+KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
+KEYS += ("swing_load_fraction", "max_abs_roll_deg", "max_abs_pitch_deg", "forward_distance_m", "fell")
+
+
+def run_one(model: str, gait: str, policy: str, seed: int) -> dict[str, float]:
+    env = gym.make("QuadTrot-v0", **MODELS[model], **GAITS[gait])
+    m = score_episode(env, POLICIES[policy](env), seed)
+    env.close()
+    return {k: m[k] for k in KEYS}
+
+
+def trot_ok(m: dict[str, float], gait: str) -> bool:
+    slip = 0.02 if gait == "paper" else 0.05
+    return bool(
+        not m["fell"]
+        and m["min_swing_lift_mm"] >= 30.0
+        and m["min_duty"] >= 0.40
+        and m["max_duty"] <= 0.65
+        and m["diagonal_agreement"] >= 0.75
+        and m["stance_slip_median_mps"] <= slip
+    )
+
+
+def paper_ok(m: dict[str, float]) -> bool:
+    return bool(
+        m["max_abs_roll_deg"] <= 0.4 and m["max_abs_pitch_deg"] <= 1.0 and 0.72 <= m["forward_distance_m"] <= 0.88
+    )
+
+
+def cell(runs: list[dict[str, float]], gait: str) -> dict[str, Any]:
+    out: dict[str, Any] = {"episodes": len(runs), "trot_floors_met": sum(trot_ok(r, gait) for r in runs)}
+    for k in KEYS:
+        values = np.array([r[k] for r in runs])
+        out[k] = {"mean": float(values.mean()), "min": float(values.min()), "max": float(values.max())}
+    out["paper_floors_met"] = sum(trot_ok(r, gait) and paper_ok(r) for r in runs)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--seed0", type=int, default=100, help="first seed (tuning used seeds 0-7)")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    models = [m for m in MODELS if m == "ours" or REFERENCE_XML.is_file()]
+    seeds = list(range(args.seed0, args.seed0 + args.seeds))
+    jobs = [(m, g, p, s) for m in models for g in GAITS for p in POLICIES for s in seeds]
+    runs = parallel_map(run_one, jobs, args.workers, "gait")
+    table: dict[str, Any] = {}
+    for m in models:
+        for g in GAITS:
+            for p in POLICIES:
+                mine = [r for (a, b, c, _), r in zip(jobs, runs, strict=True) if (a, b, c) == (m, g, p)]
+                table[f"{m} | {g} | {p}"] = cell(mine, g)
+    result = {"benchmark": "gait", "machine": machine(), "seeds": seeds, "results": table}
+    md = [
+        f"# Gait: is it a trot? ({args.seeds} seeds, {seeds[0]}-{seeds[-1]}, never used for tuning)",
+        "",
+        "From MuJoCo's contacts and foot positions, whole gait cycles after t = 2 s. Cells: mean (min … max) over "
+        "seeds. *Trot floors*: every swing ≥ 30 mm above stance, duty in [0.40, 0.65], diagonal pairs together "
+        "≥ 75 %, median stance slip ≤ 2 cm/s (paper gait) or ≤ 5 cm/s (0.5 m/s), no fall. *Paper floors* add, on "
+        "the paper gait: max |roll| ≤ 0.4°, max |pitch| ≤ 1.0°, forward 0.72-0.88 m.",
+        "",
+        "| model | gait | policy | trot floors met | paper floors met | lowest swing lift (mm) | duty (min / max) "
+        "| diagonal pairs | stance slip (cm/s) | swing load / weight | max roll (deg) | max pitch (deg) | falls |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, c in table.items():
+        model, gait, policy = key.split(" | ")
+        f = c
+        paper = f"{c['paper_floors_met']}/{c['episodes']}" if gait == "paper" else "—"
+        md.append(
+            f"| {model} | {gait} | {policy} | {c['trot_floors_met']}/{c['episodes']} | {paper} | "
+            f"{f['min_swing_lift_mm']['mean']:.0f} ({f['min_swing_lift_mm']['min']:.0f} … {f['min_swing_lift_mm']['max']:.0f}) | "
+            f"{f['min_duty']['min']:.2f} / {f['max_duty']['max']:.2f} | "
+            f"{f['diagonal_agreement']['mean']:.2f} ({f['diagonal_agreement']['min']:.2f} … {f['diagonal_agreement']['max']:.2f}) | "
+            f"{f['stance_slip_median_mps']['mean'] * 100:.1f} ({f['stance_slip_median_mps']['max'] * 100:.1f} max) | "
+            f"{f['swing_load_fraction']['mean']:.3f} | {f['max_abs_roll_deg']['mean']:.2f} ({f['max_abs_roll_deg']['max']:.2f}) | "
+            f"{f['max_abs_pitch_deg']['mean']:.2f} ({f['max_abs_pitch_deg']['max']:.2f}) | {f['fell']['mean'] * c['episodes']:.0f} |"
+        )
+    md += ["", "Produced by `python benchmarks/bench_gait.py`."]
+    write_results("gait", result, md)
+
+
+if __name__ == "__main__":
+    main()
