@@ -5,8 +5,9 @@ Usage: python benchmarks/tune_pi.py [--seeds 2] [--workers 2]
 For each (kp, ki, pitch_gain_scale) — stand-up gains scaled by the default ``stand_gain_scale`` —
 three runs of ``QuadTrot-v0``: the paper's flat experiment, the same with 4 ms of IMU latency, and
 the fastest command (0.5 m/s). The table gives the worst seed's max |roll| / |pitch| after the
-first half cycle of trot; an unstable setting shows up as a large tilt or a fall. The flat run alone
-is a poor target: high ``kp`` looks best there and tips over with a few ms of latency. Writes
+first half cycle of trot, and how many seeds meet every trot floor (swing lift, duty, diagonal
+pairs, slip; see ``benchmarks/bench_gait.py``); an unstable setting shows up as a large tilt, a
+fall or a broken trot. The flat run alone is a poor target. Writes
 ``benchmarks/results/tune_pi.{json,md}``.
 """
 
@@ -16,6 +17,7 @@ import argparse
 import itertools
 
 import gymnasium as gym
+from bench_robustness import trots
 from common import machine, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
@@ -36,6 +38,7 @@ def run(kp: float, ki: float, pitch: float, case: str, seeds: int) -> dict[str, 
         "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
         "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),
         "falls": sum(r["fell"] for r in runs),
+        "trots": sum(trots(r, slip=0.02 if case != "fast_0.5" else 0.05) for r in runs),
         "forward_distance_m": min(r["forward_distance_m"] for r in runs),
     }
 
@@ -57,7 +60,8 @@ def main() -> None:
     result["cases"] = CASES
     result["rows"] = rows
     md = [
-        f"# PI gain sweep (worst of seeds 0..{args.seeds - 1}; max abs roll / max abs pitch in deg, falls)",
+        f"# PI gain sweep (worst of seeds 0..{args.seeds - 1}; max abs roll / max abs pitch in deg, falls, "
+        "seeds meeting the trot floors)",
         "",
         f"Default: kp {default.kp}, ki {default.ki}, pitch_gain_scale {default.pitch_gain_scale}, "
         f"stand_gain_scale {default.stand_gain_scale}. Actuators 2000 N·m/rad, 20 N·m·s/rad; 100 Hz control.",
@@ -67,7 +71,8 @@ def main() -> None:
     ]
     for r in rows:
         cells = [
-            f"{r[c]['max_abs_roll_deg']:.2f} / {r[c]['max_abs_pitch_deg']:.2f} ({int(r[c]['falls'])} falls)"
+            f"{r[c]['max_abs_roll_deg']:.2f} / {r[c]['max_abs_pitch_deg']:.2f} ({int(r[c]['falls'])} falls, "
+            f"{int(r[c]['trots'])}/{args.seeds} trot)"
             for c in CASES
         ]
         mark = (
