@@ -32,9 +32,10 @@ physics needs (each addition is a field, so each can be switched off and measure
   error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
   σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's place in its stride (−½…½).
 
-Gains (``kp = 1``, ``ki = 60`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
+Gains (``kp = 1``, ``ki = 40`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
 within a control step, so the loop is delay-limited; the pitch loop, with its long fore-aft lever
-arms, has the smaller margin. The integral term is accumulated in output units (``I += ki·e·dt``)
+arms, has the smaller margin. ``ki = 60`` levels the flat run as well but tips over with 4 ms of
+IMU latency, and every setting without the pitch scale breaks the trot (``benchmarks/tune_pi.py``). The integral term is accumulated in output units (``I += ki·e·dt``)
 so a gain change never makes the output jump. ``stand_gain_scale`` scales both gains during the
 stand-up; it was 0.3 for the shuffling gait of earlier versions and is 1 now (at 0.3 the stand-up
 tilts more). See ``benchmarks/tune_pi.py``.
@@ -72,7 +73,7 @@ class PIConfig:
     """Gains and features of :class:`PIAttitudeController` (angles in rad, rates in rad/s)."""
 
     kp: float = 1.0
-    ki: float = 60.0
+    ki: float = 40.0
     max_correction: float = 0.17
     stand_gain_scale: float = 1.0
     pitch_gain_scale: float = 0.3
