@@ -190,7 +190,7 @@ ATTITUDE_ROWS = (
 def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
     """``report.md``: our measured numbers beside the paper's."""
     summary = results["summary"]
-    pi, ol = summary["pi"], summary["open_loop"]
+    pi, _ol = summary["pi"], summary["open_loop"]
     extra = results["uncontrolled_minus_controlled_deg"]
     n = results["n_seeds"]
     names = list(summary)

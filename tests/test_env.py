@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import quadtrot_env
-from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, OBSERVATION_STRUCTURE
 from quadtrot_env.evaluation import run_episode
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, OBSERVATION_STRUCTURE
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 

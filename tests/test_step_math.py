@@ -16,8 +16,8 @@ import pytest
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
 from quadtrot_env.config import RewardScales
-from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
 from quadtrot_env.kinematics import _ik_closed_form
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
 from quadtrot_env.rotations import quat_to_rpy
 
 
