@@ -17,7 +17,8 @@ class OpenLoopTrot:
     """
 
     def __init__(self, env: gym.Env) -> None:
-        self.obs_size = int(np.prod(env.observation_space.shape))
+        space = getattr(env, "single_observation_space", env.observation_space)  # a vector env's: one robot's
+        self.obs_size = int(np.prod(space.shape))
 
     def predict(
         self,

@@ -50,6 +50,7 @@ import numpy as np
 from controllers.balance import SwayPlan, plan_sway
 from controllers.base import as_batch
 from quadtrot_env import constants as C
+from quadtrot_env.gait import turn_directions, turning_stride
 from quadtrot_env.layout import slices
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.rotations import gravity_to_roll_pitch, turn_back
@@ -104,12 +105,12 @@ _SWAY_CACHE: dict[tuple, SwayPlan] = {}
 
 
 def _nominal_sway(env: object) -> SwayPlan:
-    """The env's :func:`~controllers.balance.plan_sway`, for its nominal robot (no payload or trunk
-    randomisation); cached per model file and gait, since it takes a few tenths of a second."""
-    key = (str(env._model_path), env.gait, env.nominal_feet.tobytes(), env.config.base_height)
+    """The env's :func:`~controllers.balance.plan_sway`, for its nominal robot (``nominal_model()``:
+    no payload or trunk randomisation); cached per model file and gait, since it takes a few tenths
+    of a second."""
+    key = (str(env.model_path), env.gait, env.nominal_feet.tobytes(), env.config.base_height)
     if key not in _SWAY_CACHE:
-        model = env.model.__copy__()
-        env._nominal_base.write(model, env._base_id)
+        model = env.nominal_model()
         _SWAY_CACHE[key] = plan_sway(model, env.kinematics, env.gait, env.nominal_feet, env.config.base_height)
     return _SWAY_CACHE[key]
 
@@ -124,8 +125,9 @@ class PIAttitudeController:
     """Reference policy: the paper's PI attitude loop plus the additions a real trot needs.
 
     Args:
-        env: a ``QuadTrot-v0`` env (wrapped or not); its model, plan, ``dt`` and ``max_foot_offset``
-            are read once.
+        env: a ``QuadTrot-v0`` env (wrapped or not), its native vector env, or anything with their
+            ``dt``, ``gait``, ``planner``, ``nominal_feet``, ``kinematics``, ``config``, ``model_path``
+            and ``nominal_model()`` (:class:`quadtrot_env.pipeline.TrotSetup`); read once.
         config: gains and features (:meth:`PIConfig.paper` for the paper's plain loop).
 
     ``predict(obs, state, episode_start)`` follows SB3: ``obs`` is one observation or ``(n, obs)``;
@@ -137,17 +139,18 @@ class PIAttitudeController:
     """
 
     def __init__(self, env: gym.Env, config: PIConfig | None = None) -> None:
-        base = env.unwrapped
+        core = env.unwrapped
         self.config = config or PIConfig()
-        self.obs_size = int(np.prod(env.observation_space.shape))
-        self.dt = float(base.dt)
-        self.gait = base.gait
-        self.planner = base.planner
-        self.nominal = np.asarray(base.nominal_feet, dtype=np.float64)
-        self.max_offset = float(base.config.max_foot_offset)
-        self.stand_duration = float(base.config.stand_duration)
-        self._turn_dir = np.cross([0.0, 0.0, 1.0], self.nominal)  # ẑ × p_nominal, (4, 3)
-        self.sway = _nominal_sway(base) if self.config.sway else SwayPlan.zero(self.gait.period)
+        space = getattr(env, "single_observation_space", env.observation_space)  # a vector env's: one robot's
+        self.obs_size = int(np.prod(space.shape))
+        self.dt = float(core.dt)
+        self.gait = core.gait
+        self.planner = core.planner
+        self.nominal = np.asarray(core.nominal_feet, dtype=np.float64)
+        self.max_offset = float(core.config.max_foot_offset)
+        self.stand_duration = float(core.config.stand_duration)
+        self._turn_dir = turn_directions(self.nominal)  # ẑ × p_nominal, (4, 3)
+        self.sway = _nominal_sway(core) if self.config.sway else SwayPlan.zero(self.gait.period)
         self._state: np.ndarray | None = None
         self._tables = self._step_tables()
 
@@ -318,7 +321,7 @@ class PIAttitudeController:
         state[:, STATE["heading_integral"]] = integral[:, None]
         rate = np.clip(cfg.heading_kp * error + integral, -cfg.max_yaw_rate, cfg.max_yaw_rate)
         rate = np.where(standing, 0.0, rate)
-        return (sigma * (rate * self.gait.swing_duration)[:, None])[..., None] * self._turn_dir
+        return turning_stride(sigma, rate, self.gait.swing_duration, self._turn_dir)
 
 
 def with_gains(config: PIConfig, **changes: float) -> PIConfig:

@@ -78,7 +78,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         if terminated or truncated:
             break
     arr = np.asarray(rows)
-    base = env.unwrapped
+    core = env.unwrapped
     return Trajectory(
         time=arr[:, 0],
         rpy=arr[:, 1:4],
@@ -92,10 +92,10 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         fell=bool(info.get("fell", False)),
         physics_error=bool(info.get("physics_error", False)),
         ik_clamped_steps=clamped,
-        heading_axes=base._heading_axes.copy(),
-        stand_duration=float(base.config.stand_duration),
-        gait_period=float(base.gait.period),
-        weight=float(np.sum(base.model.body_mass) * -base.model.opt.gravity[2]),
+        heading_axes=core.heading_axes.copy(),
+        stand_duration=float(core.config.stand_duration),
+        gait_period=float(core.gait.period),
+        weight=float(np.sum(core.model.body_mass) * -core.model.opt.gravity[2]),
     )
 
 

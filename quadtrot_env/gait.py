@@ -293,6 +293,21 @@ def gait_for_speed(speed: float) -> tuple[float, float]:
     return period, speed * period / 2
 
 
+def turn_directions(nominal: ArrayLike) -> Array:
+    """Direction of each foot's turning stride, ``ẑ × p_nominal`` ``(4, 3)``: tangent to the circle
+    about the base's vertical axis through the foot's nominal stance position."""
+    return np.cross([0.0, 0.0, 1.0], np.asarray(nominal, dtype=np.float64))
+
+
+def turning_stride(sigma: ArrayLike, rate: ArrayLike, swing_duration: float, directions: Array) -> Array:
+    """Foot offsets ``(..., 4, 3)`` (m, base frame) that turn the body at ``rate`` (rad/s, ``(...)``):
+    each foot moves along its :func:`turn_directions` by ``σ·rate·Ts``, with ``σ (..., 4)`` its place
+    in its stride (:meth:`TrotGait.stride_fraction`). The env's commanded turn and the PI's
+    heading loop both steer with it."""
+    sigma, rate = np.asarray(sigma, dtype=np.float64), np.asarray(rate, dtype=np.float64)
+    return (sigma * (rate * swing_duration)[..., None])[..., None] * directions
+
+
 @dataclass(frozen=True)
 class FootPlanner:
     """Planned foot positions in the base frame for the paper's whole run (SPEC §7).

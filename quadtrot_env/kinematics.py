@@ -28,6 +28,9 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from quadtrot_env import constants as C
+from quadtrot_env import jit, layout, rotations, tables
+from quadtrot_env.rotations import wrap_angle
+from quadtrot_env.tables import OUTCOME
 
 Array = NDArray[np.float64]
 Branch = Literal["elbow", "knee"]
@@ -180,16 +183,38 @@ def _rotate(axis: Array, c: Array, s: Array, v: Array) -> Array:
     return v * c + np.cross(axis, v) * s + axis * dot * (1.0 - c)
 
 
-def _wrap(angle: Array) -> Array:
-    return np.arctan2(np.sin(angle), np.cos(angle))
-
-
 # Columns of a leg table (RobotKinematics._leg_table): HAA position (x, y, z), the sagittal chain's
 # lateral offset dy, the (x, z) of the HFE, KFE and foot offsets, A² + B², 2AB of the two links,
 # knee angle offset, knee sign, and per joint the axis sign, lower and upper limit.
 _COL_HAA, _COL_DY, _COL_HFE, _COL_KFE, _COL_FOOT, _COL_SUM_SQ, _COL_TWO_AB = 0, 3, 4, 6, 8, 10, 11
 _COL_KNEE0, _COL_KNEE_SIGN, _COL_AXIS_SIGN, _COL_Q_MIN, _COL_Q_MAX = 12, 13, 14, 17, 20
 _CLAMP_SLACK = 1.0 + 1e-12
+_O_IK_CLAMPED = OUTCOME.index("ik_clamped")
+
+
+@njit(cache=True)
+def _ik_leg(p: Array, c: Array, q: Array) -> bool:
+    """Closed-form IK of one foot target ``p (3,)`` with leg table row ``c``: angles into ``q (3,)``;
+    returns whether the target was clamped (out of reach or past a joint limit)."""
+    vx, vy, vz = p[0] - c[_COL_HAA], p[1] - c[_COL_HAA + 1], p[2] - c[_COL_HAA + 2]
+    ratio = c[_COL_DY] / max(math.hypot(vy, vz), 1e-12)
+    clamped = abs(ratio) > _CLAMP_SLACK
+    t1 = math.atan2(vz, vy) + math.acos(min(max(ratio, -1.0), 1.0))
+    uz = math.cos(t1) * vz - math.sin(t1) * vy
+    Z, X = uz - c[_COL_HFE + 1], vx - c[_COL_HFE]  # target relative to HFE
+    cos_k = (Z * Z + X * X - c[_COL_SUM_SQ]) / c[_COL_TWO_AB]
+    clamped |= abs(cos_k) > _CLAMP_SLACK
+    t3 = c[_COL_KNEE0] + c[_COL_KNEE_SIGN] * math.acos(min(max(cos_k, -1.0), 1.0))
+    c3, s3 = math.cos(t3), math.sin(t3)
+    fx, fz = c[_COL_FOOT], c[_COL_FOOT + 1]
+    wz = c[_COL_KFE + 1] + c3 * fz - s3 * fx
+    wx = c[_COL_KFE] + s3 * fz + c3 * fx
+    q[0], q[1], q[2] = t1, math.atan2(X, Z) - math.atan2(wx, wz), t3
+    for j in range(3):
+        angle = wrap_angle(q[j]) * c[_COL_AXIS_SIGN + j]
+        q[j] = min(max(angle, c[_COL_Q_MIN + j]), c[_COL_Q_MAX + j])
+        clamped |= q[j] != angle
+    return clamped
 
 
 @njit(cache=True)
@@ -205,26 +230,20 @@ def _ik_closed_form(p: Array, table: Array, q: Array) -> bool:
     """
     clamped = False
     for r in range(p.shape[0]):
-        c = table[r % table.shape[0]]
-        vx, vy, vz = p[r, 0] - c[_COL_HAA], p[r, 1] - c[_COL_HAA + 1], p[r, 2] - c[_COL_HAA + 2]
-        ratio = c[_COL_DY] / max(math.hypot(vy, vz), 1e-12)
-        clamped |= abs(ratio) > _CLAMP_SLACK
-        t1 = math.atan2(vz, vy) + math.acos(min(max(ratio, -1.0), 1.0))
-        uz = math.cos(t1) * vz - math.sin(t1) * vy
-        Z, X = uz - c[_COL_HFE + 1], vx - c[_COL_HFE]  # target relative to HFE
-        cos_k = (Z * Z + X * X - c[_COL_SUM_SQ]) / c[_COL_TWO_AB]
-        clamped |= abs(cos_k) > _CLAMP_SLACK
-        t3 = c[_COL_KNEE0] + c[_COL_KNEE_SIGN] * math.acos(min(max(cos_k, -1.0), 1.0))
-        c3, s3 = math.cos(t3), math.sin(t3)
-        fx, fz = c[_COL_FOOT], c[_COL_FOOT + 1]
-        wz = c[_COL_KFE + 1] + c3 * fz - s3 * fx
-        wx = c[_COL_KFE] + s3 * fz + c3 * fx
-        q[r, 0], q[r, 1], q[r, 2] = t1, math.atan2(X, Z) - math.atan2(wx, wz), t3
-        for j in range(3):
-            angle = ((q[r, j] + math.pi) % (2 * math.pi) - math.pi) * c[_COL_AXIS_SIGN + j]
-            q[r, j] = min(max(angle, c[_COL_Q_MIN + j]), c[_COL_Q_MAX + j])
-            clamped |= q[r, j] != angle
+        clamped |= _ik_leg(p[r], table[r % table.shape[0]], q[r])
     return clamped
+
+
+@njit(cache=True)
+def solve_rows(p: Array, table: Array, rows: np.ndarray, q: Array, outcome: np.ndarray) -> None:
+    """:func:`_ik_closed_form` for the listed robots of a batch: targets ``p (n, 4, 3)``, angles into
+    ``q (n, 4, 3)``, and per robot whether any of its targets was clamped into the ``ik_clamped``
+    column of ``outcome (n, ...)`` (:data:`~quadtrot_env.tables.OUTCOME`)."""
+    for r in rows:
+        clamped = False
+        for leg in range(p.shape[1]):
+            clamped |= _ik_leg(p[r, leg], table[leg], q[r, leg])
+        outcome[r, _O_IK_CLAMPED] = clamped
 
 
 @dataclass(frozen=True)
@@ -494,3 +513,16 @@ class RobotKinematics:
         behind = k[:, 0] * f[:, 2] - k[:, 2] * f[:, 0] > 0
         is_front = self.haa_pos[:, 0] > 0
         return np.where(behind == is_front, 1.0, -1.0)
+
+
+DEPENDS = (layout, tables, rotations)
+"""Modules whose constants or compiled functions the kernels here compile in (see :mod:`quadtrot_env.jit`)."""
+_DEPENDENCY_KEY = jit.dependency_key(*DEPENDS)
+
+
+@njit(cache=True)
+def _compiled_dependency_key() -> int:
+    return _DEPENDENCY_KEY
+
+
+jit.guard(globals(), _compiled_dependency_key, _DEPENDENCY_KEY)

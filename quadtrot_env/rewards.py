@@ -1,31 +1,42 @@
 """Reward terms of ``QuadTrot-v0``: one small function per term, weighted by :class:`RewardScales`.
 
 Each term function returns the *unscaled* term; :func:`scaled_terms` multiplies each by its scale
-(the env reports the products in ``info["reward_<name>"]``) and returns their sum, the reward.
+(the env reports the products in ``info["reward_<name>"]``) and returns their sum, the reward;
+:func:`reward_terms` does that for every robot of a batch in one call. Terms are written by name
+into the columns of :data:`~quadtrot_env.tables.REWARD_TERMS` (the :class:`RewardScales` field order).
 
 The functions are compiled with numba (they run every env step; a Python call per term would cost
-more than the arithmetic). Each one's ``.py_func`` is the same code in plain Python. They only call
-compiled functions of this module: numba's cache does not notice edits in other files.
+more than the arithmetic). Each one's ``.py_func`` is the same code in plain Python. They read the
+layouts of :mod:`quadtrot_env.tables` as compiled-in constants (``DEPENDS``, see :mod:`quadtrot_env.jit`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, fields
+from dataclasses import astuple
 
 import numpy as np
 from numba import njit
 
+from quadtrot_env import config, jit, layout, tables
 from quadtrot_env.config import RewardScales
+from quadtrot_env.tables import MOTION, OUTCOME, REWARD_TERMS
 
 FORWARD_VELOCITY_SIGMA = 0.1
 """Width (m/s) of the Gaussian velocity-tracking kernel."""
 
-TERM_NAMES: tuple[str, ...] = tuple(f.name for f in fields(RewardScales))
+TERM_NAMES: tuple[str, ...] = REWARD_TERMS.names
 """Reward terms in :class:`RewardScales` order, the order of :func:`scaled_terms`' output."""
 
 INFO_KEYS: tuple[str, ...] = tuple(f"reward_{name}" for name in TERM_NAMES)
 """``info`` key of each term."""
+
+_R_ALIVE, _R_ATTITUDE, _R_FORWARD = (REWARD_TERMS.index(k) for k in ("alive", "attitude", "forward_velocity"))
+_R_LATERAL, _R_HEADING, _R_HEIGHT = (REWARD_TERMS.index(k) for k in ("lateral_drift", "heading", "height"))
+_R_ACTION, _R_ACTION_RATE, _R_TORQUE = (REWARD_TERMS.index(k) for k in ("action", "action_rate", "torque"))
+_M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
+_M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
+_O_ERROR = OUTCOME.index("physics_error")
 
 
 @njit(cache=True)
@@ -93,7 +104,7 @@ def torque(force: np.ndarray) -> float:
 
 @njit(cache=True)
 def scaled_terms(
-    base: np.ndarray,
+    motion: np.ndarray,
     v_command: float,
     a: np.ndarray,
     last_action: np.ndarray,
@@ -101,20 +112,21 @@ def scaled_terms(
     scales: np.ndarray,
     out: np.ndarray,
 ) -> float:
-    """Write ``scale · term`` of every term into ``out`` (``TERM_NAMES`` order); return their sum.
+    """Write ``scale · term`` of every term into ``out`` (``REWARD_TERMS`` columns); return their sum.
 
-    ``base`` is the env's base state ``(roll, pitch, heading_error, v_forward, v_lateral,
-    height_error)`` (rad, m/s, m); ``scales`` is :func:`scale_vector` of the scales.
+    ``motion`` is the base motion (:data:`~quadtrot_env.tables.MOTION`: roll, pitch, heading error
+    in rad, forward and lateral velocity in m/s, height error in m); ``scales`` is
+    :func:`scale_vector` of the scales.
     """
-    out[0] = alive()
-    out[1] = attitude(base[0], base[1])
-    out[2] = forward_velocity(base[3], v_command)
-    out[3] = lateral_drift(base[4])
-    out[4] = heading(base[2])
-    out[5] = height(base[5])
-    out[6] = action(a)
-    out[7] = action_rate(a, last_action)
-    out[8] = torque(force)
+    out[_R_ALIVE] = alive()
+    out[_R_ATTITUDE] = attitude(motion[_M_ROLL], motion[_M_PITCH])
+    out[_R_FORWARD] = forward_velocity(motion[_M_FORWARD], v_command)
+    out[_R_LATERAL] = lateral_drift(motion[_M_LATERAL])
+    out[_R_HEADING] = heading(motion[_M_HEADING])
+    out[_R_HEIGHT] = height(motion[_M_HEIGHT])
+    out[_R_ACTION] = action(a)
+    out[_R_ACTION_RATE] = action_rate(a, last_action)
+    out[_R_TORQUE] = torque(force)
     total = 0.0
     for k in range(out.shape[0]):
         out[k] *= scales[k]
@@ -122,6 +134,48 @@ def scaled_terms(
     return total
 
 
+@njit(cache=True)
+def reward_terms(
+    motion: np.ndarray,
+    v_command: np.ndarray,
+    a: np.ndarray,
+    last_action: np.ndarray,
+    actuator_force: np.ndarray,
+    actuators: np.ndarray,
+    scales: np.ndarray,
+    outcome: np.ndarray,
+    rows: np.ndarray,
+    terms: np.ndarray,
+    reward: np.ndarray,
+) -> None:
+    """:func:`scaled_terms` for each listed robot (arrays ``(n, ...)``; ``actuator_force (n, nu)``
+    read at ``actuators``), into ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a
+    physics divergence."""
+    force = np.empty(actuators.shape[0])
+    for r in rows:
+        for j in range(actuators.shape[0]):
+            force[j] = actuator_force[r, actuators[j]]
+        total = scaled_terms(motion[r], v_command[r], a[r], last_action[r], force, scales, terms[r])
+        if outcome[r, _O_ERROR]:
+            total = 0.0
+            for k in range(terms.shape[1]):
+                terms[r, k] = 0.0
+        reward[r] = total
+
+
 def scale_vector(scales: RewardScales) -> np.ndarray:
     """The scales as an array in ``TERM_NAMES`` order."""
     return np.array(astuple(scales), dtype=np.float64)
+
+
+DEPENDS = (config, layout, tables)
+"""Modules whose constants the kernels here compile in (see :mod:`quadtrot_env.jit`)."""
+_DEPENDENCY_KEY = jit.dependency_key(*DEPENDS)
+
+
+@njit(cache=True)
+def _compiled_dependency_key() -> int:
+    return _DEPENDENCY_KEY
+
+
+jit.guard(globals(), _compiled_dependency_key, _DEPENDENCY_KEY)

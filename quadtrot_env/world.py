@@ -1,19 +1,40 @@
-"""Run-time pieces of the scenarios: pushes, payload, terrain, friction, IMU faults, randomisation.
+"""The world a robot trots in: the compiled model, and everything a scenario changes per episode.
 
-The presets themselves are :data:`quadtrot_env.config.SCENARIOS`; everything here draws from the
-env's seeded ``np_random`` at reset, so a seed fixes the whole episode.
+:class:`World` builds the MjModel from the config (ground shape, contact sensors, actuator gains,
+timestep), finds every id the step needs (:data:`~quadtrot_env.tables.MODEL_INDEX`), and at each
+reset draws an :class:`Episode` from the robot's seeded generator, then writes it into that
+robot's model fields: trunk mass and payload, friction, actuator stiffness, terrain heights. The
+same code serves one robot (the fields of the env's own MjModel) and a batch (each simulation's
+fields of a ``mujoco.batch.Batch``, see :mod:`quadtrot_env.physics`), so a seed fixes the same
+episode in both.
+
+The draws come in one fixed order per reset (the order of the fields of :class:`Episode`):
+trunk mass scale, payload offset, friction, actuator gain scale, IMU latency, terrain (each only
+when its scenario knob or domain randomisation asks for it), then the joint-angle noise of the
+start pose and the push schedule. The IMU noise is drawn after them, reading by reading
+(:mod:`quadtrot_env.pipeline`).
+
+Terrain: a ``terrain`` heightfield of side :data:`TERRAIN_SIZE`, whose heights (0 to 1, scaled by
+the amplitude) sit on a geom lowered by half the amplitude, so the terrain's mean height is the
+flat ground's; :class:`Terrain` holds that convention for the geom and for :meth:`World.ground_height`.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from quadtrot_env.rotations import quat_multiply, rotation_y_quat, rotvec_to_quat
+from quadtrot_env import constants as C
+from quadtrot_env.config import PHYSICS_TIMESTEP, QuadTrotConfig
+from quadtrot_env.kinematics import RobotKinematics
+from quadtrot_env.model import load_model
+from quadtrot_env.rotations import quat_multiply, quat_to_rpy, rotation_y_quat
+from quadtrot_env.tables import CONTACT_SLOT, MODEL_INDEX
 
 TERRAIN_SIZE = 4.0
 """Side (m) of the square heightfield, centred on the start."""
@@ -21,6 +42,15 @@ TERRAIN_CELL = 0.04
 """Heightfield resolution (m)."""
 TERRAIN_SMOOTHING = 0.12
 """Length scale (m) of the Gaussian smoothing of the terrain's white noise."""
+_SINGLE_CONTACT_GROUND = {
+    mujoco.mjtGeom.mjGEOM_PLANE,
+    mujoco.mjtGeom.mjGEOM_SPHERE,
+    mujoco.mjtGeom.mjGEOM_CAPSULE,
+    mujoco.mjtGeom.mjGEOM_BOX,
+}
+"""Ground geom types that touch a ball foot at one point at most."""
+START_CLEARANCE = 1e-3
+"""Gap (m) between the lowest foot and the ground in the start pose."""
 
 
 # --- pushes ----------------------------------------------------------------------------------
@@ -37,6 +67,11 @@ class PushSchedule:
     forces: np.ndarray
     duration: float
 
+    @staticmethod
+    def count(force: float, interval: float, t0: float, t_end: float) -> int:
+        """Pushes in an episode: one per whole ``interval`` between ``t0`` and ``t_end`` (0 without force)."""
+        return max(math.floor((t_end - t0) / interval), 0) if force > 0 else 0
+
     @classmethod
     def empty(cls) -> PushSchedule:
         return cls(starts=np.zeros(0), forces=np.zeros((0, 3)), duration=0.0)
@@ -45,14 +80,15 @@ class PushSchedule:
     def sample(
         cls, rng: np.random.Generator, force: float, duration: float, interval: float, t0: float, t_end: float
     ) -> PushSchedule:
-        k = max(math.floor((t_end - t0) / interval), 0) if force > 0 else 0
+        k = cls.count(force, interval, t0, t_end)
         starts = t0 + interval * np.arange(k) + rng.uniform(0.0, interval - duration, size=k)
         angle = rng.uniform(0.0, 2 * math.pi, size=k)
         forces = force * np.stack([np.cos(angle), np.sin(angle), np.zeros(k)], axis=-1)
         return cls(starts=starts, forces=forces, duration=duration)
 
     def force_at(self, t: float) -> np.ndarray | None:
-        """Force (N) acting at time ``t``, or ``None`` between pushes."""
+        """Force (N) acting at time ``t``, or ``None`` between pushes (the step kernel's
+        :func:`~quadtrot_env.step_math.apply_pushes` is the compiled form of this)."""
         if len(self.starts) == 0:
             return None
         i = int(np.searchsorted(self.starts, t, side="right")) - 1
@@ -74,7 +110,7 @@ class BodyInertia:
     iquat: np.ndarray  # (4,) principal axes in the body frame
 
     @classmethod
-    def of(cls, model: mujoco.MjModel, body: int) -> BodyInertia:
+    def of(cls, model: Any, body: int) -> BodyInertia:
         return cls(
             float(model.body_mass[body]),
             model.body_ipos[body].copy(),
@@ -82,11 +118,12 @@ class BodyInertia:
             model.body_iquat[body].copy(),
         )
 
-    def write(self, model: mujoco.MjModel, body: int) -> None:
-        model.body_mass[body] = self.mass
-        model.body_ipos[body] = self.ipos
-        model.body_inertia[body] = self.inertia
-        model.body_iquat[body] = self.iquat
+    def write(self, fields: Any, body: int) -> None:
+        """Write into ``fields``: an MjModel, or one simulation's fields of a batch."""
+        fields.body_mass[body] = self.mass
+        fields.body_ipos[body] = self.ipos
+        fields.body_inertia[body] = self.inertia
+        fields.body_iquat[body] = self.iquat
 
     def scaled(self, factor: float) -> BodyInertia:
         return BodyInertia(self.mass * factor, self.ipos, self.inertia * factor, self.iquat)
@@ -117,85 +154,355 @@ def _shift(mass: float, r: np.ndarray) -> np.ndarray:
 # --- terrain -----------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class Terrain:
+    """A seeded, smooth heightfield of peak-to-peak ``amplitude`` (m), centred on the start.
+
+    Heights are stored in ``[0, 1]`` and scaled by ``amplitude``; the geom sits at
+    :attr:`base_z` ``= -amplitude/2``, so the ground height at a point is
+    ``base_z + amplitude·h`` (mean about 0, the flat ground's level).
+    """
+
+    amplitude: float
+
+    @property
+    def base_z(self) -> float:
+        """Height (m) of the heightfield geom: heights 0 lie here."""
+        return -self.amplitude / 2
+
+    @property
+    def samples(self) -> int:
+        """Heights per side."""
+        return round(TERRAIN_SIZE / TERRAIN_CELL) + 1
+
+    def add_to(self, spec: mujoco.MjSpec) -> None:
+        """Add the ``terrain`` heightfield (all heights 0 until :meth:`sample` fills it) and its geom."""
+        n = self.samples
+        size = [TERRAIN_SIZE / 2, TERRAIN_SIZE / 2, self.amplitude, 0.05]
+        spec.add_hfield(name="terrain", size=size, nrow=n, ncol=n, userdata=[0.0] * (n * n))
+        spec.worldbody.add_geom(
+            name="terrain",
+            type=mujoco.mjtGeom.mjGEOM_HFIELD,
+            hfieldname="terrain",
+            pos=[0.0, 0.0, self.base_z],
+            rgba=[0.35, 0.4, 0.45, 1.0],
+        )
+
+    @staticmethod
+    def sample(rng: np.random.Generator, nrow: int, ncol: int) -> np.ndarray:
+        """Smooth random heights in ``[0, 1]``, ``(nrow, ncol)``: white noise, Gaussian-smoothed, rescaled."""
+        noise = rng.standard_normal((nrow, ncol))
+        sigma = TERRAIN_SMOOTHING / TERRAIN_CELL
+        x = np.arange(-3 * math.ceil(sigma), 3 * math.ceil(sigma) + 1)
+        kernel = np.exp(-0.5 * (x / sigma) ** 2)
+        kernel /= kernel.sum()
+
+        def smooth(a: np.ndarray) -> np.ndarray:
+            return np.convolve(np.pad(a, len(x) // 2, mode="wrap"), kernel, mode="valid")
+
+        field = np.apply_along_axis(smooth, 0, np.apply_along_axis(smooth, 1, noise))
+        field -= field.min()
+        return field / max(field.max(), 1e-12)
+
+    @staticmethod
+    def heights_at(grid: np.ndarray, half_size: tuple[float, float], xy: np.ndarray) -> np.ndarray:
+        """The stored heights (0 to 1) of ``grid (nrow, ncol)`` nearest to world points ``(k, 2)``;
+        the ground is ``base_z + amplitude·h`` there (:meth:`World.ground_height`)."""
+        rx, ry = half_size
+        n, k = grid.shape
+        col = np.clip(np.round((xy[:, 0] + rx) / (2 * rx) * (k - 1)).astype(int), 0, k - 1)
+        row = np.clip(np.round((xy[:, 1] + ry) / (2 * ry) * (n - 1)).astype(int), 0, n - 1)
+        return grid[row, col]
+
+
+def sample_terrain(rng: np.random.Generator, nrow: int, ncol: int) -> np.ndarray:
+    """:meth:`Terrain.sample` (heights in ``[0, 1]``)."""
+    return Terrain.sample(rng, nrow, ncol)
+
+
+# --- the model ---------------------------------------------------------------------------------
+
+
 def edit_ground(spec: mujoco.MjSpec, slope_deg: float, terrain_amplitude: float) -> None:
-    """Shape the ground of ``spec`` before compiling: a ``terrain`` heightfield (flat until
-    :func:`sample_terrain` fills it) when ``terrain_amplitude > 0``, then every worldbody geom
-    tilted uphill along +x by ``slope_deg`` (static geoms are placed once, at compile time)."""
+    """Shape the ground of ``spec`` before compiling: a ``terrain`` heightfield (flat until an
+    episode fills it) when ``terrain_amplitude > 0``, then every worldbody geom tilted uphill
+    along +x by ``slope_deg`` (static geoms are placed once, at compile time)."""
     if terrain_amplitude > 0:
-        add_terrain(spec, terrain_amplitude)
+        Terrain(terrain_amplitude).add_to(spec)
     if slope_deg:
         tilt = rotation_y_quat(-math.radians(slope_deg))
         for geom in spec.worldbody.geoms:
             geom.quat = quat_multiply(tilt, np.asarray(geom.quat, dtype=np.float64))
 
 
-def add_terrain(spec: mujoco.MjSpec, amplitude: float) -> None:
-    """Add a ``terrain`` heightfield geom (all zero heights) to ``spec``."""
-    n = round(TERRAIN_SIZE / TERRAIN_CELL) + 1
-    size = [TERRAIN_SIZE / 2, TERRAIN_SIZE / 2, amplitude, 0.05]
-    spec.add_hfield(name="terrain", size=size, nrow=n, ncol=n, userdata=[0.0] * (n * n))
-    spec.worldbody.add_geom(
-        name="terrain",
-        type=mujoco.mjtGeom.mjGEOM_HFIELD,
-        hfieldname="terrain",
-        pos=[0.0, 0.0, -amplitude / 2],
-        rgba=[0.35, 0.4, 0.45, 1.0],
-    )
+def foot_contact_sensor(leg: str) -> str:
+    return f"{leg}_ground_contact"
 
 
-def sample_terrain(rng: np.random.Generator, nrow: int, ncol: int) -> np.ndarray:
-    """Smooth random heights in ``[0, 1]``, ``(nrow, ncol)``: white noise, Gaussian-smoothed, rescaled."""
-    noise = rng.standard_normal((nrow, ncol))
-    sigma = TERRAIN_SMOOTHING / TERRAIN_CELL
-    x = np.arange(-3 * math.ceil(sigma), 3 * math.ceil(sigma) + 1)
-    kernel = np.exp(-0.5 * (x / sigma) ** 2)
-    kernel /= kernel.sum()
-
-    def smooth(a: np.ndarray) -> np.ndarray:
-        return np.convolve(np.pad(a, len(x) // 2, mode="wrap"), kernel, mode="valid")
-
-    field = np.apply_along_axis(smooth, 0, np.apply_along_axis(smooth, 1, noise))
-    field -= field.min()
-    return field / max(field.max(), 1e-12)
+def body_contact_sensor(body: str) -> str:
+    return f"{body}_ground_contact"
 
 
-# --- IMU ---------------------------------------------------------------------------------------
+_FOUND, _FORCE = 1 << int(mujoco.mjtConDataField.mjCONDATA_FOUND), 1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE)
 
 
-class ImuModel:
-    """Faults on the IMU readings: white noise, a random-walk orientation bias, and latency.
+def contact_slots(spec: mujoco.MjSpec) -> int:
+    """Most contacts a foot can have with the ground of ``spec``: one per plane, sphere, capsule or
+    box, MuJoCo's per-pair maximum (``mjMAXCONPAIR``) per heightfield, mesh or other shape."""
+    return sum(1 if g.type in _SINGLE_CONTACT_GROUND else mujoco.mjMAXCONPAIR for g in spec.worldbody.geoms)
 
-    ``read(quat, gyro)`` returns the (possibly delayed, noisy) orientation quaternion and gyro.
-    Latency here is a whole number of control steps (the env reads the sensors part-way through
-    a step for the rest). Idle (all zero) it passes readings through.
+
+def add_contact_sensors(spec: mujoco.MjSpec) -> None:
+    """Ground-contact sensors, read by the step kernels from ``sensordata`` (MuJoCo's contact list
+    itself is not reachable in a batch): per foot, :func:`contact_slots` slots of (contacts found,
+    contact force in the contact frame, normal first), in contact-list order, so that the foot's
+    normal force sums every contact as the list has them; per trunk and thigh, the number of its
+    contacts with the ground. "Ground" is every geom of the world body."""
+    slots = contact_slots(spec)
+    for leg, geom in zip(C.LEG_NAMES, C.FOOT_GEOM_NAMES, strict=True):
+        spec.add_sensor(
+            name=foot_contact_sensor(leg),
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_GEOM,
+            objname=geom,
+            reftype=mujoco.mjtObj.mjOBJ_BODY,
+            refname="world",
+            intprm=[_FOUND | _FORCE, 0, slots],  # data, reduce = none (contact order), slots
+        )
+    for body in (C.BASE_BODY_NAME, *C.THIGH_BODY_NAMES):
+        spec.add_sensor(
+            name=body_contact_sensor(body),
+            type=mujoco.mjtSensor.mjSENS_CONTACT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            objname=body,
+            reftype=mujoco.mjtObj.mjOBJ_BODY,
+            refname="world",
+            intprm=[_FOUND, 0, 1],
+        )
+
+
+def build_model(config: QuadTrotConfig, path: str | Path, offscreen: tuple[int, int] = (640, 480)) -> mujoco.MjModel:
+    """The env's MjModel: the MJCF at ``path`` with the config's ground, the contact sensors, the
+    physics timestep and the config's actuator gains and torque limit."""
+
+    def edit(spec: mujoco.MjSpec) -> None:
+        edit_ground(spec, config.slope_deg, config.terrain_amplitude)
+        add_contact_sensors(spec)
+
+    model = load_model(path, edit=edit)
+    model.opt.timestep = PHYSICS_TIMESTEP
+    model.actuator_gainprm[:, 0] = config.actuator_kp
+    model.actuator_biasprm[:, :3] = (0.0, -config.actuator_kp, -config.actuator_kv)
+    model.actuator_forcerange[:] = (-config.torque_limit, config.torque_limit)
+    model.actuator_forcelimited[:] = 1
+    model.vis.global_.offwidth = max(model.vis.global_.offwidth, offscreen[0])
+    model.vis.global_.offheight = max(model.vis.global_.offheight, offscreen[1])
+    return model
+
+
+@dataclass(frozen=True)
+class ModelIds:
+    """Ids and addresses of everything the step reads, looked up once by name (and checked)."""
+
+    actuators: np.ndarray  # (12,) actuator id per joint, LF..RH × (HAA, HFE, KFE)
+    joint_qpos: np.ndarray  # (12,) qpos address per joint
+    joint_qvel: np.ndarray  # (12,) qvel address per joint
+    free_qpos: int  # the base's free joint
+    free_qvel: int
+    base_body: int
+    foot_geoms: np.ndarray  # (4,)
+    ground_geoms: np.ndarray  # every geom of the world body
+    contact_geoms: np.ndarray  # feet and ground: the geoms whose friction a scenario sets
+    terrain: int | None  # the terrain heightfield's id
+    index: np.ndarray  # MODEL_INDEX, int64
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, path: str | Path) -> ModelIds:
+        m = model
+        actuators = np.array([m.actuator(n).id for n in C.ACTUATOR_NAMES])
+        if not np.all(m.actuator_biastype[actuators] == mujoco.mjtBias.mjBIAS_AFFINE):
+            raise ValueError("every actuator must be a position actuator (affine bias)")
+        joints = [m.joint(n) for n in C.JOINT_NAMES]
+        base = m.body(C.BASE_BODY_NAME)
+        if base.jntnum[0] < 1 or m.jnt_type[base.jntadr[0]] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"body {C.BASE_BODY_NAME!r} needs a free joint")
+        ground = np.flatnonzero(m.geom_bodyid == 0)  # ground = any geom on the world body
+        if len(ground) == 0:
+            raise ValueError(f"model {path} has no ground: add a geom (e.g. {C.FLOOR_GEOM_NAME!r}) to worldbody")
+        feet = np.array([m.geom(n).id for n in C.FOOT_GEOM_NAMES])
+
+        def sensor(name: str) -> int:
+            return int(m.sensor_adr[m.sensor(name).id])
+
+        index = np.zeros(MODEL_INDEX.size, dtype=np.int64)
+        columns = {
+            "free_qpos": m.jnt_qposadr[base.jntadr[0]],
+            "free_qvel": m.jnt_dofadr[base.jntadr[0]],
+            "imu_quat": sensor(C.IMU_QUAT_SENSOR),
+            "imu_gyro": sensor(C.IMU_GYRO_SENSOR),
+            "foot_contact": [sensor(foot_contact_sensor(leg)) for leg in C.LEG_NAMES],
+            "contact_slots": int(m.sensor_dim[m.sensor(foot_contact_sensor(C.LEG_NAMES[0])).id]) // CONTACT_SLOT.size,
+            "body_contact": [sensor(body_contact_sensor(b)) for b in (C.BASE_BODY_NAME, *C.THIGH_BODY_NAMES)],
+            "joint_qpos": [m.jnt_qposadr[j.id] for j in joints],
+            "joint_qvel": [m.jnt_dofadr[j.id] for j in joints],
+            "actuator": actuators,
+        }
+        for name, value in columns.items():
+            index[MODEL_INDEX[name]] = value
+        return cls(
+            actuators=actuators,
+            joint_qpos=index[MODEL_INDEX["joint_qpos"]].copy(),
+            joint_qvel=index[MODEL_INDEX["joint_qvel"]].copy(),
+            free_qpos=int(index[MODEL_INDEX.index("free_qpos")]),
+            free_qvel=int(index[MODEL_INDEX.index("free_qvel")]),
+            base_body=base.id,
+            foot_geoms=feet,
+            ground_geoms=ground,
+            contact_geoms=np.concatenate([feet, ground]),
+            terrain=m.hfield("terrain").id if _has_hfield(m, "terrain") else None,
+            index=index,
+        )
+
+
+def _has_hfield(model: mujoco.MjModel, name: str) -> bool:
+    return any(model.hfield(i).name == name for i in range(model.nhfield))
+
+
+def imu_delay(latency: float, frame_skip: int) -> tuple[int, int]:
+    """An IMU latency (s), rounded to physics steps, as ``(whole control steps of delay, substeps
+    into the step at which the IMU is read)``; the second is 0 when the reading is at the step's end."""
+    substeps = round(latency / PHYSICS_TIMESTEP)
+    steps, rest = divmod(substeps, frame_skip)
+    return steps, (frame_skip - rest if rest else 0)
+
+
+def _draw(rng: np.random.Generator, bounds: tuple[float, float] | None, default: float) -> float:
+    """A uniform draw in ``bounds``, or ``default`` for a knob that is not randomised."""
+    return float(rng.uniform(*bounds)) if bounds is not None else default
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One robot's episode, drawn at reset (fields in draw order; ``None``: not drawn, as built)."""
+
+    body: BodyInertia | None  # trunk mass properties with the payload
+    friction: float | None  # foot-ground sliding friction
+    actuator_kp: float | None  # actuator stiffness (N·m/rad)
+    imu_latency: float | None  # s; None keeps the config's
+    terrain: np.ndarray | None  # heights (nrow, ncol) in [0, 1]
+    joint_noise: np.ndarray  # (12,) start joint angles (rad)
+    pushes: PushSchedule
+
+
+class World:
+    """The compiled model and the per-episode scenario machinery of one config (see the module doc).
+
+    Args:
+        config: the env's config.
+        model: the model :func:`build_model` made for it.
+        path: the MJCF it came from (for messages).
+        kinematics: the robot's kinematics (its zero-angle feet fix the start pose).
     """
 
-    def __init__(self, noise: float, gyro_noise: float, bias_drift: float, latency_steps: int, dt: float) -> None:
-        self.noise, self.gyro_noise, self.bias_drift, self.dt = noise, gyro_noise, bias_drift, dt
-        self._rng = np.random.default_rng(0)
-        self._bias = np.zeros(3)
-        self.set_latency_steps(latency_steps)
+    def __init__(self, config: QuadTrotConfig, model: mujoco.MjModel, path: str | Path, kinematics: RobotKinematics):
+        self.config = config
+        self.ids = ModelIds.of(model, path)
+        self.qpos0 = model.qpos0.copy()
+        self.nominal_base = BodyInertia.of(model, self.ids.base_body)
+        self.nominal_friction = model.geom_friction[:, 0].copy()
+        self.home_feet = kinematics.foot_positions(np.zeros((C.N_LEGS, 3)))
+        self.foot_radius = kinematics.foot_radius
+        self.slope = math.radians(config.slope_deg)
+        self.terrain = Terrain(config.terrain_amplitude) if config.terrain_amplitude > 0 else None
+        self.edits_model = (
+            config.domain_randomization
+            or config.payload_mass > 0
+            or config.friction is not None
+            or self.terrain is not None
+        )
+        """Whether an episode writes model fields (else every episode runs on the model as built)."""
 
-    def set_latency_steps(self, steps: int) -> None:
-        self.latency_steps = steps
-        self.idle = self.noise == 0 and self.gyro_noise == 0 and self.bias_drift == 0 and steps == 0
-        self._buffer: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=steps + 1)
+    @property
+    def max_pushes(self) -> int:
+        cfg = self.config
+        return PushSchedule.count(cfg.push_force, cfg.push_interval, cfg.stand_duration, cfg.episode_duration)
 
-    def reset(self, rng: np.random.Generator) -> None:
-        self._rng = rng
-        self._bias = np.zeros(3)
-        self._buffer = deque(maxlen=self.latency_steps + 1)
+    def imu_latency_bounds(self) -> tuple[float, float]:
+        """Smallest and largest IMU latency (s) an episode can have."""
+        cfg = self.config
+        dr = cfg.randomization if cfg.domain_randomization else None
+        if dr is not None and dr.imu_latency is not None:
+            return dr.imu_latency
+        return cfg.imu_latency, cfg.imu_latency
 
-    def read(self, quat: np.ndarray, gyro: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self.idle:
-            return quat, gyro
-        q, w = quat.copy(), gyro.copy()
-        if self.bias_drift > 0:
-            self._bias += self._rng.normal(0.0, self.bias_drift * math.sqrt(self.dt), size=3)
-        tilt = self._bias + (self._rng.normal(0.0, self.noise, size=3) if self.noise > 0 else 0.0)
-        if np.any(tilt):
-            q = quat_multiply(q, rotvec_to_quat(tilt))
-        if self.gyro_noise > 0:
-            w = w + self._rng.normal(0.0, self.gyro_noise, size=3)
-        self._buffer.append((q, w))
-        return self._buffer[0]
+    def new_episode(self, rng: np.random.Generator) -> Episode:
+        """Draw one episode from ``rng`` (see the module doc for the order)."""
+        cfg = self.config
+        body = friction = kp = latency = terrain = None
+        if self.edits_model:
+            dr = cfg.randomization if cfg.domain_randomization else None
+            body = self.nominal_base.scaled(_draw(rng, dr and dr.trunk_mass_scale, 1.0))
+            if cfg.payload_mass > 0:
+                offset = rng.uniform(-cfg.payload_offset, cfg.payload_offset, size=2)
+                body = body.with_point_mass(cfg.payload_mass, self.nominal_base.ipos + np.array([*offset, 0.0]))
+            friction_range = cfg.friction or (dr.friction if dr else None)
+            if friction_range is not None:
+                friction = float(rng.uniform(*friction_range))
+            kp = cfg.actuator_kp * _draw(rng, dr and dr.actuator_gain_scale, 1.0)
+            if dr and dr.imu_latency is not None:
+                latency = float(rng.uniform(*dr.imu_latency))
+            if self.terrain is not None:
+                n = self.terrain.samples
+                terrain = Terrain.sample(rng, n, n)
+        noise = rng.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, size=C.N_JOINTS)
+        pushes = PushSchedule.sample(
+            rng, cfg.push_force, cfg.push_duration, cfg.push_interval, cfg.stand_duration, cfg.episode_duration
+        )
+        return Episode(body, friction, kp, latency, terrain, noise, pushes)
+
+    def apply(self, episode: Episode, fields: Any) -> bool:
+        """Write the episode's model fields into ``fields`` (an MjModel, or one simulation's fields of
+        a batch); returns whether it wrote any (then the caller must run ``mj_setConst``)."""
+        if not self.edits_model:
+            return False
+        ids = self.ids
+        episode.body.write(fields, ids.base_body)
+        friction = fields.geom_friction
+        friction[:, 0] = self.nominal_friction
+        if episode.friction is not None:
+            friction[ids.contact_geoms, 0] = episode.friction
+        fields.actuator_gainprm[ids.actuators, 0] = episode.actuator_kp
+        fields.actuator_biasprm[ids.actuators, 1] = -episode.actuator_kp
+        if episode.terrain is not None:
+            t = ids.terrain
+            n, k = int(fields.hfield_nrow[t]), int(fields.hfield_ncol[t])
+            adr = int(fields.hfield_adr[t])
+            fields.hfield_data[adr : adr + n * k] = episode.terrain.reshape(-1)
+        return True
+
+    def ground_height(self, fields: Any, xy: np.ndarray) -> np.ndarray:
+        """Ground height (m) under world points ``(k, 2)``: slope plane plus terrain (as ``fields`` hold it)."""
+        z = xy[:, 0] * math.tan(self.slope)
+        if self.terrain is not None:
+            t = self.ids.terrain
+            n, k = int(fields.hfield_nrow[t]), int(fields.hfield_ncol[t])
+            rx, ry, top, _ = fields.hfield_size[t]
+            grid = fields.hfield_data[fields.hfield_adr[t] : fields.hfield_adr[t] + n * k].reshape(n, k)
+            z = z + Terrain.heights_at(grid, (rx, ry), xy) * top + self.terrain.base_z
+        return z
+
+    def start_qpos(self, episode: Episode, fields: Any) -> np.ndarray:
+        """The start pose: legs straight (plus the episode's joint noise), the lowest foot
+        :data:`START_CLEARANCE` above the ground."""
+        ids = self.ids
+        qpos = self.qpos0.copy()
+        ground = self.ground_height(fields, self.home_feet[:, :2] + qpos[ids.free_qpos : ids.free_qpos + 2])
+        clearance = -self.home_feet[:, 2] + self.foot_radius + ground
+        qpos[ids.free_qpos + 2] = float(np.max(clearance)) + START_CLEARANCE
+        qpos[ids.joint_qpos] = episode.joint_noise
+        return qpos
+
+    def start_heading(self, qpos: np.ndarray) -> float:
+        """Yaw (rad) of the start pose: the heading the commands refer to."""
+        f = self.ids.free_qpos
+        return float(quat_to_rpy(qpos[f + 3 : f + 7])[2])

@@ -37,7 +37,7 @@ def assert_real_trot(m: dict[str, float], max_slip: float = 0.02) -> None:
     """Every foot clears the floor in every swing, the pairs move together, stance feet hold."""
     assert not m["fell"]
     assert m["min_swing_lift_mm"] >= 30.0, m["min_swing_lift_mm"]
-    assert 0.40 <= m["min_duty"] and m["max_duty"] <= 0.65, (m["min_duty"], m["max_duty"])
+    assert m["min_duty"] >= 0.40 and m["max_duty"] <= 0.65, (m["min_duty"], m["max_duty"])
     assert m["diagonal_agreement"] >= 0.75, m["diagonal_agreement"]
     assert m["stance_slip_median_mps"] <= max_slip, m["stance_slip_median_mps"]
     assert m["swing_load_fraction"] < 0.03, m["swing_load_fraction"]  # no swing foot carries load

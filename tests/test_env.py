@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import quadtrot_env
-from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, OBSERVATION_STRUCTURE
 from quadtrot_env.evaluation import run_episode
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, OBSERVATION_STRUCTURE
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -131,7 +131,9 @@ def test_action_offsets_move_the_ik_targets():
     plan = u.planner.plan(u.data.time).position
     target = plan.copy()
     target[0, 2] += u.config.max_foot_offset
-    np.testing.assert_allclose(u.data.ctrl[u._act_ids].reshape(4, 3), u.kinematics.inverse(target).q, atol=1e-12)
+    np.testing.assert_allclose(
+        u.data.ctrl[u.world.ids.actuators].reshape(4, 3), u.kinematics.inverse(target).q, atol=1e-12
+    )
 
 
 def test_out_of_range_action_is_clipped():

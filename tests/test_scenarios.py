@@ -48,7 +48,7 @@ def test_push_applies_a_horizontal_force_of_the_set_size():
     forces = []
     for _ in range(300):
         env.step(np.zeros(12))
-        forces.append(base.data.xfrc_applied[base._base_id].copy())
+        forces.append(base.data.xfrc_applied[base.world.ids.base_body].copy())
     forces = np.array(forces)
     pushing = np.linalg.norm(forces[:, :3], axis=1) > 0
     assert pushing[:100].sum() == 0  # no push during the stand-up
@@ -60,7 +60,7 @@ def test_push_applies_a_horizontal_force_of_the_set_size():
 def test_payload_adds_mass_with_an_offset_com_and_valid_inertia():
     flat = gym.make("QuadTrot-v0").unwrapped
     env = gym.make("QuadTrot-v0", scenario="payload").unwrapped
-    b = env._base_id
+    b = env.world.ids.base_body
     coms = []
     for seed in range(3):
         env.reset(seed=seed)
@@ -102,7 +102,7 @@ def test_friction_range_is_sampled_per_episode():
     values = []
     for seed in range(4):
         env.reset(seed=seed)
-        mu = env.model.geom_friction[env._foot_geoms, 0]
+        mu = env.model.geom_friction[env.world.ids.foot_geoms, 0]
         assert np.all((mu >= 0.3) & (mu <= 0.4))
         values.append(mu[0])
     assert len(set(values)) == 4
@@ -129,14 +129,14 @@ def test_imu_noise_changes_observations_not_the_simulator_metrics():
 
 def test_domain_randomization_varies_mass_gain_and_friction_within_ranges():
     env = gym.make("QuadTrot-v0", domain_randomization=True).unwrapped
-    r, b = env.config.randomization, env._base_id
+    r, b = env.config.randomization, env.world.ids.base_body
     nominal = gym.make("QuadTrot-v0").unwrapped.model
     seen = set()
     for seed in range(3):
         env.reset(seed=seed)
         scale = env.model.body_mass[b] / nominal.body_mass[b]
         kp = env.model.actuator_gainprm[0, 0] / env.config.actuator_kp
-        mu = env.model.geom_friction[env._foot_geoms[0], 0]
+        mu = env.model.geom_friction[env.world.ids.foot_geoms[0], 0]
         assert r.trunk_mass_scale[0] <= scale <= r.trunk_mass_scale[1]
         assert r.actuator_gain_scale[0] <= kp <= r.actuator_gain_scale[1]
         assert r.friction[0] <= mu <= r.friction[1]
@@ -163,7 +163,7 @@ def test_fast_trot_walks_at_roughly_the_command():
 def test_yaw_rate_command_turns_the_robot():
     env = gym.make("QuadTrot-v0", yaw_rate=0.3, episode_duration=5.0)
     obs, _ = env.reset(seed=0)
-    yaw0 = env.unwrapped._yaw0
+    yaw0 = env.unwrapped.heading0
     for _ in range(500):
         obs, *_ = env.step(np.zeros(12))
     data = env.unwrapped.data
@@ -213,11 +213,11 @@ def test_base_policy_pi_adds_the_residual_to_the_pi_action():
 @pytest.mark.parametrize(
     ("kwargs", "reading"),
     [
-        ({"imu_latency": 0.02}, lambda u: (u._imu.latency_steps, u._imu_split) == (2, 0)),
-        ({"scenario": "noisy_imu"}, lambda u: (u._imu.latency_steps, u._imu_split) == (0, 3)),  # the preset's 4 ms
+        ({"imu_latency": 0.02}, lambda u: u.imu_delay == (2, 0)),
+        ({"scenario": "noisy_imu"}, lambda u: u.imu_delay == (0, 3)),  # the preset's 4 ms
         ({"actuator_kp": 1500.0}, lambda u: np.all(u.model.actuator_gainprm[:, 0] == 1500.0)),
-        ({"friction": (0.3, 0.3)}, lambda u: np.all(u.model.geom_friction[u._foot_geoms, 0] == 0.3)),
-        ({"friction": None}, lambda u: np.all(u.model.geom_friction[:, 0] == u._nominal_friction)),
+        ({"friction": (0.3, 0.3)}, lambda u: np.all(u.model.geom_friction[u.world.ids.foot_geoms, 0] == 0.3)),
+        ({"friction": None}, lambda u: np.all(u.model.geom_friction[:, 0] == u.world.nominal_friction)),
     ],
     ids=["imu_latency", "preset_imu_latency", "actuator_kp", "friction", "friction_none"],
 )
@@ -227,5 +227,5 @@ def test_explicit_knobs_win_over_domain_randomization(kwargs, reading):
     for seed in range(4):
         env.reset(seed=seed)
         assert reading(env), f"seed {seed}: domain randomisation overrode {kwargs}"
-        masses.add(float(env.model.body_mass[env._base_id]))
+        masses.add(float(env.model.body_mass[env.world.ids.base_body]))
     assert len(masses) == 4  # the knobs left alone are still randomised

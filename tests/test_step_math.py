@@ -16,9 +16,10 @@ import pytest
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
 from quadtrot_env.config import RewardScales
-from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
 from quadtrot_env.kinematics import _ik_closed_form
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
 from quadtrot_env.rotations import quat_to_rpy
+from quadtrot_env.tables import MOTION, REWARD_TERMS
 
 
 def _unit_quat(rng: np.random.Generator) -> np.ndarray:
@@ -26,18 +27,18 @@ def _unit_quat(rng: np.random.Generator) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _obs_inputs(rng: np.random.Generator) -> tuple:
+def _obs_inputs(rng: np.random.Generator, index: np.ndarray, params: np.ndarray) -> tuple:
+    imu = np.r_[_unit_quat(rng), rng.normal(size=3) * 50]
     return (
-        _unit_quat(rng),
-        rng.normal(size=3) * 50,
-        rng.normal(size=12) * 2,
-        rng.normal(size=12) * 80,
-        float(rng.uniform()),
-        float(rng.uniform()),
+        imu,
+        rng.normal(size=19) * 2,
+        rng.normal(size=18) * 80,
+        index,
+        float(rng.uniform(0, 5)),
+        float(rng.uniform(-4, 4)),
         rng.integers(0, 2, 4).astype(float),
         rng.uniform(-1, 1, 12),
-        rng.normal(size=3),
-        float(rng.uniform(-4, 4)),
+        params,
         np.full(OBS_SIZE, -3.0),
         np.full(OBS_SIZE, 3.0),
     )
@@ -46,17 +47,19 @@ def _obs_inputs(rng: np.random.Generator) -> tuple:
 def test_compiled_kernels_match_their_python_source():
     """Same inputs, same outputs to rounding (LLVM's libm may differ from CPython's in the last bit)."""
     rng = np.random.default_rng(3)
+    env = gym.make("QuadTrot-v0", yaw_rate=0.2).unwrapped
+    index, params = env.world.ids.index, env.setup.params
     for _ in range(50):
-        inputs = _obs_inputs(rng)
+        inputs = _obs_inputs(rng, index, params)
         fast, slow = np.empty(OBS_SIZE), np.empty(OBS_SIZE)
-        step_math.observation(*inputs, fast)
-        step_math.observation.py_func(*inputs, slow)
+        step_math._observation(*inputs, fast)
+        step_math._observation.py_func(*inputs, slow)
         np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
 
         qpos, qvel, ref = np.r_[rng.normal(size=3), _unit_quat(rng)], rng.normal(size=6), float(rng.normal())
-        fast, slow = np.empty(6), np.empty(6)
-        step_math.base_state(qpos, qvel, ref, 0.5, fast)
-        step_math.base_state.py_func(qpos, qvel, ref, 0.5, slow)
+        fast, slow = np.empty(MOTION.size), np.empty(MOTION.size)
+        step_math._motion(qpos, qvel, ref, 0.5, fast)
+        step_math._motion.py_func(qpos, qvel, ref, 0.5, slow)
         np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
 
         args = (fast, 0.1, rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 40)
@@ -99,24 +102,28 @@ def test_all_finite_spots_any_bad_entry():
 def test_reward_terms_come_out_in_named_order():
     """Entry k of ``scaled_terms`` is scale_k times the term function named ``TERM_NAMES[k]``."""
     rng = np.random.default_rng(5)
-    roll, pitch, heading, v_fwd, v_lat, dz = rng.normal(size=6) * 0.2
+    motion = np.empty(MOTION.size)
+    for name in MOTION:
+        motion[MOTION[name]] = rng.normal() * 0.2
+    m = {name: float(motion[MOTION[name]][0]) for name in MOTION}
     a, a_prev, tau = rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 30
     expected = {
         "alive": rewards.alive(),
-        "attitude": rewards.attitude(roll, pitch),
-        "forward_velocity": rewards.forward_velocity(v_fwd, 0.1),
-        "lateral_drift": rewards.lateral_drift(v_lat),
-        "heading": rewards.heading(heading),
-        "height": rewards.height(dz),
+        "attitude": rewards.attitude(m["roll"], m["pitch"]),
+        "forward_velocity": rewards.forward_velocity(m["forward_velocity"], 0.1),
+        "lateral_drift": rewards.lateral_drift(m["lateral_velocity"]),
+        "heading": rewards.heading(m["heading_error"]),
+        "height": rewards.height(m["height_error"]),
         "action": rewards.action(a),
         "action_rate": rewards.action_rate(a, a_prev),
         "torque": rewards.torque(tau),
     }
+    assert set(expected) == set(rewards.TERM_NAMES) == set(REWARD_TERMS)
     scales = np.arange(1.0, 10.0)
     out = np.empty(9)
-    total = rewards.scaled_terms(np.array([roll, pitch, heading, v_fwd, v_lat, dz]), 0.1, a, a_prev, tau, scales, out)
+    total = rewards.scaled_terms(motion, 0.1, a, a_prev, tau, scales, out)
     for k, name in enumerate(rewards.TERM_NAMES):
-        assert out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
+        assert out[REWARD_TERMS.index(name)] == out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
     assert total == pytest.approx(out.sum(), rel=1e-12)
     assert expected["torque"] == pytest.approx(-float(tau @ tau)) and expected["attitude"] < 0
 
@@ -155,7 +162,7 @@ def test_observation_slices_and_info_match_independent_readings():
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, quat)
         np.testing.assert_allclose(obs[OBS_SLICES["gravity"]], R.reshape(3, 3).T @ [0, 0, -1], atol=1e-12)
-        ref = env._heading_reference()
+        ref = env.heading_reference()
         yaw_err = (quat_to_rpy(quat)[2] - ref + math.pi) % (2 * math.pi) - math.pi
         assert obs[OBS_SLICES["heading_error"]][0] == pytest.approx(yaw_err, abs=1e-12)
         np.testing.assert_array_equal(obs[OBS_SLICES["gyro"]], d.sensor(C.IMU_GYRO_SENSOR).data)
@@ -170,7 +177,7 @@ def test_observation_slices_and_info_match_independent_readings():
         np.testing.assert_allclose(info["foot_force"], force, rtol=1e-9, atol=1e-9)
         np.testing.assert_array_equal(info["foot_pos"], [d.geom(n).xpos for n in C.FOOT_GEOM_NAMES])
         np.testing.assert_array_equal(info["planned_swing"], env.planner.plan(d.time).swing)
-        assert env._floor_contacts(np.empty(4)) == touching
+        assert env.pipeline.flag("body_on_floor")[0] == touching
         np.testing.assert_array_equal(obs[OBS_SLICES["last_action"]], a)
         np.testing.assert_array_equal(obs[OBS_SLICES["command"]], env.command)
 

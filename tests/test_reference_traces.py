@@ -1,0 +1,65 @@
+"""The env replays, bit for bit, traces recorded before the step pipeline was rebuilt (issue 13).
+
+``tests/data/reference_traces.npz`` was made on the previous implementation: for each config,
+``env.reset(seed=5)``, then 300 steps of ``np.random.default_rng(0).uniform(-1, 1, 12)`` actions,
+resetting (no seed) on terminated/truncated and appending the reset observation; plus a full 9 s
+PI episode from seed 0. The trot is chaotic, so any change in the arithmetic shows here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from controllers import PIAttitudeController
+
+TRACES = Path(__file__).parent / "data" / "reference_traces.npz"
+CONFIGS = {
+    "flat": {},
+    "push": {"scenario": "push"},
+    "payload": {"scenario": "payload"},
+    "dr": {"domain_randomization": True},
+    "pi_base": {"base_policy": "pi"},
+}
+
+
+@pytest.fixture(scope="module")
+def traces() -> dict[str, np.ndarray]:
+    with np.load(TRACES) as f:
+        return {k: f[k] for k in f.files}
+
+
+@pytest.mark.parametrize("name", sorted(CONFIGS))
+def test_random_actions_replay_the_reference_exactly(traces, name):
+    env = gym.make("QuadTrot-v0", **CONFIGS[name])
+    obs, _ = env.reset(seed=5)
+    rng = np.random.default_rng(0)
+    observations, rewards = [obs], []
+    for _ in range(300):
+        obs, reward, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 12))
+        observations.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            obs, _ = env.reset()
+            observations.append(obs)
+    np.testing.assert_array_equal(np.array(observations), traces[f"{name}_obs"])
+    np.testing.assert_array_equal(np.array(rewards), traces[f"{name}_rew"])
+
+
+def test_pi_episode_replays_the_reference_exactly(traces):
+    env = gym.make("QuadTrot-v0")
+    pi = PIAttitudeController(env)
+    obs, _ = env.reset(seed=0)
+    observations, state, k = [obs], None, 0
+    while True:
+        action, state = pi.predict(obs, state, np.array([k == 0]))
+        obs, _, terminated, truncated, _ = env.step(action)
+        observations.append(obs)
+        k += 1
+        if terminated or truncated:
+            break
+    np.testing.assert_array_equal(np.array(observations), traces["pi_episode_obs"])
