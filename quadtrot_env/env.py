@@ -118,7 +118,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     that same count (a ``max_episode_steps`` given to ``gymnasium.make`` adds a ``TimeLimit`` as usual).
 
     ## Info
-    ``roll_deg``, ``pitch_deg``, ``yaw_deg`` (heading error to the commanded heading), ``base_pos`` (m, world),
+    ``roll_deg``, ``pitch_deg``, ``heading_error_deg`` (yaw minus the commanded heading), ``base_pos`` (m, world),
     ``forward_velocity``, ``lateral_velocity`` (m/s), ``time`` (s), ``ik_clamped`` (a foot target
     was out of reach and was clamped), ``physics_error``, ``fell``, the reward terms, and per foot
     (LF..RH, ``(4,)``): ``foot_contact`` (bool, from MuJoCo's contacts, read through the model's
@@ -172,7 +172,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     * v0: initial release; the trot gained its load-transfer window and stance depth, the model
       Menagerie's rolling-friction feet, the observation ``stand_progress``, the info the per-foot
       readings, and ``max_foot_offset`` went from 0.05 to 0.08 m (the PI reference's sway and
-      compensation need it); foot contacts are read through ground-contact sensors added to the
+      compensation need it); ``info["yaw_deg"]`` became ``info["heading_error_deg"]`` (it always was
+      the heading error), and foot contacts are read through ground-contact sensors added to the
       model (same values).
     """
 
@@ -319,7 +320,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
             "time": float(p.report_time[0]),
             "roll_deg": math.degrees(motion[_ROLL]),
             "pitch_deg": math.degrees(motion[_PITCH]),
-            "yaw_deg": math.degrees(motion[_HEADING]),
+            "heading_error_deg": math.degrees(motion[_HEADING]),
             "base_pos": p.base_pos[0].copy(),
             "forward_velocity": motion[_FORWARD],
             "lateral_velocity": motion[_LATERAL],

@@ -65,7 +65,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
                 info["time"],
                 info["roll_deg"],
                 info["pitch_deg"],
-                info["yaw_deg"],
+                info["heading_error_deg"],
                 *info["base_pos"],
                 info["forward_velocity"],
             ]

@@ -217,7 +217,7 @@ def test_reference_model_runs(reference_xml_path):
         assert not terminated
     # the reference starts facing -x: forward progress is along the reset heading, not world x
     assert info["base_pos"][0] < -0.05
-    assert abs(info["yaw_deg"]) < 10
+    assert abs(info["heading_error_deg"]) < 10
 
 
 @pytest.mark.parametrize(
