@@ -28,10 +28,16 @@ ENV_ID = "QuadTrot-v0"
 MAX_EPISODE_STEPS = 900
 """Steps of the default episode (9 s at 100 Hz). The id is registered without a ``TimeLimit``: the
 env truncates itself after ``episode_duration`` s, and ``env.spec.max_episode_steps`` says how many
-steps that is for the kwargs given."""
+steps that is for the kwargs given. ``gymnasium.make_vec`` builds the native
+:class:`~quadtrot_env.vector.QuadTrotVectorEnv` (its ``vector_entry_point``)."""
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=None)
+    register(
+        id=ENV_ID,
+        entry_point="quadtrot_env.env:QuadTrotEnv",
+        vector_entry_point="quadtrot_env.vector:QuadTrotVectorEnv",
+        max_episode_steps=None,
+    )
 
 __all__ = [
     "ENV_ID",
