@@ -1,6 +1,7 @@
 """``quadtrot train``: stable-baselines3 PPO (default) or SAC on ``QuadTrot-v0``, CleanRL style.
 
-Reads top to bottom: arguments → hyperparameters (rl-zoo3 YAML) → seeded vector env (+ VecNormalize)
+Reads top to bottom: arguments → hyperparameters (rl-zoo3 YAML) → seeded vector env (``--vec``:
+the native batch of :mod:`quadtrot_env.sb3` by default, or worker processes) (+ VecNormalize)
 → model → run folder → logger (stdout, CSV, tensorboard) → callbacks (checkpoints; an eval that
 scores the agent and the PI reference on the same held-out seeds) → learn → save the agent.
 Runs are named ``{env}__{algo}__{seed}__{time}``; the run folder holds, as the run goes:
@@ -60,6 +61,8 @@ CHECKPOINTS = "checkpoints"
 CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
 RUN_KEYS = ("n_envs", "n_timesteps", "env_kwargs")
+VEC_BACKENDS = ("auto", "batch", "subproc")
+"""``--vec`` choices; ``auto`` is ``batch``, the faster (``benchmarks/bench_training.py``)."""
 """Entries of a hyperparams.yml that describe the run rather than the algorithm's constructor."""
 
 
@@ -96,7 +99,16 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
 
     p.add_argument("--algo", choices=("ppo", "sac"), default=d("ppo"))
     p.add_argument("--seed", type=int, default=d(0))
-    p.add_argument("--n-envs", type=int, default=d(None), help="parallel envs (SubprocVecEnv when > 1)")
+    p.add_argument(
+        "--n-envs", type=int, default=d(None), help="parallel envs (robots of one batch, or worker processes)"
+    )
+    p.add_argument(
+        "--vec",
+        choices=VEC_BACKENDS,
+        default=d("auto"),
+        help="batch: the n envs in one mujoco.batch.Batch in this process (BatchVecEnv); subproc: one worker "
+        "process per env (SubprocVecEnv; DummyVecEnv for 1); auto (default): the faster, batch",
+    )
     p.add_argument("--timesteps", type=float, default=d(None), help="override n_timesteps of the YAML")
     p.add_argument("--env-kwargs", type=json.loads, default=d({}), help="JSON dict for gymnasium.make")
     p.add_argument("--hyperparams", type=Path, default=d(None), help="YAML file (default hyperparams/{algo}.yml)")
@@ -127,6 +139,12 @@ class RunPlan:
     checkpoint_freq: int
     eval_freq: int
     eval_episodes: int
+    vec: str = "auto"
+
+    @property
+    def backend(self) -> str:
+        """The vector env the run steps: ``batch`` or ``subproc``."""
+        return "subproc" if self.vec == "subproc" else "batch"
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RunPlan:
@@ -134,7 +152,7 @@ class RunPlan:
         n_envs, total = int(args.n_envs or raw.get("n_envs", 1)), int(args.timesteps or raw["n_timesteps"])
         env_kwargs = {**(raw.get("env_kwargs") or {}), **args.env_kwargs}
         hp = {**raw, "n_envs": n_envs, "n_timesteps": total}
-        return cls(args.algo, args.seed, n_envs, total, hp, env_kwargs, *_freqs(args))
+        return cls(args.algo, args.seed, n_envs, total, hp, env_kwargs, *_freqs(args), vec=args.vec)
 
     @classmethod
     def from_run(cls, run_dir: Path) -> RunPlan:
@@ -146,7 +164,14 @@ class RunPlan:
         hp = raw_hyperparams(original.algo, path=run_dir / HYPERPARAMS_FILE)
         env_kwargs = json.loads((run_dir / ENV_KWARGS_FILE).read_text())
         return cls(
-            original.algo, original.seed, int(hp["n_envs"]), int(hp["n_timesteps"]), hp, env_kwargs, *_freqs(original)
+            original.algo,
+            original.seed,
+            int(hp["n_envs"]),
+            int(hp["n_timesteps"]),
+            hp,
+            env_kwargs,
+            *_freqs(original),
+            vec=original.vec,
         )
 
     def model_kwargs(self) -> dict[str, Any]:
@@ -391,9 +416,17 @@ def _check_env_kwargs(env_kwargs: dict[str, Any]) -> None:
 
 
 def _make_venv(plan: RunPlan) -> Any:
+    """The run's seeded vector env: env ``i`` is seeded ``seed + i`` at the first reset, on either
+    backend (the batch and the worker processes walk the same episodes)."""
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
 
+    if plan.backend == "batch":
+        from quadtrot_env.sb3 import BatchVecEnv
+
+        venv = VecMonitor(BatchVecEnv(plan.n_envs, plan.env_kwargs))
+        venv.seed(plan.seed)
+        return venv
     vec_cls = SubprocVecEnv if plan.n_envs > 1 else DummyVecEnv
     return make_vec_env(
         f"quadtrot_env:{ENV_ID}", n_envs=plan.n_envs, seed=plan.seed, vec_env_cls=vec_cls, env_kwargs=plan.env_kwargs

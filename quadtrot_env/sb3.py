@@ -1,0 +1,84 @@
+"""stable-baselines3 on the native batch: a ``VecEnv`` over :class:`~quadtrot_env.vector.QuadTrotVectorEnv`.
+
+``BatchVecEnv(n_envs, env_kwargs)`` is what ``quadtrot train --vec batch`` trains on: N robots in
+one ``mujoco.batch.Batch`` in the training process, instead of one env per worker process behind
+pipes (``SubprocVecEnv``). SB3's ``VecEnv`` semantics are kept exactly as ``DummyVecEnv`` has them
+on ``gym.make`` envs: ``seed(s)`` then ``reset()`` seeds env ``i`` with ``s + i``; a finished
+episode is reset in the same step, its last observation in ``infos[i]["terminal_observation"]``
+and ``infos[i]["TimeLimit.truncated"]`` set; rewards are float32. So a run on the batch sees the
+same observations and rewards as one on ``DummyVecEnv``/``SubprocVecEnv`` with the same seed
+(tested). Per-step ``infos`` are empty dicts except at episode ends (the single env's info keys
+are in :attr:`BatchVecEnv.last_infos`, batched); wrap it in ``VecMonitor`` for episode statistics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+
+from quadtrot_env.vector import QuadTrotVectorEnv
+
+
+class BatchVecEnv(VecEnv):
+    """SB3 ``VecEnv`` of ``n_envs`` ``QuadTrot-v0`` robots in one batch (see the module doc).
+
+    Args:
+        n_envs: robots.
+        env_kwargs: ``gymnasium.make("QuadTrot-v0", **env_kwargs)`` arguments.
+        num_threads: the batch's threads (default: one per CPU, at most ``n_envs``).
+    """
+
+    def __init__(self, n_envs: int, env_kwargs: dict[str, Any] | None = None, num_threads: int | None = None):
+        self.venv = QuadTrotVectorEnv(
+            num_envs=n_envs, num_threads=num_threads, autoreset_mode=AutoresetMode.SAME_STEP, **(env_kwargs or {})
+        )
+        super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        self.last_infos: dict[str, Any] = {}
+        self._actions: np.ndarray | None = None
+
+    def reset(self) -> VecEnvObs:
+        seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
+        obs, self.last_infos = self.venv.reset(seed=seeds)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)
+        self.last_infos = infos
+        dones = terminated | truncated
+        out: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            out[i] = {
+                "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+                "terminal_observation": infos["final_obs"][i],
+            }
+        return obs, rewards.astype(np.float32), dones, out
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(f"{type(self).__name__}: the robots share one env object; set_attr is not supported")
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+    ) -> list[Any]:
+        raise AttributeError(f"{type(self).__name__}: the robots share one env object; env_method is not supported")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]

@@ -1,0 +1,114 @@
+"""SB3 on the native batch: BatchVecEnv is DummyVecEnv over gym.make envs, step for step, and
+``quadtrot train --vec batch`` trains PPO and SAC (VecNormalize included) on it."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import VecNormalize
+
+from quadtrot_env.sb3 import BatchVecEnv
+from quadtrot_env.train import main as train_main
+
+KWARGS = {"episode_duration": 0.4, "scenario": "push", "domain_randomization": True}
+
+
+def _pair(n: int = 3, seed: int = 5):
+    dummy = make_vec_env("quadtrot_env:QuadTrot-v0", n_envs=n, seed=seed, env_kwargs=KWARGS)
+    batch = BatchVecEnv(n, KWARGS)
+    batch.seed(seed)
+    return dummy, batch
+
+
+def test_batch_vec_env_steps_as_dummy_vec_env():
+    dummy, batch = _pair()
+    np.testing.assert_array_equal(batch.reset(), dummy.reset())
+    rng = np.random.default_rng(2)
+    episodes = 0
+    for _ in range(100):
+        actions = rng.uniform(-1, 1, (3, 12)).astype(np.float32)
+        obs_b, rew_b, done_b, info_b = batch.step(actions)
+        obs_d, rew_d, done_d, info_d = dummy.step(actions)
+        np.testing.assert_array_equal(obs_b, obs_d)
+        np.testing.assert_array_equal(rew_b, rew_d)
+        assert rew_b.dtype == rew_d.dtype == np.float32
+        np.testing.assert_array_equal(done_b, done_d)
+        for i in np.flatnonzero(done_d):
+            episodes += 1
+            np.testing.assert_array_equal(info_b[i]["terminal_observation"], info_d[i]["terminal_observation"])
+            assert info_b[i]["TimeLimit.truncated"] == info_d[i]["TimeLimit.truncated"]
+    assert episodes >= 3
+    assert batch.observation_space == dummy.observation_space and batch.action_space == dummy.action_space
+    batch.close()
+    dummy.close()
+
+
+def test_ppo_learns_the_same_on_the_batch_as_on_dummy_vec_env():
+    """Same seeds, same hyperparameters: the same rollouts, so the same weights, bit for bit."""
+    import torch
+    from stable_baselines3 import PPO
+
+    weights = []
+    for venv in _pair(n=2):
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
+        model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=2, seed=0, device="cpu",
+                    policy_kwargs={"net_arch": [16, 16]})  # fmt: skip
+        model.learn(256)
+        weights.append(torch.cat([p.detach().flatten() for p in model.policy.parameters()]).numpy())
+    np.testing.assert_array_equal(weights[0], weights[1])
+
+
+TINY_PPO = """
+QuadTrot-v0:
+  n_envs: 4
+  n_timesteps: 256
+  policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=True)"
+  n_steps: 32
+  batch_size: 64
+  n_epochs: 1
+  policy_kwargs: "dict(net_arch=[16, 16])"
+"""
+
+TINY_SAC = """
+QuadTrot-v0:
+  n_envs: 4
+  n_timesteps: 200
+  policy: 'MlpPolicy'
+  normalize: "dict(norm_obs=True, norm_reward=False)"
+  learning_starts: 40
+  batch_size: 32
+  buffer_size: 1000
+  policy_kwargs: "dict(net_arch=[16, 16])"
+"""
+
+
+@pytest.mark.parametrize(("algo", "yaml"), [("ppo", TINY_PPO), ("sac", TINY_SAC)])
+def test_train_vec_batch_trains_ppo_and_sac_with_vecnormalize(tmp_path, algo, yaml):
+    from quadtrot_env.agents import load_agent
+
+    hp = tmp_path / f"{algo}.yml"
+    hp.write_text(yaml)
+    args = ["--algo", algo, "--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
+    run = train_main([*args, "--vec", "batch", "--n-envs", "4", "--env-kwargs", json.dumps({"episode_duration": 0.3})])
+    stats = json.loads((run / "training_stats.json").read_text())
+    assert stats["env_steps"] >= 200 and "--vec batch" in (run / "command.txt").read_text()
+    agent = load_agent(run)
+    assert agent.obs_rms is not None and agent.obs_rms.count > 200
+    assert "rollout/ep_rew_mean" in (run / "progress.csv").read_text()  # VecMonitor's episode statistics
+
+
+def test_train_vec_subproc_still_runs_worker_envs(tmp_path):
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(
+        TINY_PPO.replace("n_envs: 4", "n_envs: 1").replace("256", "64").replace("batch_size: 64", "batch_size: 32")
+    )
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0", "--vec", "subproc"]
+    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 0.3})])
+    assert json.loads((run / "training_stats.json").read_text())["env_steps"] >= 64
