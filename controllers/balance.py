@@ -92,10 +92,10 @@ def _evaluate(p: Array, period: float, t: Array) -> tuple[Array, Array]:
     y = np.zeros_like(t)
     for i, k in enumerate(range(1, 2 * HARMONICS, 2)):
         y = y + p[2 * i] * np.sin(w * k * t) + p[2 * i + 1] * np.cos(w * k * t)
-    base = 2 * HARMONICS
-    x = np.full_like(t, p[base])
+    fore_aft = 2 * HARMONICS  # where the fore-aft coefficients start
+    x = np.full_like(t, p[fore_aft])
     for i, k in enumerate(range(2, 2 * HARMONICS + 1, 2)):
-        x = x + p[base + 1 + 2 * i] * np.sin(w * k * t) + p[base + 2 + 2 * i] * np.cos(w * k * t)
+        x = x + p[fore_aft + 1 + 2 * i] * np.sin(w * k * t) + p[fore_aft + 2 + 2 * i] * np.cos(w * k * t)
     return x, y
 
 

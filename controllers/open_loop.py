@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from controllers.base import as_batch, zero_actions
+from controllers.common import as_batch, zero_actions
 
 
 class OpenLoopTrot:

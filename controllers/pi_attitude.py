@@ -48,7 +48,7 @@ import gymnasium as gym
 import numpy as np
 
 from controllers.balance import SwayPlan, plan_sway
-from controllers.base import as_batch
+from controllers.common import as_batch
 from quadtrot_env import constants as C
 from quadtrot_env.gait import turn_directions, turning_stride
 from quadtrot_env.layout import slices

@@ -54,7 +54,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
     """Run one episode from ``env.reset(seed=seed)`` to its end; optionally collect rendered frames."""
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
-    rows, rewards, feet, clamped = [], [], [], 0
+    rows, rewards, foot_rows, clamped = [], [], [], 0
     info: dict[str, Any] = {}
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -70,7 +70,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
                 info["forward_velocity"],
             ]
         )
-        feet.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
+        foot_rows.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
         rewards.append(reward)
         clamped += int(info["ik_clamped"])
         if frames is not None:
@@ -85,10 +85,10 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         base_pos=arr[:, 4:7],
         forward_velocity=arr[:, 7],
         reward=np.asarray(rewards),
-        foot_pos=np.array([f[0] for f in feet]),
-        foot_contact=np.array([f[1] for f in feet], dtype=bool),
-        foot_force=np.array([f[2] for f in feet]),
-        planned_swing=np.array([f[3] for f in feet], dtype=bool),
+        foot_pos=np.array([f[0] for f in foot_rows]),
+        foot_contact=np.array([f[1] for f in foot_rows], dtype=bool),
+        foot_force=np.array([f[2] for f in foot_rows]),
+        planned_swing=np.array([f[3] for f in foot_rows], dtype=bool),
         fell=bool(info.get("fell", False)),
         physics_error=bool(info.get("physics_error", False)),
         ik_clamped_steps=clamped,

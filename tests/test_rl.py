@@ -16,7 +16,7 @@ pytest.importorskip("stable_baselines3")
 
 from quadtrot_env.agents import load_agent
 from quadtrot_env.cli import main
-from quadtrot_env.evaluation import episode_metrics, run_episode
+from quadtrot_env.evaluation import run_episode, score_episode
 from quadtrot_env.train import load_hyperparams
 from quadtrot_env.train import main as train_main
 
@@ -101,7 +101,7 @@ def test_short_ppo_run_trains_saves_loads_and_evaluates(ppo_run):
     agent = load_agent(run)
     assert agent.env_kwargs["base_policy"] == "pi" and agent.obs_rms is not None
     env = gym.make("QuadTrot-v0", **agent.env_kwargs)
-    m = episode_metrics(run_episode(env, agent, seed=0))
+    m = score_episode(env, agent, seed=0)
     assert np.isfinite(m["rms_attitude_deg"])
 
 

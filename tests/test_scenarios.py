@@ -44,11 +44,11 @@ def test_explicit_kwargs_override_the_preset():
 def test_push_applies_a_horizontal_force_of_the_set_size():
     env = gym.make("QuadTrot-v0", scenario="push", push_force=120.0, push_interval=0.5, push_duration=0.2)
     env.reset(seed=0)
-    base = env.unwrapped
+    core = env.unwrapped
     forces = []
     for _ in range(300):
         env.step(np.zeros(12))
-        forces.append(base.data.xfrc_applied[base.world.ids.base_body].copy())
+        forces.append(core.data.xfrc_applied[core.world.ids.base_body].copy())
     forces = np.array(forces)
     pushing = np.linalg.norm(forces[:, :3], axis=1) > 0
     assert pushing[:100].sum() == 0  # no push during the stand-up
