@@ -224,6 +224,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
         self.nominal_feet, self.home_feet = setup.nominal_feet, setup.home_feet
         self.pipeline = StepPipeline(setup, DataPhysics(self.model, self.data))
         self._rngs = [self.np_random]
+        self._geom_xpos, self._foot_geoms = self.data.geom_xpos, self.world.ids.foot_geoms  # a live view, made once
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         model = build_model(self.config, self.fullpath, (self.width, self.height))
@@ -329,11 +330,16 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
             "fell": bool(outcome[_FELL]),
             "foot_contact": p.contact[0] > 0.5,
             "foot_force": p.foot_force[0].copy(),
-            "foot_pos": self.data.geom_xpos[self.world.ids.foot_geoms],
-            "planned_swing": self.setup.planned_swing(p.counters[:1, _STEP])[0].copy(),
+            "foot_pos": self._geom_xpos[self._foot_geoms],
+            "planned_swing": self._planned_swing(int(p.counters[0, _STEP])),
         }
         info.update(zip(rewards.INFO_KEYS, p.terms[0].tolist(), strict=True))
         return info
+
+    def _planned_swing(self, k: int) -> np.ndarray:
+        """Which feet the plan has in the air at step ``k``, ``(4,)`` bool."""
+        table = self.setup.plan_swing
+        return table[k].copy() if k < len(table) else self.planner.plan(k * self.dt).swing
 
     def _get_reset_info(self) -> dict[str, Any]:
         return {"time": float(self.data.time), "physics_error": False}

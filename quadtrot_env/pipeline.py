@@ -29,7 +29,7 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
 from quadtrot_env.observation import OBSERVATION
-from quadtrot_env.tables import COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
+from quadtrot_env.tables import COMMAND, COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 from quadtrot_env.world import World, imu_delay
 
 MAX_ANGULAR_RATE = 100.0
@@ -44,6 +44,7 @@ IMU_NOISE_CHUNK = 4096
 _C_STEP, _C_DELAY, _C_SPLIT = COUNTERS.index("step"), COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
 _C_READINGS, _C_NOISE_ROW = COUNTERS.index("imu_readings"), COUNTERS.index("noise_row")
 _O = {name: OUTCOME.index(name) for name in OUTCOME}
+_CMD_YAW_RATE = COMMAND.index("yaw_rate")
 _IMU_QUAT, _IMU_GYRO = IMU_READING["quat"], IMU_READING["gyro"]
 
 
@@ -86,8 +87,11 @@ class TrotSetup:
         self.max_steps = max(1, math.ceil(cfg.episode_duration / self.dt - 1e-6))  # tolerates dt's rounding
         steps = min(self.max_steps, MAX_PLAN_TABLE_STEPS) + 2  # later steps are planned as they come
         t = np.arange(steps) * self.dt
-        self.plan_feet = np.ascontiguousarray(self.planned_feet(t))  # (steps, 4, 3)
-        self.plan_swing = self.planner.plan(t).swing  # (steps, 4)
+        plan = self.planner.plan(t)
+        self.plan_feet = np.ascontiguousarray(plan.position)  # (steps, 4, 3), the trot without a turn
+        self.plan_swing = plan.swing  # (steps, 4)
+        sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
+        self.turn_sigma = np.ascontiguousarray(np.where((t >= cfg.stand_duration)[:, None], sigma, 0.0))  # (steps, 4)
         self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
         self.params = self._params()
@@ -97,13 +101,16 @@ class TrotSetup:
     def unwrapped(self) -> TrotSetup:
         return self
 
-    def planned_feet(self, t: np.ndarray) -> np.ndarray:
-        """Planned feet ``(..., 4, 3)`` (m, base frame) at times ``t``: the trot plus the turning stride."""
+    def planned_feet(self, t: np.ndarray, yaw_rate: Any = None) -> np.ndarray:
+        """Planned feet ``(..., 4, 3)`` (m, base frame) at times ``t``: the trot plus the turning
+        stride of ``yaw_rate`` (rad/s, broadcasting against ``t``; the config's by default). The step
+        reads the same from its tables (:func:`~quadtrot_env.step_math.foot_targets`)."""
         cfg = self.config
+        rate = cfg.yaw_rate if yaw_rate is None else np.asarray(yaw_rate, dtype=np.float64)
         feet = self.planner.plan(t).position
-        if cfg.yaw_rate:
+        if np.any(rate):
             sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
-            rate = np.where(t >= cfg.stand_duration, cfg.yaw_rate, 0.0)
+            rate = np.where(t >= cfg.stand_duration, rate, 0.0)
             feet = feet + turning_stride(sigma, rate, self.gait.swing_duration, self.turn_directions)
         return feet
 
@@ -170,9 +177,8 @@ class TrotSetup:
         values = {
             "stand_duration": cfg.stand_duration,
             "gait_period": self.gait.period,
+            "swing_duration": self.gait.swing_duration,
             "base_height": cfg.base_height,
-            "yaw_rate": cfg.yaw_rate,
-            "command": self.command,
             "max_foot_offset": cfg.max_foot_offset,
             "max_tilt": cfg.max_tilt,
             "min_height": cfg.min_height,
@@ -229,6 +235,8 @@ class StepPipeline:
         self.outcome = np.zeros((n, OUTCOME.size), dtype=np.uint8)
         self.counters = np.zeros((n, COUNTERS.size), dtype=np.int64)
         self.heading0 = np.zeros(n)
+        self.commands = np.tile(setup.command, (n, 1))  # (n, 3) COMMAND of each robot's episode
+        self.next_commands = self.commands.copy()  # taken up at each robot's next reset
         # Pushes: per robot, the episode's schedule.
         k = max(world.max_pushes, 1)
         self.has_pushes = world.max_pushes > 0
@@ -240,6 +248,7 @@ class StepPipeline:
         self.imu_ring = np.zeros((n, max_delay + 1, IMU_READING.size))
         self.imu_bias = np.zeros((n, 3))
         self.imu_mid = np.zeros((n, IMU_READING.size))
+        self._imu_adr = int(self.index[MODEL_INDEX.index("imu_quat")]), int(self.index[MODEL_INDEX.index("imu_gyro")])
         width = 3 * ((cfg.imu_bias_drift > 0) + (cfg.imu_noise > 0) + (cfg.gyro_noise > 0))
         self.imu_faults = width > 0
         self._noise_width = width
@@ -273,6 +282,7 @@ class StepPipeline:
             qpos = world.start_qpos(episode, fields)
             starts.append(qpos)
             self.heading0[i] = world.start_heading(qpos)
+            self.commands[i] = self.next_commands[i]
             latency = cfg.imu_latency if episode.imu_latency is None else episode.imu_latency
             self.counters[i] = 0
             self.counters[i, _C_DELAY], self.counters[i, _C_SPLIT] = imu_delay(latency, cfg.frame_skip)
@@ -300,6 +310,7 @@ class StepPipeline:
             self.low,
             self.high,
             self.heading0,
+            self.commands,
             self.counters,
             self.imu_ring,
             self.imu_bias,
@@ -351,7 +362,10 @@ class StepPipeline:
         applied = self.action
         if self.reference is not None:
             applied = np.clip(self._reference_actions() + self.action, -1.0, 1.0)
-        if step_math.foot_targets(setup.plan_feet, self.counters, applied, setup.params, r, self.targets):
+        if step_math.foot_targets(
+            setup.plan_feet, setup.turn_sigma, setup.turn_directions, self.commands, self.counters, applied,
+            setup.params, r, self.targets,
+        ):  # fmt: skip
             self._plan_beyond_table(r, applied)
         kin = setup.kinematics
         if kin.ideal_axes:
@@ -387,6 +401,7 @@ class StepPipeline:
             self.low,
             self.high,
             self.heading0,
+            self.commands,
             self.action,
             self.counters,
             self.imu_ring,
@@ -425,7 +440,7 @@ class StepPipeline:
         """``frame_skip`` physics steps; robots with an IMU latency that is not a whole number of
         control steps have their IMU read part-way through, into ``imu_mid``."""
         ph, n_frames, done = self.physics, self.setup.frame_skip, 0
-        qa, ga = self.index[MODEL_INDEX.index("imu_quat")], self.index[MODEL_INDEX.index("imu_gyro")]
+        qa, ga = self._imu_adr
         for split, group in self._split_groups:
             members = group if rows is None else np.intersect1d(group, rows)
             if len(members) == 0:
@@ -441,7 +456,8 @@ class StepPipeline:
         setup = self.setup
         k = self.counters[rows, _C_STEP] + 1
         late = rows[k >= len(setup.plan_feet)]
-        plan = setup.planned_feet((self.counters[late, _C_STEP] + 1) * setup.dt)
+        t = (self.counters[late, _C_STEP] + 1) * setup.dt
+        plan = setup.planned_feet(t, self.commands[late, _CMD_YAW_RATE])
         offsets = applied[late].reshape(-1, C.N_LEGS, 3) * setup.config.max_foot_offset
         self.targets[late] = plan + offsets
 

@@ -30,7 +30,7 @@ from numba import njit
 from quadtrot_env import jit, layout, observation, rotations, tables
 from quadtrot_env.observation import OBSERVATION
 from quadtrot_env.rotations import mul_quat, rotvec_quat, wrap_angle, yaw_of_quat
-from quadtrot_env.tables import CONTACT_SLOT, COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS
+from quadtrot_env.tables import COMMAND, CONTACT_SLOT, COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS
 
 # Field offsets, compiled in as constants.
 _OBS_GRAVITY, _OBS_HEADING, _OBS_GYRO = (OBSERVATION.start(k) for k in ("gravity", "heading_error", "gyro"))
@@ -50,7 +50,8 @@ _I_FOOT, _N_FEET = MODEL_INDEX.start("foot_contact"), MODEL_INDEX.sizes["foot_co
 _I_BODY, _N_BODIES = MODEL_INDEX.start("body_contact"), MODEL_INDEX.sizes["body_contact"]
 _I_JOINT_QPOS, _I_JOINT_QVEL = MODEL_INDEX.start("joint_qpos"), MODEL_INDEX.start("joint_qvel")
 _P_STAND, _P_PERIOD, _P_HEIGHT = (PARAMS.index(k) for k in ("stand_duration", "gait_period", "base_height"))
-_P_YAW_RATE, _P_COMMAND, _P_OFFSET = PARAMS.index("yaw_rate"), PARAMS.start("command"), PARAMS.index("max_foot_offset")
+_P_SWING, _P_OFFSET = PARAMS.index("swing_duration"), PARAMS.index("max_foot_offset")
+_CMD_FORWARD, _CMD_YAW_RATE = COMMAND.index("forward"), COMMAND.index("yaw_rate")
 _P_MAX_TILT, _P_MIN_H, _P_MAX_H = (PARAMS.index(k) for k in ("max_tilt", "min_height", "max_height"))
 _P_MAX_STEPS = PARAMS.index("max_steps")
 _P_BIAS, _P_TILT_NOISE, _P_GYRO_NOISE = (PARAMS.index(k) for k in ("bias_step", "tilt_noise", "gyro_noise"))
@@ -96,6 +97,9 @@ def clip_actions(actions: np.ndarray, out: np.ndarray, rows: np.ndarray) -> int:
 @njit(cache=True)
 def foot_targets(
     plan: np.ndarray,
+    turn_sigma: np.ndarray,
+    turn_directions: np.ndarray,
+    commands: np.ndarray,
     counters: np.ndarray,
     action: np.ndarray,
     params: np.ndarray,
@@ -103,19 +107,23 @@ def foot_targets(
     out: np.ndarray,
 ) -> int:
     """Foot targets ``(n, 4, 3)`` (m, base frame) at the end of each robot's step: the planned feet
-    of step ``k + 1`` from ``plan (steps, 4, 3)`` plus the action's offsets (``max_foot_offset``
-    per unit). Returns how many listed robots are past the end of the table (their rows are left
-    for the caller, which plans them)."""
-    scale = params[_P_OFFSET]
+    of step ``k + 1`` from ``plan (steps, 4, 3)``, plus the turning stride of the robot's commanded
+    yaw rate (``σ·rate·Ts`` along ``turn_directions (4, 3)``, with ``turn_sigma (steps, 4)`` the
+    feet's stride fractions, 0 while standing; :func:`quadtrot_env.gait.turning_stride`), plus the
+    action's offsets (``max_foot_offset`` per unit). Returns how many listed robots are past the
+    end of the table (their rows are left for the caller, which plans them)."""
+    scale, swing = params[_P_OFFSET], params[_P_SWING]
     beyond = 0
     for r in rows:
         k = counters[r, _C_STEP] + 1
         if k >= plan.shape[0]:
             beyond += 1
             continue
+        turn = commands[r, _CMD_YAW_RATE] * swing
         for leg in range(plan.shape[1]):
+            stride = turn_sigma[k, leg] * turn
             for j in range(3):
-                out[r, leg, j] = plan[k, leg, j] + action[r, 3 * leg + j] * scale
+                out[r, leg, j] = (plan[k, leg, j] + stride * turn_directions[leg, j]) + action[r, 3 * leg + j] * scale
     return beyond
 
 
@@ -264,9 +272,9 @@ def _imu(
 
 
 @njit(cache=True)
-def _heading_reference(heading0: float, time: float, params: np.ndarray) -> float:
+def _heading_reference(heading0: float, time: float, yaw_rate: float, params: np.ndarray) -> float:
     """Commanded heading (rad): the reset yaw, turned at ``yaw_rate`` once trotting."""
-    return heading0 + params[_P_YAW_RATE] * max(time - params[_P_STAND], 0.0)
+    return heading0 + yaw_rate * max(time - params[_P_STAND], 0.0)
 
 
 @njit(cache=True)
@@ -279,6 +287,7 @@ def _observation(
     heading: float,
     contact: np.ndarray,
     last_action: np.ndarray,
+    command: np.ndarray,
     params: np.ndarray,
     low: np.ndarray,
     high: np.ndarray,
@@ -310,7 +319,7 @@ def _observation(
         out[_OBS_LAST_ACTION + j] = last_action[j]
     trotting = time >= stand
     for a in range(3):
-        out[_OBS_COMMAND + a] = params[_P_COMMAND + a] if trotting else 0.0
+        out[_OBS_COMMAND + a] = command[a] if trotting else 0.0
     for i in range(out.shape[0]):
         out[i] = min(max(out[i], low[i]), high[i])
 
@@ -343,6 +352,7 @@ def observe(
     low: np.ndarray,
     high: np.ndarray,
     heading0: np.ndarray,
+    commands: np.ndarray,
     action: np.ndarray,
     counters: np.ndarray,
     imu_ring: np.ndarray,
@@ -378,9 +388,11 @@ def observe(
         on_floor = _contacts(sensors[r], index, contact[r], force[r])
         t = time[r]
         if not error:
-            heading = _heading_reference(heading0[r], t, params)
+            heading = _heading_reference(heading0[r], t, commands[r, _CMD_YAW_RATE], params)
             _imu(r, sensors[r], index, mid_step, counters, imu_ring, imu_bias, imu_noise, params, faults, False, imu)
-            _observation(imu, qpos[r], qvel[r], index, t, heading, contact[r], action[r], params, low, high, obs[r])
+            _observation(
+                imu, qpos[r], qvel[r], index, t, heading, contact[r], action[r], commands[r], params, low, high, obs[r]
+            )
             _motion(qpos[r, f : f + 7], qvel[r, fv : fv + 6], heading, params[_P_HEIGHT], motion[r])
             base_pos[r, 0], base_pos[r, 1], base_pos[r, 2] = qpos[r, f], qpos[r, f + 1], qpos[r, f + 2]
             report_time[r] = t
@@ -394,7 +406,7 @@ def observe(
         outcome[r, _O_FELL] = fell and not error
         outcome[r, _O_TERMINATED] = terminated
         outcome[r, _O_TRUNCATED] = not terminated and counters[r, _C_STEP] >= max_steps
-        v_command[r] = params[_P_COMMAND] if t >= stand else 0.0
+        v_command[r] = commands[r, _CMD_FORWARD] if t >= stand else 0.0
 
 
 @njit(cache=True)
@@ -408,6 +420,7 @@ def observe_reset(
     low: np.ndarray,
     high: np.ndarray,
     heading0: np.ndarray,
+    commands: np.ndarray,
     counters: np.ndarray,
     imu_ring: np.ndarray,
     imu_bias: np.ndarray,
@@ -431,9 +444,11 @@ def observe_reset(
     for r in rows:
         _contacts(sensors[r], index, contact[r], force[r])
         t = time[r]
-        heading = _heading_reference(heading0[r], t, params)
+        heading = _heading_reference(heading0[r], t, commands[r, _CMD_YAW_RATE], params)
         _imu(r, sensors[r], index, no_reading, counters, imu_ring, imu_bias, imu_noise, params, faults, True, imu)
-        _observation(imu, qpos[r], qvel[r], index, t, heading, contact[r], no_action, params, low, high, obs[r])
+        _observation(
+            imu, qpos[r], qvel[r], index, t, heading, contact[r], no_action, commands[r], params, low, high, obs[r]
+        )
         _motion(qpos[r, f : f + 7], qvel[r, fv : fv + 6], heading, params[_P_HEIGHT], motion[r])
         base_pos[r, 0], base_pos[r, 1], base_pos[r, 2] = qpos[r, f], qpos[r, f + 1], qpos[r, f + 2]
         report_time[r] = t

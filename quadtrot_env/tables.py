@@ -15,6 +15,7 @@ Per robot:
 * :data:`CONTACT_SLOT`: one contact as a foot's ground-contact sensor reports it.
 * :data:`OUTCOME`: what a step ended in, as 0/1 flags.
 * :data:`COUNTERS`: the per-robot integers of the pipeline.
+* :data:`COMMAND`: each robot's command, once trotting.
 
 Shared by every robot of a pipeline:
 
@@ -74,6 +75,10 @@ COUNTERS = Layout(
 )
 """Per-robot integers (int64)."""
 
+COMMAND = Layout({"forward": 1, "lateral": 1, "yaw_rate": 1})
+"""A robot's command once trotting: forward and lateral speed (m/s), yaw rate (rad/s); it is
+the observation's ``command`` and turns the robot's heading reference and feet."""
+
 MODEL_INDEX = Layout(
     {
         "free_qpos": 1,  # qpos address of the base's free joint (position, then quaternion)
@@ -94,9 +99,8 @@ PARAMS = Layout(
     {
         "stand_duration": 1,
         "gait_period": 1,
+        "swing_duration": 1,  # Ts = T0/2, the turning stride's time scale
         "base_height": 1,
-        "yaw_rate": 1,
-        "command": 3,  # (forward m/s, lateral m/s, yaw rate rad/s) once trotting
         "max_foot_offset": 1,
         "max_tilt": 1,  # deg
         "min_height": 1,

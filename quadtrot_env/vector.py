@@ -19,7 +19,9 @@ Robot ``i`` after ``reset(seed=s)`` walks exactly the episodes of ``gym.make("Qu
 randomisation included: per-robot trunk mass, payload, friction and actuator gains are the
 batch's per-simulation model fields; with terrain (``terrain_amplitude > 0``) each robot gets its
 own copy of the model (``Batch.set_models``), because a heightfield cannot be a per-simulation
-field. Pushes, IMU faults and commands are per robot.
+field. Pushes and IMU faults are per robot, and so are commands: each robot's heading reference
+and command timeline are its own, and :meth:`QuadTrotVectorEnv.set_yaw_rates` gives robots their
+own yaw-rate commands (the forward speed fixes the gait, so it is the batch's).
 
 Extra arguments: ``num_threads`` (the batch's threads; default: one per CPU, at most N),
 ``autoreset_mode``, ``max_episode_steps`` (an earlier truncation, as ``TimeLimit`` would).
@@ -39,11 +41,11 @@ from gymnasium.vector.utils import batch_space
 
 from quadtrot_env import constants as C
 from quadtrot_env import rewards
-from quadtrot_env.config import QuadTrotConfig
+from quadtrot_env.config import FIELD_BOUNDS, QuadTrotConfig
 from quadtrot_env.model import default_scene_path
 from quadtrot_env.physics import BatchPhysics
 from quadtrot_env.pipeline import StepPipeline, TrotSetup
-from quadtrot_env.tables import MOTION, OUTCOME, PARAMS
+from quadtrot_env.tables import COMMAND, MOTION, OUTCOME, PARAMS
 from quadtrot_env.world import build_model
 
 _ROLL, _PITCH, _HEADING = MOTION.index("roll"), MOTION.index("pitch"), MOTION.index("heading_error")
@@ -116,6 +118,24 @@ class QuadTrotVectorEnv(VectorEnv):
     def nominal_model(self) -> Any:
         """A copy of the model with the nominal trunk (no payload or mass randomisation)."""
         return self.setup.nominal_model()
+
+    def set_yaw_rates(self, yaw_rate: Any, ids: Any = None) -> None:
+        """Command robots ``ids`` (all by default) to turn at ``yaw_rate`` (rad/s, one value or one
+        per robot, within ±0.5), from each one's next reset on: robot ``i`` then walks the episodes
+        of ``gym.make("QuadTrot-v0", yaw_rate=yaw_rate[i], **kwargs)``. (The forward speed fixes the
+        gait's period and step, shared by the batch.)"""
+        rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
+        rates = np.broadcast_to(np.asarray(yaw_rate, dtype=np.float64), rows.shape)
+        bound = FIELD_BOUNDS["yaw_rate"]
+        bad = [float(v) for v in rates if not (np.isfinite(v) and bound.contains(float(v)))]
+        if bad:
+            raise ValueError(f"yaw_rate must be {bound}; got {bad[:3]}")
+        self.pipeline.next_commands[rows, COMMAND.index("yaw_rate")] = rates
+
+    @property
+    def commands(self) -> np.ndarray:
+        """Each robot's command in its current episode, ``(n, 3)``: forward, lateral (m/s), yaw rate (rad/s)."""
+        return self.pipeline.commands.copy()
 
     @property
     def max_episode_steps(self) -> int:

@@ -38,6 +38,7 @@ def _obs_inputs(rng: np.random.Generator, index: np.ndarray, params: np.ndarray)
         float(rng.uniform(-4, 4)),
         rng.integers(0, 2, 4).astype(float),
         rng.uniform(-1, 1, 12),
+        rng.normal(size=3),
         params,
         np.full(OBS_SIZE, -3.0),
         np.full(OBS_SIZE, 3.0),
@@ -222,3 +223,68 @@ def test_uncompiled_env_walks_the_same_episode(tmp_path):
         subprocess.run([sys.executable, "-c", _ROLLOUT, str(out)], check=True, env=env, timeout=300)
         runs[jit] = np.load(out)
     np.testing.assert_allclose(runs["1"], runs["0"], rtol=0, atol=1e-9)
+
+
+_KERNEL = """
+from numba import njit
+from quadtrot_env import jit
+from pkg import table
+from pkg.table import LAYOUT
+
+_OFFSET = LAYOUT.start("b")
+DEPENDS = (table,)
+_KEY = jit.dependency_key(*DEPENDS)
+
+
+@njit(cache=True)
+def read_b(x):
+    return x[_OFFSET]
+
+
+@njit(cache=True)
+def _compiled_key():
+    return _KEY
+
+
+STALE = jit.guard(globals(), _compiled_key, _KEY)
+"""
+
+
+def test_cached_kernels_follow_a_layout_declared_in_another_module(tmp_path):
+    """numba caches a kernel with the layout offsets it read from another module frozen in, and
+    does not notice when that module changes; jit.guard recompiles it (reordering a field must
+    not silently change what a kernel reads)."""
+    pkg = tmp_path / "pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "kernel.py").write_text(_KERNEL)
+    table = pkg / "table.py"
+    run = "import numpy as np, pkg.kernel as k; print(k.read_b(np.arange(10.0)), k.STALE)"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    env.pop("NUMBA_DISABLE_JIT", None)
+
+    def read(fields: str) -> str:
+        table.write_text(f"from quadtrot_env.layout import Layout\nLAYOUT = Layout({fields})\n")
+        return subprocess.run(
+            [sys.executable, "-c", run], env=env, check=True, capture_output=True, text=True
+        ).stdout.split()
+
+    assert read('{"a": 2, "b": 1}') == ["2.0", "False"]  # compiled and cached
+    assert read('{"a": 2, "b": 1}') == ["2.0", "False"]  # from the cache
+    assert read('{"b": 1, "a": 2}') == ["0.0", "True"]  # reordered: the stale cache is recompiled
+    assert read('{"b": 1, "a": 2}') == ["0.0", "False"]  # and re-cached
+
+
+def test_layout_names_every_field_once():
+    from quadtrot_env.layout import Layout
+    from quadtrot_env.observation import OBSERVATION
+    from quadtrot_env.tables import MOTION, OUTCOME
+
+    layout = Layout({"roll": 1, "gyro": 3, "yaw": 1})
+    assert layout.size == 5 and layout["gyro"] == slice(1, 4) and layout.start("gyro") == 1 and layout.index("yaw") == 4
+    with pytest.raises(ValueError, match="3 entries"):
+        layout.index("gyro")
+    with pytest.raises(ValueError, match="positive"):
+        Layout({"x": 0})
+    assert OBSERVATION.size == OBS_SIZE and list(OBSERVATION) == list(OBS_SLICES)
+    assert MOTION.names[:2] == ("roll", "pitch") and "terminated" in OUTCOME

@@ -185,3 +185,30 @@ def test_pi_reference_runs_on_the_batch():
         obs, *_ = envs.step(actions)
         o, *_ = single.step(a1)
         np.testing.assert_array_equal(obs[1], o)  # robot 1 = seed 5
+
+
+def test_per_robot_yaw_rate_commands():
+    """set_yaw_rates gives each robot its own turn: robot i is the single env made with its yaw rate."""
+    rates = [0.0, 0.3, -0.25]
+    envs = gym.make_vec("QuadTrot-v0", num_envs=3, **SHORT)
+    envs.set_yaw_rates(rates)
+    singles = [gym.make("QuadTrot-v0", yaw_rate=r, **SHORT) for r in rates]
+    obs, _ = envs.reset(seed=2)
+    np.testing.assert_array_equal(envs.commands[:, 2], rates)
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], env.reset(seed=2 + i)[0])
+    rng = np.random.default_rng(3)
+    pending = np.zeros(3, dtype=bool)
+    for k in range(80):  # into the trot, and through an autoreset
+        actions = rng.uniform(-0.5, 0.5, (3, 12))
+        obs, reward, terminated, truncated, _ = envs.step(actions)
+        for i, env in enumerate(singles):
+            if pending[i]:
+                o, r = env.reset()[0], 0.0
+            else:
+                o, r, *_ = env.step(actions[i])
+            np.testing.assert_array_equal(obs[i], o, err_msg=f"step {k}, robot {i}")
+            assert reward[i] == r
+        pending = terminated | truncated
+    with pytest.raises(ValueError, match="yaw_rate"):
+        envs.set_yaw_rates(2.0)
