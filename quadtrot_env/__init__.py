@@ -19,6 +19,7 @@ from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
 from quadtrot_env.model import default_scene_path, load_model, route_mujoco_warnings
 from quadtrot_env.observation import OBSERVATION_STRUCTURE
+from quadtrot_env.vector import QuadTrotVectorEnv
 
 __version__ = "0.1.0"
 
@@ -49,6 +50,7 @@ __all__ = [
     "IKResult",
     "QuadTrotConfig",
     "QuadTrotEnv",
+    "QuadTrotVectorEnv",
     "RewardScales",
     "RobotKinematics",
     "TrotGait",
