@@ -19,6 +19,7 @@ from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
 from quadtrot_env.model import default_scene_path, load_model, route_mujoco_warnings
 from quadtrot_env.observation import OBSERVATION_STRUCTURE
+from quadtrot_env.vector import QuadTrotVectorEnv
 
 __version__ = "0.1.0"
 
@@ -28,10 +29,16 @@ ENV_ID = "QuadTrot-v0"
 MAX_EPISODE_STEPS = 900
 """Steps of the default episode (9 s at 100 Hz). The id is registered without a ``TimeLimit``: the
 env truncates itself after ``episode_duration`` s, and ``env.spec.max_episode_steps`` says how many
-steps that is for the kwargs given."""
+steps that is for the kwargs given. ``gymnasium.make_vec`` builds the native
+:class:`~quadtrot_env.vector.QuadTrotVectorEnv` (its ``vector_entry_point``)."""
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="quadtrot_env.env:QuadTrotEnv", max_episode_steps=None)
+    register(
+        id=ENV_ID,
+        entry_point="quadtrot_env.env:QuadTrotEnv",
+        vector_entry_point="quadtrot_env.vector:QuadTrotVectorEnv",
+        max_episode_steps=None,
+    )
 
 __all__ = [
     "ENV_ID",
@@ -43,6 +50,7 @@ __all__ = [
     "IKResult",
     "QuadTrotConfig",
     "QuadTrotEnv",
+    "QuadTrotVectorEnv",
     "RewardScales",
     "RobotKinematics",
     "TrotGait",

@@ -54,7 +54,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
     """Run one episode from ``env.reset(seed=seed)`` to its end; optionally collect rendered frames."""
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
-    rows, rewards, feet, clamped = [], [], [], 0
+    rows, rewards, foot_rows, clamped = [], [], [], 0
     info: dict[str, Any] = {}
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -65,12 +65,12 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
                 info["time"],
                 info["roll_deg"],
                 info["pitch_deg"],
-                info["yaw_deg"],
+                info["heading_error_deg"],
                 *info["base_pos"],
                 info["forward_velocity"],
             ]
         )
-        feet.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
+        foot_rows.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
         rewards.append(reward)
         clamped += int(info["ik_clamped"])
         if frames is not None:
@@ -78,24 +78,24 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         if terminated or truncated:
             break
     arr = np.asarray(rows)
-    base = env.unwrapped
+    core = env.unwrapped
     return Trajectory(
         time=arr[:, 0],
         rpy=arr[:, 1:4],
         base_pos=arr[:, 4:7],
         forward_velocity=arr[:, 7],
         reward=np.asarray(rewards),
-        foot_pos=np.array([f[0] for f in feet]),
-        foot_contact=np.array([f[1] for f in feet], dtype=bool),
-        foot_force=np.array([f[2] for f in feet]),
-        planned_swing=np.array([f[3] for f in feet], dtype=bool),
+        foot_pos=np.array([f[0] for f in foot_rows]),
+        foot_contact=np.array([f[1] for f in foot_rows], dtype=bool),
+        foot_force=np.array([f[2] for f in foot_rows]),
+        planned_swing=np.array([f[3] for f in foot_rows], dtype=bool),
         fell=bool(info.get("fell", False)),
         physics_error=bool(info.get("physics_error", False)),
         ik_clamped_steps=clamped,
-        heading_axes=base._heading_axes.copy(),
-        stand_duration=float(base.config.stand_duration),
-        gait_period=float(base.gait.period),
-        weight=float(np.sum(base.model.body_mass) * -base.model.opt.gravity[2]),
+        heading_axes=core.heading_axes.copy(),
+        stand_duration=float(core.config.stand_duration),
+        gait_period=float(core.gait.period),
+        weight=float(np.sum(core.model.body_mass) * -core.model.opt.gravity[2]),
     )
 
 

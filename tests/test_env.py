@@ -131,7 +131,9 @@ def test_action_offsets_move_the_ik_targets():
     plan = u.planner.plan(u.data.time).position
     target = plan.copy()
     target[0, 2] += u.config.max_foot_offset
-    np.testing.assert_allclose(u.data.ctrl[u._act_ids].reshape(4, 3), u.kinematics.inverse(target).q, atol=1e-12)
+    np.testing.assert_allclose(
+        u.data.ctrl[u.world.ids.actuators].reshape(4, 3), u.kinematics.inverse(target).q, atol=1e-12
+    )
 
 
 def test_out_of_range_action_is_clipped():
@@ -215,7 +217,7 @@ def test_reference_model_runs(reference_xml_path):
         assert not terminated
     # the reference starts facing -x: forward progress is along the reset heading, not world x
     assert info["base_pos"][0] < -0.05
-    assert abs(info["yaw_deg"]) < 10
+    assert abs(info["heading_error_deg"]) < 10
 
 
 @pytest.mark.parametrize(
