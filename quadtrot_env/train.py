@@ -119,6 +119,13 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", default=d(False), help="hide SB3's progress bar")
     p.add_argument("--resume", type=Path, default=d(None), help="run folder of a stopped run to continue (trusted)")
     p.add_argument("--init-from", type=Path, default=d(None), help="agent to start a new run from (trusted)")
+    p.add_argument(
+        "--torch-threads",
+        type=int,
+        default=d(1),
+        help="torch's CPU threads (default 1: the MLPs are small, and extra threads fight the simulation for "
+        "the cores; on 2 cores torch's default made one PPO update take 60 s instead of 0.7 s)",
+    )
     return p
 
 
@@ -351,11 +358,15 @@ def main(argv: list[str] | None = None) -> Path:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parse_args(argv)
     require_rl_extra()
+    import torch
     import yaml
     from stable_baselines3.common.utils import set_random_seed
 
     import quadtrot_env  # noqa: F401  (registers QuadTrot-v0 in this process)
 
+    if getattr(args, "torch_threads", 1) < 1:
+        raise SystemExit(f"--torch-threads must be >= 1; got {args.torch_threads}")
+    torch.set_num_threads(getattr(args, "torch_threads", 1))
     if args.resume is not None:
         run_dir = args.resume
         plan = RunPlan.from_run(run_dir)

@@ -1,6 +1,7 @@
 """The env replays, bit for bit, traces recorded before the step pipeline was rebuilt (issue 13).
 
-``tests/data/reference_traces.npz`` was made on the previous implementation: for each config,
+``tests/data/reference_traces.npz`` was made on the previous implementation (the PI-driven traces,
+``pi_base`` and the PI episode, again after the PI's ki went from 60 to 40): for each config,
 ``env.reset(seed=5)``, then 300 steps of ``np.random.default_rng(0).uniform(-1, 1, 12)`` actions,
 resetting (no seed) on terminated/truncated and appending the reset observation; plus a full 9 s
 PI episode from seed 0. The trot is chaotic, so any change in the arithmetic shows here.
