@@ -21,7 +21,7 @@ Options given with ``--resume`` must agree with the run's (it refuses otherwise)
 AGENT`` starts a new run from an agent's weights and statistics instead.
 
 Example (a residual on the PI under pushes; the shipped agent's exact commands are in
-``benchmarks/agents/ppo_residual_push/command.txt``)::
+``benchmarks/agents/ppo_residual_push/seed_*/command.txt``)::
 
     quadtrot train --algo ppo --seed 1 --n-envs 2 --env-kwargs '{"scenario": "push", "base_policy": "pi"}'
 """
@@ -219,7 +219,8 @@ def resume_conflicts(argv: list[str], run_dir: Path, run: RunPlan) -> list[str]:
     plan = RunPlan.from_args(asked)
     option_field = {"timesteps": "total", "hyperparams": "hyperparams"} | {f.name: f.name for f in fields(RunPlan)}
     out = []
-    for dest in sorted(set(given) - {"resume", "no_progress"}):
+    runtime_only = {"resume", "no_progress", "torch_threads"}  # how to run, not what the run is
+    for dest in sorted(set(given) - runtime_only):
         if dest == "out":
             same = (asked.out / run_dir.name).resolve() == run_dir.resolve()
             mine, theirs = asked.out, run_dir.parent

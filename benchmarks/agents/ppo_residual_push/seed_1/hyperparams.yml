@@ -1,6 +1,6 @@
 QuadTrot-v0:
   n_envs: 2
-  n_timesteps: 1000000
+  n_timesteps: 600000
   policy: MlpPolicy
   normalize: dict(norm_obs=True, norm_reward=True, gamma=0.99)
   n_steps: 2048
