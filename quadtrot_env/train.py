@@ -365,9 +365,9 @@ def main(argv: list[str] | None = None) -> Path:
 
     import quadtrot_env  # noqa: F401  (registers QuadTrot-v0 in this process)
 
-    if getattr(args, "torch_threads", 1) < 1:
+    if args.torch_threads < 1:
         raise SystemExit(f"--torch-threads must be >= 1; got {args.torch_threads}")
-    torch.set_num_threads(getattr(args, "torch_threads", 1))
+    torch.set_num_threads(args.torch_threads)
     if args.resume is not None:
         run_dir = args.resume
         plan = RunPlan.from_run(run_dir)

@@ -89,6 +89,20 @@ def test_paper_loop_integral_is_clamped(env):
     assert state[0, STATE["integral"]][0] == pytest.approx(-policy.config.max_correction)
 
 
+@pytest.mark.parametrize("heading_error", [0.5, -0.5])
+def test_heading_integral_is_clamped_both_ways(env, heading_error):
+    """Anti-windup: a held heading error of either sign saturates the integral at ±max_yaw_rate."""
+    policy = PIAttitudeController(env)
+    obs = env.reset(seed=0)[0].copy()
+    obs[OBS_SLICES["stand_progress"]] = 1.0  # trotting, so the heading loop runs
+    obs[OBS_SLICES["heading_error"]] = heading_error
+    state = policy.initial_state(1)
+    for _ in range(2000):
+        _, state = policy.predict(obs, state=state)
+    limit = policy.config.max_yaw_rate
+    assert state[0, STATE["heading_integral"]][0] == pytest.approx(-np.sign(heading_error) * limit)
+
+
 @pytest.mark.parametrize("config", [PIConfig(ki=0.0, heading_control=False, sway=False), PIConfig.paper()])
 def test_compensation_levels_a_roll(env, config):
     """A positive roll (left side up) must lower the right feet and raise the left ones."""
@@ -148,6 +162,7 @@ def test_pi_trots_and_meets_the_paper_floors(env, pi_metrics):
     assert ol["min_swing_lift_mm"] < 30.0 and ol["swing_load_fraction"] > 0.05  # its hind feet drag
 
 
+@pytest.mark.slow
 def test_pi_trots_on_the_menagerie_reference_model(reference_xml_path):
     """On the Menagerie model the trot is a little less certain (``benchmarks/bench_gait.py`` has the
     distribution): no fall on any of three seeds, and at least two meet every gait floor."""
@@ -164,6 +179,7 @@ def test_pi_trots_on_the_menagerie_reference_model(reference_xml_path):
     assert passed >= 2
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["ours", "reference"])
 def test_pi_trots_at_half_a_metre_per_second(model, request):
     kwargs = {"forward_speed": 0.5}
@@ -210,3 +226,27 @@ def test_the_catch_steps_into_a_fall(env):
     # the left swing foot (LF) goes down by about lean × half the track; the right one is not raised.
     assert dz[0] == pytest.approx(-0.06 * 0.3, rel=0.2) and dz[3] == 0.0
     assert np.all(dz[[1, 2]] == 0.0)  # stance feet untouched
+
+
+def test_the_sway_plan_is_the_one_of_the_env_s_own_model_and_gait(reference_xml_path, tmp_path):
+    """The sway is cached per model and gait: a PI for another robot (even one of the same
+    geometry, only a heavier trunk's CoM further forward) or gait gets its own plan."""
+    import shutil
+
+    from quadtrot_env.model import default_scene_path
+
+    kwargs = {"domain_randomization": False}
+    assets = shutil.copytree(default_scene_path().parent, tmp_path / "assets")
+    robot = assets / "anymal_c.xml"
+    robot.write_text(
+        robot.read_text().replace('mass="19.2035" pos="0.0025 0 0.0502"', 'mass="25.0" pos="0.03 0 0.0502"')
+    )
+    ours = PIAttitudeController(gym.make("QuadTrot-v0", **kwargs)).sway
+    heavier = PIAttitudeController(
+        gym.make("QuadTrot-v0", xml_file=str(assets / default_scene_path().name), **kwargs)
+    ).sway
+    menagerie = PIAttitudeController(gym.make("QuadTrot-v0", xml_file=str(reference_xml_path), **kwargs)).sway
+    faster = PIAttitudeController(gym.make("QuadTrot-v0", forward_speed=0.5, **kwargs)).sway
+    assert PIAttitudeController(gym.make("QuadTrot-v0", **kwargs)).sway is ours  # cached
+    assert not np.allclose(ours.fore_aft, heavier.fore_aft) and not np.allclose(ours.lateral, menagerie.lateral)
+    assert faster.period < ours.period

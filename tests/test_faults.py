@@ -101,6 +101,7 @@ def test_random_and_extreme_actions_keep_everything_finite(abuse_env, seed, acti
             obs, _ = abuse_env.reset(seed=seed + 1)
 
 
+@pytest.mark.slow
 def test_100k_steps_with_resets_do_not_leak_memory():
     psutil = pytest.importorskip("psutil")
     env = gym.make("QuadTrot-v0", episode_duration=2.0, max_episode_steps=None)

@@ -57,6 +57,7 @@ def test_backend_choice_respects_the_user_and_a_display(monkeypatch):
         assert display.select_gl_backend(env) is None and env == {}
 
 
+@pytest.mark.slow
 def test_offscreen_rendering_works_with_no_display_and_no_mujoco_gl(offscreen_backend, tmp_path):
     out = subprocess.run(
         [sys.executable, "-c", HEADLESS_SCRIPT], env=_headless_env(), cwd=tmp_path, capture_output=True, text=True
@@ -67,6 +68,7 @@ def test_offscreen_rendering_works_with_no_display_and_no_mujoco_gl(offscreen_ba
     assert "check_env passed" in out.stdout
 
 
+@pytest.mark.slow
 def test_render_command_works_headless_and_writes_outside_docs(offscreen_backend, tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "quadtrot_env.cli", "render"],

@@ -81,6 +81,17 @@ def test_hyperparams_may_be_yaml_mappings(tmp_path):
     assert parsed["policy_kwargs"] == {"activation_fn": torch.nn.Tanh, "net_arch": [8]} and parsed["normalize"] is True
 
 
+def test_hyperparams_strings_take_dict_literals_and_a_missing_entry_is_named(tmp_path):
+    hp = tmp_path / "ppo.yml"
+    hp.write_text("QuadTrot-v0:\n  policy_kwargs: \"{'net_arch': {'pi': [8], 'vf': [4]}, 'log_std_init': -2.0}\"\n")
+    assert load_hyperparams("ppo", path=hp)["policy_kwargs"] == {
+        "net_arch": {"pi": [8], "vf": [4]},
+        "log_std_init": -2.0,
+    }
+    with pytest.raises(KeyError, match=r"ppo.yml has no entry for Ant-v5; it has \['QuadTrot-v0'\]"):
+        load_hyperparams("ppo", env_id="Ant-v5", path=hp)
+
+
 @pytest.fixture(scope="module")
 def ppo_run(tmp_path_factory) -> Path:
     """A tiny PPO run: a residual on the PI, 1.5 s episodes, checkpoints and an eval every 128 steps."""
@@ -92,6 +103,7 @@ def ppo_run(tmp_path_factory) -> Path:
     return train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.5, "base_policy": "pi"})])
 
 
+@pytest.mark.slow
 def test_short_ppo_run_trains_saves_loads_and_evaluates(ppo_run):
     run = ppo_run
     assert run.name.startswith("QuadTrot-v0__ppo__0__")
@@ -198,6 +210,7 @@ def test_evaluate_cli_runs_the_shipped_agent(tmp_path, capsys):
     assert result["env_kwargs"]["base_policy"] == "pi" and result["summary"]
 
 
+@pytest.mark.slow
 def test_rl_vs_pi_runs_on_one_seed(tmp_path):
     sys.path.insert(0, str(ROOT / "benchmarks"))
     try:
@@ -245,6 +258,7 @@ QuadTrot-v0:
 """
 
 
+@pytest.mark.slow
 def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
     import csv
     import signal
@@ -276,7 +290,8 @@ def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
         train_main(["--resume", str(run), "--env-kwargs", json.dumps({"episode_duration": 2.0})])
     with pytest.raises(SystemExit, match=r"refusing .*--timesteps"):
         train_main(["--resume", str(run), "--timesteps", "5000"])
-    assert train_main([*args, "--resume", str(run)]) == run  # the original options, repeated, are fine
+    # the original options, repeated, are fine, and so are runtime knobs that do not change the run
+    assert train_main([*args, "--resume", str(run), "--torch-threads", "1"]) == run
 
     stats = json.loads((run / "training_stats.json").read_text())
     assert stats["env_steps"] == 2400 and stats["resumed_at_env_steps"] >= killed_at >= 800
@@ -300,4 +315,14 @@ def test_a_run_that_cannot_start_leaves_no_folder(tmp_path):
         train_main([*base, "--env-kwargs", json.dumps({"episode_duration": -1})])
     with pytest.raises(SystemExit, match="not a quadtrot train run folder"):
         train_main(["--resume", str(tmp_path)])
+    assert not (tmp_path / "runs").exists()
+
+
+def test_train_rejects_bad_runtime_options_before_making_a_run_folder(tmp_path, capsys):
+    out = ["--out", str(tmp_path / "runs"), "--no-progress"]
+    with pytest.raises(SystemExit, match=r"--torch-threads must be >= 1; got 0"):
+        train_main([*out, "--torch-threads", "0"])
+    with pytest.raises(SystemExit):
+        train_main([*out, "--vec", "gpu"])
+    assert "invalid choice: 'gpu'" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()

@@ -214,6 +214,7 @@ np.save(sys.argv[1], np.concatenate(rows))
 """
 
 
+@pytest.mark.slow
 def test_uncompiled_env_walks_the_same_episode(tmp_path):
     """``NUMBA_DISABLE_JIT=1`` (the debugging mode) runs the same episode as the compiled env."""
     runs = {}
@@ -250,6 +251,7 @@ STALE = jit.guard(globals(), _compiled_key, _KEY)
 """
 
 
+@pytest.mark.slow
 def test_cached_kernels_follow_a_layout_declared_in_another_module(tmp_path):
     """numba caches a kernel with the layout offsets it read from another module frozen in, and
     does not notice when that module changes; jit.guard recompiles it (reordering a field must
