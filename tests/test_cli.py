@@ -42,6 +42,16 @@ def test_evaluate_checks_its_output_and_episodes_before_any_work(tmp_path, capsy
             main(["evaluate", "--episodes", episodes])
         assert exit_info.value.code == 2
         assert f"--episodes: must be at least 1; got {episodes}" in capsys.readouterr().err
+    from quadtrot_env.cli import _writable_file
+
+    (tmp_path / "old.json").write_text("{}")  # an earlier result is overwritten, not refused
+    assert _writable_file(tmp_path / "old.json") == tmp_path / "old.json"
+
+
+def test_a_command_is_required(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([])
+    assert exit_info.value.code == 2 and "required: command" in capsys.readouterr().err
 
 
 def test_render_writes_to_quadtrot_out_by_default():

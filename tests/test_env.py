@@ -281,6 +281,8 @@ def test_copies_are_independent_envs_that_replay_a_fresh_one(tmp_path, monkeypat
         np.testing.assert_array_equal(env.unwrapped.data.qpos, state)  # the original is untouched
     _, _, _, _, info = env.step(np.full(12, 0.1))  # and still steps from where it was
     assert info["time"] == pytest.approx(0.31)
+    # an env of the shipped model records no path, so its pickle loads under another install too
+    assert b"xml_file" not in pickle.dumps(gym.make("QuadTrot-v0", episode_duration=1.5))
 
 
 def test_rgb_array_camera_follows_the_robot():

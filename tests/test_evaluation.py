@@ -90,12 +90,16 @@ def test_a_dragging_foot_is_seen_by_lift_duty_agreement_and_load():
     assert m["swing_load_N_LH"] == pytest.approx(40.0) and m["swing_load_fraction"] == pytest.approx(40.0 / WEIGHT)
 
 
-def test_one_short_swing_shows_in_min_swing_lift_only():
+@pytest.mark.parametrize("which", [1, -1])
+def test_one_short_swing_shows_in_min_swing_lift_only(which):
+    """A single swing of LF (its second, or its last complete one) that reaches only 20 mm."""
     traj = _trajectory()
+    air = traj.planned_swing[:, 0].astype(np.int8)
+    starts, ends = np.flatnonzero(np.diff(air) == 1) + 1, np.flatnonzero(np.diff(air) == -1) + 1
+    complete = [(a, ends[ends > a][0]) for a in starts if (ends > a).any()]
+    a, b = complete[which]
     feet = traj.foot_pos.copy()
-    k = np.rint(traj.time / DT)
-    one = (k >= 310) & (k < 390)  # LF's second swing (t = 3.1-3.9 s) only reaches 20 mm
-    feet[one, 0, 2] = 0.03
+    feet[a:b, 0, 2] = 0.03
     m = gait_metrics(_trajectory(foot_pos=feet))
     assert m["lift_mm_LF"] == pytest.approx(40.0) and m["min_swing_lift_mm"] == pytest.approx(20.0)
 
@@ -135,3 +139,13 @@ def test_attitude_path_and_straightness_metrics_follow_their_definitions():
     assert m["mean_speed_mps"] == pytest.approx(0.1)
     assert m["height_mean_m"] == pytest.approx(0.5) and m["height_std_m"] == pytest.approx(0.0, abs=1e-12)
     assert m["fell"] == 0.0 and m["duration_s"] == pytest.approx(9.0)
+
+
+def test_sideways_of_an_episode_shorter_than_a_cycle_is_its_peak_to_peak():
+    """Less than one gait cycle after t = stand + 1 s: no cycle average exists, so the drift is the
+    whole lateral excursion of that window and the weave is not separated (0)."""
+    traj = _trajectory(duration=3.0)
+    base = traj.base_pos.copy()
+    base[:, 1] = 0.01 * np.maximum(traj.time - 2.0, 0.0)
+    m = episode_metrics(_trajectory(duration=3.0, base_pos=base))
+    assert m["max_sideways_m"] == pytest.approx(0.01 * (3.0 - 2.0), rel=0.02) and m["lateral_sway_m"] == 0.0

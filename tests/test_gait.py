@@ -209,7 +209,12 @@ def _away_from_switches(t: np.ndarray, period: float, margin: float) -> np.ndarr
     return (phase > margin) & (phase < quarter - margin)
 
 
-def test_derivatives_match_numeric_differences(gait: TrotGait) -> None:
+@pytest.mark.parametrize("loaded", [False, True])
+def test_derivatives_match_numeric_differences(gait: TrotGait, loaded: bool) -> None:
+    """Velocity and acceleration are the derivatives of the position; ``loaded``: with the env's
+    load-transfer window and the stance feet pressed into the rubber (the stance ramps move too)."""
+    if loaded:
+        gait = TrotGait(period=PERIOD, step_height=HEIGHT, step_length=LENGTH, handover=0.1, stance_depth=0.022)
     rng = np.random.default_rng(33)
     h = 1e-5
     t = rng.uniform(0, 2 * gait.period, 2000)
@@ -219,7 +224,8 @@ def test_derivatives_match_numeric_differences(gait: TrotGait) -> None:
     num_v = (plus.position - minus.position) / (2 * h)
     num_a = (plus.velocity - minus.velocity) / (2 * h)
     np.testing.assert_allclose(mid.velocity, num_v, atol=1e-7)
-    np.testing.assert_allclose(mid.acceleration, num_a, atol=1e-6)
+    # (the ramps' jerk is larger: 22 mm in 0.1 s, so the central difference of the velocity is coarser)
+    np.testing.assert_allclose(mid.acceleration, num_a, atol=1e-5 if loaded else 1e-6)
     # Not trivially zero: the swing legs do accelerate.
     assert np.abs(mid.acceleration).max() > 0.1
 
