@@ -12,7 +12,8 @@ killed. Score = killed / mutants, as mutmut counts it.
 The targets hold thousands of mutants and a surviving one costs a run of every test that covers its
 function (tens of seconds here), so by default the score is *estimated* from a uniform random
 sample of them (``--sample N --seed S``; ``--sample 0`` runs them all), with a 95 % Wilson interval.
-The first run generates the mutants and records which tests cover which function (minutes).
+Each run first regenerates the mutants of the current source; mutmut then runs the tests once,
+recording which tests cover which function (minutes).
 
 Targets are mutmut mutant-name globs: ``controllers.pi_attitude*`` is every mutant of that module,
 ``quadtrot_env.*`` the whole env package. Functions compiled with numba (``@njit``: the reward terms, the batched step
@@ -51,6 +52,8 @@ CORE_TARGETS = (
 )
 """The paper's method and the metrics the benchmark reports (``--targets core``)."""
 KILLED = ("killed", "timeout", "caught by type check")
+NO_MUTANT = "quadtrot_generate_only_no_such_mutant"
+"""A name that matches no mutant: ``mutmut run`` with it only generates them."""
 
 
 def mutmut() -> str:
@@ -60,24 +63,23 @@ def mutmut() -> str:
     return exe
 
 
-def run_mutmut(names: list[str], max_children: int) -> None:
+def run_mutmut(names: list[str], max_children: int, check: bool = True) -> None:
     cmd = [mutmut(), "run", "--max-children", str(max_children), *names]
     print("$", " ".join(cmd[:4]), f"<{len(names)} mutant names>", file=sys.stderr)
-    done = subprocess.run(cmd, cwd=ROOT)
-    if done.returncode != 0:
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=not check)
+    if check and done.returncode != 0:
         raise SystemExit(f"mutmut run failed with exit code {done.returncode}")
 
 
 def generate() -> dict[str, str]:
-    """The mutants' statuses, generating them first (a mutmut run that tests none) if needed."""
-    statuses = read_statuses(required=False)
-    if not statuses:
-        run_mutmut(["quadtrot_generate_only_no_such_mutant"], 1)
-        statuses = read_statuses()
-    return statuses
+    """Generate the mutants of the current source and return their statuses. Always done first:
+    mutmut numbers a function's mutants in order, so a name can mean another change once the code
+    has changed. (mutmut generates them, then stops with "nothing matches": that is expected.)"""
+    run_mutmut([NO_MUTANT], 1, check=False)
+    return read_statuses()
 
 
-def read_statuses(required: bool = True) -> dict[str, str]:
+def read_statuses() -> dict[str, str]:
     """``{mutant name: status}`` for every mutant mutmut has generated so far."""
     out = subprocess.run([mutmut(), "results", "--all", "true"], cwd=ROOT, capture_output=True, text=True)
     if out.returncode != 0:
@@ -87,7 +89,7 @@ def read_statuses(required: bool = True) -> dict[str, str]:
         name, sep, status = line.strip().rpartition(": ")
         if sep and "__mutmut_" in name:
             statuses[name] = status
-    if not statuses and required:
+    if not statuses:
         raise SystemExit("no mutation results in mutants/: run without --report-only first")
     return statuses
 

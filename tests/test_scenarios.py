@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -70,6 +71,30 @@ def test_payload_adds_mass_with_an_offset_com_and_valid_inertia():
     assert not np.allclose(coms[0], coms[1])
     shift = np.abs(np.array(coms) - flat.model.body_ipos[b])
     assert np.all(shift[:, :2] <= SCENARIOS["payload"]["payload_offset"])
+
+
+@pytest.mark.parametrize("mass", [0.5, 10.0])
+def test_a_point_mass_adds_by_the_parallel_axis_theorem(mass):
+    """Total mass, CoM and the inertia tensor about the new CoM, from the formula (any mass > 0)."""
+    from quadtrot_env.world import BodyInertia
+
+    half = np.sqrt(0.5)
+    body = BodyInertia(20.0, np.array([0.01, 0.0, 0.05]), np.array([0.2, 0.6, 0.7]), np.array([half, 0, 0, half]))
+    p = np.array([0.1, -0.05, 0.02])
+    out = body.with_point_mass(mass, p)
+    com = (20.0 * body.ipos + mass * p) / (20.0 + mass)
+    rz = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # iquat: 90 deg about z
+
+    def point(m, r):
+        return m * (r @ r * np.eye(3) - np.outer(r, r))
+
+    tensor = rz @ np.diag(body.inertia) @ rz.T + point(20.0, body.ipos - com) + point(mass, p - com)
+    r_out = np.empty(9)
+    mujoco.mju_quat2Mat(r_out, out.iquat)
+    r_out = r_out.reshape(3, 3)
+    assert out.mass == pytest.approx(20.0 + mass) and np.allclose(out.ipos, com)
+    np.testing.assert_allclose(r_out @ np.diag(out.inertia) @ r_out.T, tensor, atol=1e-12)
+    assert body.with_point_mass(0.0, p) is body
 
 
 def test_slope_tilts_the_ground_and_the_robot_starts_on_it():
