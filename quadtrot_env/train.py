@@ -20,7 +20,7 @@ numbers continue) up to the run's total; the continuation logs to ``RUN_DIR/resu
 Options given with ``--resume`` must agree with the run's (it refuses otherwise). ``--init-from
 AGENT`` starts a new run from an agent's weights and statistics instead.
 
-Example (a residual on the PI under pushes; the shipped agent's exact commands are in
+Example (a residual on the PI under pushes; the shipped agents' exact commands are in
 ``benchmarks/agents/ppo_residual_push/seed_*/command.txt``)::
 
     quadtrot train --algo ppo --seed 1 --n-envs 2 --env-kwargs '{"scenario": "push", "base_policy": "pi"}'
