@@ -32,7 +32,7 @@ def test_paper_writes_plots_video_metrics_and_report(paper_run):
 
 
 def test_paper_floors_hold_and_are_reported_with_their_values(paper_run):
-    out, metrics = paper_run
+    _, metrics = paper_run
     floors = metrics["floors"]
     assert set(STRAIGHTNESS) <= set(floors) and len(floors) > len(STRAIGHTNESS)
     unmet = {k: f for k, f in floors.items() if not f["met"] and k not in STRAIGHTNESS}
