@@ -13,6 +13,7 @@ pytestmark = pytest.mark.slow  # the whole experiment with its video: about a mi
 STRAIGHTNESS = ("pi yaw change from 1 s <= 0.67 deg", "pi sideways drift <= 2 cm")
 """The paper's Figs. 20-21 floors, reported but not yet met (README, "The paper's experiment")."""
 
+
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
