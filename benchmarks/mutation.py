@@ -136,22 +136,27 @@ def summarise(statuses: dict[str, str], names: list[str], info: dict[str, Any]) 
             survivors[module_of(name)].append(name)
     modules = {module: {"counts": dict(c), "score": _score(c)} for module, c in sorted(by_module.items())}
     total = sum(by_module.values(), Counter())
-    done = sum(n for s, n in total.items() if s not in ("skipped", "not checked"))
-    killed = sum(total[s] for s in KILLED)
     return info | {
-        "mutants_tested": done,
+        "mutants_tested": _tested(total),
         "counts": dict(total),
         "score": _score(total),
-        "score_ci95": wilson(killed, done),
+        "score_ci95": wilson(_killed(total), _tested(total)),
         "modules": modules,
         "survivors": dict(survivors),
         "machine": machine(),
     }
 
 
+def _tested(counts: Counter) -> int:
+    return sum(n for s, n in counts.items() if s not in ("skipped", "not checked"))
+
+
+def _killed(counts: Counter) -> int:
+    return sum(counts[s] for s in KILLED)
+
+
 def _score(counts: Counter) -> float | None:
-    done = sum(n for s, n in counts.items() if s not in ("skipped", "not checked"))
-    return sum(counts[s] for s in KILLED) / done if done else None
+    return _killed(counts) / _tested(counts) if _tested(counts) else None
 
 
 def markdown(result: dict[str, Any]) -> list[str]:
@@ -170,14 +175,17 @@ def markdown(result: dict[str, Any]) -> list[str]:
     md += ["| module | mutants | killed | survived | no tests | other | score |", "|---|---|---|---|---|---|---|"]
     for module, row in result["modules"].items():
         c = Counter(row["counts"])
-        killed = sum(c[s] for s in KILLED)
-        other = sum(c.values()) - killed - c["survived"] - c["no tests"]
+        other = sum(c.values()) - _killed(c) - c["survived"] - c["no tests"]
         md.append(
-            f"| `{module}` | {sum(c.values())} | {killed} | {c['survived']} | {c['no tests']} | {other} | {pct(row['score'])} |"
+            f"| `{module}` | {sum(c.values())} | {_killed(c)} | {c['survived']} | {c['no tests']} | {other} | {pct(row['score'])} |"
         )
     lo, hi = result["score_ci95"]
-    md += ["", f"**Score: {pct(result['score'])}** (95 % Wilson interval {pct(lo)} to {pct(hi)}): killed or timed", ""]
-    md[-2] += " out / mutants tested; a mutant that no test runs counts as not killed."
+    md += [
+        "",
+        f"**Score: {pct(result['score'])}** (95 % Wilson interval {pct(lo)} to {pct(hi)}): killed or timed out / "
+        "mutants tested; a mutant that no test runs counts as not killed.",
+        "",
+    ]
     md += ["Surviving mutants (`mutmut show NAME` prints each change):", ""]
     for module, names in result["survivors"].items():
         md.append(f"- `{module}`: " + ", ".join(f"`{n.split('.', 2)[2]}`" for n in names))
