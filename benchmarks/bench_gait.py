@@ -20,7 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from common import machine, parallel_map, write_results
+from common import machine, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
@@ -35,7 +35,7 @@ POLICIES = {
     "open_loop": OpenLoopTrot,
 }
 KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
-KEYS += ("swing_load_fraction", "max_abs_roll_deg", "max_abs_pitch_deg", "forward_distance_m", "fell")
+KEYS += ("swing_load_fraction", "max_abs_roll_deg", "max_abs_pitch_deg", "forward_distance_m", "fell", "physics_error")
 
 
 def run_one(model: str, gait: str, policy: str, seed: int) -> dict[str, float]:
@@ -45,18 +45,6 @@ def run_one(model: str, gait: str, policy: str, seed: int) -> dict[str, float]:
     return {k: m[k] for k in KEYS}
 
 
-def trot_ok(m: dict[str, float], gait: str) -> bool:
-    slip = 0.02 if gait == "paper" else 0.05
-    return bool(
-        not m["fell"]
-        and m["min_swing_lift_mm"] >= 30.0
-        and m["min_duty"] >= 0.40
-        and m["max_duty"] <= 0.65
-        and m["diagonal_agreement"] >= 0.75
-        and m["stance_slip_median_mps"] <= slip
-    )
-
-
 def paper_ok(m: dict[str, float]) -> bool:
     return bool(
         m["max_abs_roll_deg"] <= 0.4 and m["max_abs_pitch_deg"] <= 1.0 and 0.72 <= m["forward_distance_m"] <= 0.88
@@ -64,11 +52,12 @@ def paper_ok(m: dict[str, float]) -> bool:
 
 
 def cell(runs: list[dict[str, float]], gait: str) -> dict[str, Any]:
-    out: dict[str, Any] = {"episodes": len(runs), "trot_floors_met": sum(trot_ok(r, gait) for r in runs)}
+    trots = [meets_trot_floors(r, max_slip=0.02 if gait == "paper" else 0.05) for r in runs]
+    out: dict[str, Any] = {"episodes": len(runs), "trot_floors_met": sum(trots)}
     for k in KEYS:
         values = np.array([r[k] for r in runs])
         out[k] = {"mean": float(values.mean()), "min": float(values.min()), "max": float(values.max())}
-    out["paper_floors_met"] = sum(trot_ok(r, gait) and paper_ok(r) for r in runs)
+    out["paper_floors_met"] = sum(trot and paper_ok(r) for trot, r in zip(trots, runs, strict=True))
     return out
 
 

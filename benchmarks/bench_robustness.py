@@ -15,7 +15,7 @@ from typing import Any
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, mean_std, parallel_map, write_results
+from common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
@@ -40,22 +40,9 @@ def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
     m = score_episode(env, POLICIES[policy](env), seed)
     command = env.unwrapped.gait.speed
     m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
-    m["trots"] = float(trots(m, slip=0.02 if command <= 0.1 else 0.05))
+    m["trots"] = float(meets_trot_floors(m, max_slip=0.02 if command <= 0.1 else 0.05))
     env.close()
     return m
-
-
-def trots(m: dict[str, float], slip: float) -> bool:
-    """The trot floors (see ``benchmarks/bench_gait.py``): every swing clears 30 mm, duty 0.40-0.65,
-    diagonal pairs together ≥ 75 %, median stance slip within ``slip``, no fall."""
-    return bool(
-        not (m["fell"] or m["physics_error"])
-        and m["min_swing_lift_mm"] >= 30.0
-        and m["min_duty"] >= 0.40
-        and m["max_duty"] <= 0.65
-        and m["diagonal_agreement"] >= 0.75
-        and m["stance_slip_median_mps"] <= slip
-    )
 
 
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:

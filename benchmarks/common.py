@@ -36,6 +36,21 @@ def mean_std(runs: list[dict[str, float]], keys: tuple[str, ...]) -> dict[str, f
     return out
 
 
+def meets_trot_floors(m: dict[str, float], max_slip: float) -> bool:
+    """The trot floors of one episode's metrics (issue "The trot must be a trot"): no fall or
+    divergence, every swing clears 30 mm above stance, contact duty per foot in [0.40, 0.65],
+    diagonal pairs in the same contact state ≥ 75 % of the time, median stance slip ≤ ``max_slip``
+    (m/s; 0.02 at the paper's gait, 0.05 at 0.5 m/s)."""
+    return bool(
+        not (m["fell"] or m["physics_error"])
+        and m["min_swing_lift_mm"] >= 30.0
+        and m["min_duty"] >= 0.40
+        and m["max_duty"] <= 0.65
+        and m["diagonal_agreement"] >= 0.75
+        and m["stance_slip_median_mps"] <= max_slip
+    )
+
+
 def parallel_map(fn: Callable[..., Any], jobs: list[tuple], workers: int, desc: str) -> list[Any]:
     """``[fn(*job) for job in jobs]`` with a progress bar, over ``workers`` processes (1 = in-process)."""
     columns = list(zip(*jobs, strict=True))

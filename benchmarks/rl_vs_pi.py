@@ -27,7 +27,7 @@ from typing import Any
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, mean_std, parallel_map, write_results
+from common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import OpenLoopTrot, PIAttitudeController
@@ -79,20 +79,8 @@ def run_one(case: str, policy: str, seed: int, agent_dir: str) -> dict[str, floa
 
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
     out = {"episodes": len(runs), "falls": int(sum(r["fell"] or r["physics_error"] for r in runs))}
-    out["trots"] = int(sum(real_trot(r) for r in runs))
+    out["trots"] = int(sum(meets_trot_floors(r, max_slip=0.02) for r in runs))
     return out | mean_std(runs, METRICS)
-
-
-def real_trot(m: dict[str, float]) -> bool:
-    """The trot floors at the paper's gait (see ``benchmarks/bench_gait.py``)."""
-    return bool(
-        not m["fell"]
-        and m["min_swing_lift_mm"] >= 30.0
-        and m["min_duty"] >= 0.40
-        and m["max_duty"] <= 0.65
-        and m["diagonal_agreement"] >= 0.75
-        and m["stance_slip_median_mps"] <= 0.02
-    )
 
 
 def iqm(values: np.ndarray) -> float:

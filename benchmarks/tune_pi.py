@@ -17,8 +17,7 @@ import argparse
 import itertools
 
 import gymnasium as gym
-from bench_robustness import trots
-from common import machine, parallel_map, write_results
+from common import machine, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import PIAttitudeController, PIConfig
@@ -38,7 +37,7 @@ def run(kp: float, ki: float, pitch: float, case: str, seeds: int) -> dict[str, 
         "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
         "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),
         "falls": sum(r["fell"] for r in runs),
-        "trots": sum(trots(r, slip=0.02 if case != "fast_0.5" else 0.05) for r in runs),
+        "trots": sum(meets_trot_floors(r, max_slip=0.02 if case != "fast_0.5" else 0.05) for r in runs),
         "forward_distance_m": min(r["forward_distance_m"] for r in runs),
     }
 
