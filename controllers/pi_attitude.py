@@ -188,8 +188,11 @@ class PIAttitudeController:
         k = np.where(step < n_stand, step, n_stand + (step - n_stand) % (len(tab["feet"]) - n_stand))
         return {name: tab[name][k] for name in ("feet", "sway", "swing", "progress", "sigma")}
 
+    state_size = STATE_SIZE
+    """Columns of this controller's state (a subclass appends its own after :data:`STATE`)."""
+
     def initial_state(self, n: int) -> np.ndarray:
-        return np.zeros((n, STATE_SIZE))
+        return np.zeros((n, self.state_size))
 
     def reset(self) -> None:
         """Forget the internal state (used when ``predict`` is called with ``state=None``)."""
@@ -209,7 +212,7 @@ class PIAttitudeController:
             state = self._state if self._state is not None and len(self._state) == n else self.initial_state(n)
             fresh = obs[:, OBS_SLICES["stand_progress"]][:, 0] == 0.0
         else:
-            state = np.array(state, dtype=np.float64).reshape(n, STATE_SIZE)
+            state = np.array(state, dtype=np.float64).reshape(n, self.state_size)
             fresh = np.zeros(n, dtype=bool)
         if episode_start is not None:
             fresh |= np.asarray(episode_start, dtype=bool).reshape(n)
@@ -223,7 +226,14 @@ class PIAttitudeController:
     # --- one control step for a batch ------------------------------------------------------
 
     def _step(self, obs: np.ndarray, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        cfg, n = self.config, len(obs)
+        n = len(obs)
+        offset = self._offsets(obs, state)
+        actions = np.clip(offset.reshape(n, C.N_JOINTS) / self.max_offset, -1.0, 1.0)
+        return actions, state
+
+    def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Foot offsets ``(n, 4, 3)`` (m, base frame) of this step; updates ``state``."""
+        cfg = self.config
         t_obs = state[:, STATE["time"]][:, 0]
         t = t_obs + self.dt  # the env applies this action's foot targets at the end of the step
         standing = t_obs < self.stand_duration
@@ -241,8 +251,7 @@ class PIAttitudeController:
         if cfg.heading_control:
             offset += self._turning_stride(obs, now["sigma"], standing, state)
         state[:, STATE["time"]] = t[:, None]
-        actions = np.clip(offset.reshape(n, C.N_JOINTS) / self.max_offset, -1.0, 1.0)
-        return actions, state
+        return offset
 
     def _attitude_pi(self, tilt: np.ndarray, standing: np.ndarray, state: np.ndarray) -> np.ndarray:
         """The PI output ``u = (roll, pitch)`` (rad); updates the integral in ``state``."""

@@ -32,22 +32,23 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 
 def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
-    """``(env, policy)`` for ``pi``, ``open-loop``, or a path to a stable-baselines3 agent (its
-    ``model.zip`` or folder; the env then uses the agent's ``env_kwargs.json`` under ``env_kwargs``).
+    """``(env, policy)`` for ``pi``, ``open-loop``, ``foot-placement``, or a path to a
+    stable-baselines3 agent (its ``model.zip`` or folder; the env then uses the agent's
+    ``env_kwargs.json`` under ``env_kwargs``).
 
     Loading a zip unpickles Python objects: only load files you trust.
     """
     import gymnasium as gym
 
-    from controllers import OpenLoopTrot, PIAttitudeController
     from quadtrot_env import ENV_ID
 
-    if spec in ("pi", "open-loop", "open_loop"):
+    classical = classical_policies()
+    if spec in classical:
         env = gym.make(ENV_ID, **env_kwargs)
-        return env, PIAttitudeController(env) if spec == "pi" else OpenLoopTrot(env)
+        return env, classical[spec](env)
     path = Path(spec)
     if not (path.is_dir() or (path.suffix == ".zip" and path.is_file())):
-        raise SystemExit(f"--policy must be 'pi', 'open-loop' or an SB3 agent .zip / folder; got {spec!r}")
+        raise SystemExit(f"--policy must be one of {sorted(classical)} or an SB3 agent .zip / folder; got {spec!r}")
     from quadtrot_env.agents import load_agent
     from quadtrot_env.config import SCENARIO_KNOBS
 
@@ -56,6 +57,18 @@ def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
     if "scenario" in env_kwargs:  # a new world: keep only the agent's own settings (base policy, rewards)
         own = {k: v for k, v in own.items() if k not in SCENARIO_KNOBS}
     return gym.make(ENV_ID, **{**own, **env_kwargs}), agent
+
+
+def classical_policies() -> dict[str, Any]:
+    """The classical ladder by CLI name: constructors taking the env."""
+    from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
+
+    return {
+        "open-loop": OpenLoopTrot,
+        "open_loop": OpenLoopTrot,
+        "pi": PIAttitudeController,
+        "foot-placement": FootPlacementPI,
+    }
 
 
 SUMMARY_METRICS = (
@@ -137,6 +150,17 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_video(args: argparse.Namespace) -> int:
+    from quadtrot_env.experiment import record_video
+
+    classical = classical_policies()
+    if args.policy not in classical:
+        raise SystemExit(f"--policy must be one of {sorted(classical)}; got {args.policy!r}")
+    out = _writable_file(args.out)
+    print(record_video(classical[args.policy], args.seed, out, args.env_kwargs, gif=out.suffix == ".gif"))
+    return 0
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from quadtrot_env.rendering import render_robot_picture
 
@@ -160,7 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser("evaluate", help="evaluate a policy on QuadTrot-v0")
-    p.add_argument("--policy", default="pi", help="pi | open-loop | PATH.zip or agent folder (trusted files only)")
+    p.add_argument(
+        "--policy", default="pi", help="pi | open-loop | foot-placement | PATH.zip or agent folder (trusted files only)"
+    )
     p.add_argument("--scenario", default=None, help="scenario preset (flat, push, payload, ...)")
     p.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON dict of extra gymnasium.make kwargs")
     p.add_argument("--episodes", type=_positive_int, default=5, help="number of episodes (at least 1)")
@@ -169,6 +195,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_evaluate)
 
     sub.add_parser("train", help="train PPO/SAC with stable-baselines3 (see quadtrot train --help)")
+
+    p = sub.add_parser("video", help="record one episode of a classical policy (MP4, or GIF by the file name)")
+    p.add_argument("--policy", default="foot-placement", help="pi | open-loop | foot-placement")
+    p.add_argument(
+        "--env-kwargs",
+        type=json.loads,
+        default={},
+        help='JSON dict of gymnasium.make kwargs, e.g. {"forward_speed": 1.0}',
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT / "walk.mp4")
+    p.set_defaults(func=_cmd_video)
 
     p = sub.add_parser("render", help="render a picture of the robot (PNG)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT / "anymal_c.png")

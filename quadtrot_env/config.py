@@ -19,7 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from quadtrot_env.gait import MAX_FORWARD_SPEED, gait_for_speed, stance_depth_for_period
+from quadtrot_env.gait import (
+    FORWARD_SPEED_RANGE,
+    MAX_LATERAL_SPEED,
+    MAX_YAW_RATE,
+    gait_for_command,
+    stance_depth_for_period,
+)
 
 PHYSICS_TIMESTEP = 0.002
 """MuJoCo timestep (s) the env runs at; a control step is ``frame_skip`` of them."""
@@ -104,6 +110,8 @@ class RewardScales:
     action: float = 0.05
     action_rate: float = 0.5
     torque: float = 2e-5
+    linear_tracking: float = 0.0
+    yaw_tracking: float = 0.0
 
     def __post_init__(self) -> None:
         _check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})
@@ -174,8 +182,6 @@ SCENARIO_KNOBS: tuple[str, ...] = (
 """Every kwarg that describes the world rather than the agent (dropped when a scenario is swapped)."""
 
 BASE_POLICIES = ("trot", "pi")
-MAX_YAW_RATE = 0.5
-"""Largest commanded yaw rate (rad/s)."""
 MAX_SLOPE_DEG = 15.0
 """Steepest ground allowed (deg)."""
 MAX_TERRAIN_AMPLITUDE = 0.1
@@ -201,7 +207,8 @@ FIELD_BOUNDS: dict[str, Bound] = {
     "max_tilt": Bound(0.0, 90.0, "deg", open_low=True, open_high=True),
     "min_height": Bound(0.0, 5.0, "m"),
     "max_height": Bound(0.0, 5.0, "m", open_low=True),
-    "forward_speed": Bound(0.0, MAX_FORWARD_SPEED, "m/s"),
+    "forward_speed": Bound(*FORWARD_SPEED_RANGE, "m/s"),
+    "lateral_speed": Bound(-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
     "yaw_rate": Bound(-MAX_YAW_RATE, MAX_YAW_RATE, "rad/s"),
     "push_force": Bound(0.0, 2000.0, "N"),
     "push_duration": Bound(0.0, 60.0, "s", open_low=True),
@@ -250,10 +257,15 @@ class QuadTrotConfig:
         min_height, max_height: base height range (m) outside which the episode ends.
         reward_scales: weights of the reward terms.
         scenario: preset name from :data:`SCENARIOS`; it only sets defaults of the knobs below.
-        forward_speed: commanded speed (m/s) in ``[0, 0.5]``; ``None`` = the paper's ``2s/T0``.
-            When set, ``gait_period`` and ``step_length`` come from :func:`~quadtrot_env.gait.gait_for_speed`
-            and, unless given, ``stance_depth`` from :func:`~quadtrot_env.gait.stance_depth_for_period`.
-        yaw_rate: commanded yaw rate (rad/s) in ``[-0.5, 0.5]``; the feet carry a turning stride.
+        forward_speed: commanded forward speed (m/s) in ``[-0.5, 1]``; ``None`` = the paper's
+            ``2s/T0``. When set, ``gait_period`` and ``step_length`` come from the whole command
+            (:func:`~quadtrot_env.gait.gait_for_command`: the cadence rises with the command's foot
+            speed) and, unless given, ``stance_depth`` from :func:`~quadtrot_env.gait.stance_depth_for_period`.
+        lateral_speed: commanded sideways speed (m/s, + = left) in ``[-0.3, 0.3]``; the feet carry a
+            sideways stride.
+        yaw_rate: commanded yaw rate (rad/s, + = left) in ``[-1, 1]``; the feet carry a turning
+            stride and the heading reference turns. A lateral or yaw command without
+            ``forward_speed`` strides at the paper's period (give ``forward_speed=0.0`` for the cadence).
         push_force, push_duration, push_interval: horizontal force (N) on the trunk, held for
             ``push_duration`` (s, rounded to control steps) once in every ``push_interval`` (s) of
             trot, at a random time within the interval and in a random direction.
@@ -296,6 +308,7 @@ class QuadTrotConfig:
     reward_scales: RewardScales = field(default_factory=RewardScales)
     scenario: str = "flat"
     forward_speed: float | None = None
+    lateral_speed: float = 0.0
     yaw_rate: float = 0.0
     push_force: float = 0.0
     push_duration: float = 0.1
@@ -359,7 +372,8 @@ class QuadTrotConfig:
         and ``randomization`` also take a dict of the fields to change; ``forward_speed`` derives
         ``gait_period`` and ``step_length`` (giving them too is an error). With
         ``domain_randomization``, every knob of :data:`RANDOMIZED_KNOBS` that the kwargs or the
-        preset set is left out of the randomisation (its range becomes ``None``).
+        preset set is left out of the randomisation (its range becomes ``None``). The command
+        (``forward_speed``, ``lateral_speed``, ``yaw_rate``) is checked before the gait is derived.
         """
         allowed = {f.name for f in fields(cls)}
         unknown = sorted(set(kwargs) - allowed)
@@ -376,11 +390,14 @@ class QuadTrotConfig:
             replace(randomization, **fixed) if kwargs.get("domain_randomization") else randomization
         )
         if kwargs.get("forward_speed") is not None:
-            speed = checked_number("forward_speed", kwargs["forward_speed"], FIELD_BOUNDS["forward_speed"])
+            command = [
+                checked_number(name, kwargs.get(name, 0.0), FIELD_BOUNDS[name])
+                for name in ("forward_speed", "lateral_speed", "yaw_rate")
+            ]
             clash = sorted({"gait_period", "step_length"} & set(kwargs))
             if clash:
                 raise ValueError(f"forward_speed derives {clash}; give one or the other")
-            kwargs["gait_period"], kwargs["step_length"] = gait_for_speed(speed)
+            kwargs["gait_period"], kwargs["step_length"] = gait_for_command(*command)
             kwargs.setdefault("stance_depth", stance_depth_for_period(kwargs["gait_period"]))
         return cls(**kwargs)
 

@@ -40,6 +40,7 @@ DEFAULT_CAMERA_CONFIG = {
 
 _ROLL, _PITCH, _HEADING = MOTION.index("roll"), MOTION.index("pitch"), MOTION.index("heading_error")
 _FORWARD, _LATERAL = MOTION.index("forward_velocity"), MOTION.index("lateral_velocity")
+_YAW_RATE = MOTION.index("yaw_rate")
 _STEP, _DELAY, _SPLIT = COUNTERS.index("step"), COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
 _ERROR, _FELL, _IK_CLAMPED = OUTCOME.index("physics_error"), OUTCOME.index("fell"), OUTCOME.index("ik_clamped")
 _TERMINATED, _TRUNCATED = OUTCOME.index("terminated"), OUTCOME.index("truncated")
@@ -100,11 +101,14 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     * alive: ``1``
     * attitude: ``-(roll² + pitch²)`` (rad²)
     * forward_velocity: ``exp(-(v_fwd - v_cmd)² / 0.1²)`` (v along the commanded heading, m/s)
-    * lateral_drift: ``-v_lat²``
+    * lateral_drift: ``-(v_lat - vy_cmd)²`` (m/s; ``-v_lat²`` without a lateral command)
     * heading: ``-heading_error²``
     * height: ``-(z - base_height)²``
     * action: ``-|a|²``; action_rate: ``-|a - a_prev|²``
     * torque: ``-Σ τ²`` (actuator forces, N·m)
+    * linear_tracking: ``exp(-|v_xy - c_xy|² / σ²)``, ``σ = 0.5·max(|c_xy|, 0.1 m/s)`` (velocity along
+      the commanded heading against the command; weight 0 here, the joystick task's main term)
+    * yaw_tracking: ``exp(-(ω_z - ω_cmd)² / σ²)``, ``σ = 0.5·max(|ω_cmd|, 0.2 rad/s)`` (weight 0 here)
 
     Each scaled term is in ``info["reward_<name>"]``.
 
@@ -119,11 +123,12 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
 
     ## Info
     ``roll_deg``, ``pitch_deg``, ``heading_error_deg`` (yaw minus the commanded heading), ``base_pos`` (m, world),
-    ``forward_velocity``, ``lateral_velocity`` (m/s), ``time`` (s), ``ik_clamped`` (a foot target
+    ``forward_velocity``, ``lateral_velocity`` (m/s), ``yaw_rate`` (rad/s, about the world vertical), ``time`` (s), ``ik_clamped`` (a foot target
     was out of reach and was clamped), ``physics_error``, ``fell``, the reward terms, and per foot
     (LF..RH, ``(4,)``): ``foot_contact`` (bool, from MuJoCo's contacts, read through the model's
     ground-contact sensors), ``foot_force`` (normal contact force, N), ``foot_pos`` (``(4, 3)`` foot-sphere centres, m, world) and
-    ``planned_swing`` (the plan has the foot in the air). After a
+    ``planned_swing`` (the plan has the foot in the air); ``command``: the command being tracked,
+    ``(vx m/s, vy m/s, ωz rad/s)`` (0 while standing up). After a
     physics divergence these report the last finite state (its time, base pose, attitude and
     velocities), not the state MuJoCo resets the simulation to; the reward terms are 0.
 
@@ -155,9 +160,16 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     ``domain_randomization=True`` samples trunk mass, friction, actuator stiffness and IMU latency
     from :class:`~quadtrot_env.config.DomainRandomization` at every reset, except the knobs given
     explicitly (``friction``, ``imu_latency``, ``actuator_kp``, as kwargs or by the preset), which
-    stay as given. ``forward_speed`` (0 to
-    0.5 m/s) sets the period and step length (:func:`~quadtrot_env.gait.gait_for_speed`);
-    ``yaw_rate`` (±0.5 rad/s) adds a turning stride and turns the heading reference.
+    stay as given.
+
+    The command, constant over an episode: ``forward_speed`` (-0.5 to 1 m/s), ``lateral_speed``
+    (±0.3 m/s), ``yaw_rate`` (±1 rad/s). ``forward_speed`` switches on the cadence: the period
+    shortens with the command's foot speed ``v = √(vx² + vy² + (0.45 m·ωz)²)``, ``T0 = clip(0.2 m /
+    v, 0.6 s, 2 s)`` (:func:`~quadtrot_env.gait.cadence_period`), so steps are the paper's 0.1 m up
+    to 1/3 m/s and lengthen beyond (0.3 m at 1 m/s). Each foot strides ``σ·(vx, vy)·(Ts + τ)`` plus
+    ``σ·ωz·Ts`` along its turning direction, ``σ ∈ [-½, ½]`` its place in its stride, and the heading
+    reference turns at ``ωz``. ``step_height`` stays a kwarg. A command whose feet leave the leg's
+    reach raises a ValueError at make time, naming the command.
     ``base_policy="pi"`` adds the action to the PI reference controller's (run inside the env),
     so an agent learns a residual on the classical loop; the default ``"trot"`` adds it to the
     open-loop trot.
@@ -169,7 +181,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     robot ``i`` reset with seed ``s`` walks this env's episode of seed ``s + i``.
 
     ## Version history
-    * v0: initial release; the trot gained its load-transfer window and stance depth, the model
+    * v0: initial release; commands widened to -0.5…1 m/s forward, ±0.3 m/s lateral (new) and
+      ±1 rad/s yaw, with the cadence; ``info["command"]``; ``lateral_drift`` tracks the lateral
+      command; the trot gained its load-transfer window and stance depth, the model
       Menagerie's rolling-friction feet, the observation ``stand_progress``, the info the per-foot
       readings, and ``max_foot_offset`` went from 0.05 to 0.08 m (the PI reference's sway and
       compensation need it); ``info["yaw_deg"]`` became ``info["heading_error_deg"]`` (it always was
@@ -264,9 +278,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
 
     @property
     def command(self) -> np.ndarray:
-        """Commanded (forward m/s, lateral m/s, yaw rate rad/s) at the current time."""
+        """Commanded (forward m/s, lateral m/s, yaw rate rad/s) at the current time (0 while standing)."""
         trotting = self.data.time >= self.config.stand_duration
-        return self.setup.command if trotting else np.zeros(3)
+        return self.pipeline.commands[0].copy() if trotting else np.zeros(3)
 
     @property
     def heading0(self) -> float:
@@ -274,8 +288,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
         return float(self.pipeline.heading0[0])
 
     def heading_reference(self) -> float:
-        """Commanded heading (rad): the reset yaw, turned at ``yaw_rate`` once trotting."""
-        return self.heading0 + self.config.yaw_rate * max(self.data.time - self.config.stand_duration, 0.0)
+        """Commanded heading (rad): the reset yaw, turned at the commanded yaw rate once trotting."""
+        rate = float(self.pipeline.commands[0, 2])
+        return self.heading0 + rate * max(self.data.time - self.config.stand_duration, 0.0)
 
     @property
     def heading_axes(self) -> np.ndarray:
@@ -325,6 +340,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
             "base_pos": p.base_pos[0].copy(),
             "forward_velocity": motion[_FORWARD],
             "lateral_velocity": motion[_LATERAL],
+            "yaw_rate": motion[_YAW_RATE],
             "ik_clamped": bool(outcome[_IK_CLAMPED]),
             "physics_error": bool(outcome[_ERROR]),
             "fell": bool(outcome[_FELL]),
@@ -332,6 +348,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
             "foot_force": p.foot_force[0].copy(),
             "foot_pos": self._geom_xpos[self._foot_geoms],
             "planned_swing": self._planned_swing(int(p.counters[0, _STEP])),
+            "command": p.v_command[0].copy(),
         }
         info.update(zip(rewards.INFO_KEYS, p.terms[0].tolist(), strict=True))
         return info

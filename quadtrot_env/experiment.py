@@ -133,18 +133,23 @@ def plot_foot_heights(trajs: dict[str, Trajectory], out_dir: Path) -> Path:
     return figures.save_figure(fig, out_dir / "fig_foot_heights.png")
 
 
-def record_video(factory: PolicyFactory, seed: int, path: Path, env_kwargs: dict[str, Any] | None = None) -> Path:
-    """Render one episode with MuJoCo's offscreen renderer and write it as MP4."""
+def record_video(
+    factory: PolicyFactory, seed: int, path: Path, env_kwargs: dict[str, Any] | None = None, gif: bool = False
+) -> Path:
+    """Render one episode with MuJoCo's offscreen renderer and write it as MP4 (or, smaller and
+    at half the size and frame rate, as a looping GIF that a README shows inline)."""
     import imageio.v2 as imageio
 
-    width, height = VIDEO_SIZE
+    width, height = (VIDEO_SIZE[0] // 2, VIDEO_SIZE[1] // 2) if gif else VIDEO_SIZE
     env = gym.make(ENV_ID, render_mode="rgb_array", width=width, height=height, **(env_kwargs or {}))
     policy = factory(env)
-    every = max(1, round(1.0 / (VIDEO_FPS * env.unwrapped.dt)))
+    fps = VIDEO_FPS / 2 if gif else VIDEO_FPS
+    every = max(1, round(1.0 / (fps * env.unwrapped.dt)))
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
     steps = env.spec.max_episode_steps or 900
-    with imageio.get_writer(path, fps=VIDEO_FPS, macro_block_size=8) as writer:
+    options = {"duration": 1000 / fps, "loop": 0} if gif else {"fps": fps, "macro_block_size": 8}
+    with imageio.get_writer(path, **options) as writer:
         for i in tqdm(range(steps), desc="video", unit="step", leave=False):
             action, state = policy.predict(obs, state=state, episode_start=start)
             start = np.zeros(1, dtype=bool)

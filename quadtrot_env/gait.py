@@ -259,10 +259,26 @@ def _unit_stride(period: float, handover: float) -> TrotGait:
 
 NOMINAL_STEP_LENGTH = 0.10
 """Step length (m) kept while the period can shrink to go faster (the paper's s)."""
-PERIOD_RANGE = (0.6, 2.0)
-"""Trot periods (s) used by :func:`gait_for_speed`: the paper's 2 s down to 0.6 s."""
-MAX_FORWARD_SPEED = 0.5
+PERIOD_RANGE = (0.45, 2.0)
+"""Trot periods (s) used by :func:`cadence_period`: the paper's 2 s down to 0.45 s at 1 m/s."""
+FAST_PERIOD = 0.6
+"""Period (s) from 1/3 to 0.5 m/s, where the steps lengthen from 0.1 to 0.15 m."""
+FAST_SPEED = 0.5
+"""Foot speed (m/s) beyond which the period shortens again, by :data:`PERIOD_PER_SPEED`."""
+PERIOD_PER_SPEED = 0.3
+"""Period shortening (s per m/s) beyond :data:`FAST_SPEED`: 0.45 s at 1 m/s, where the leg's
+reach ends (a 0.6 s trot at 1 m/s asks 12 mm more than the ANYmal C leg has)."""
+FORWARD_SPEED_RANGE = (-0.5, 1.0)
+"""Commanded forward speeds (m/s): backwards to 0.5 m/s, forwards to 1 m/s."""
+MAX_FORWARD_SPEED = FORWARD_SPEED_RANGE[1]
 """Largest commanded forward speed (m/s)."""
+MAX_LATERAL_SPEED = 0.3
+"""Largest commanded sideways speed (m/s), either way."""
+MAX_YAW_RATE = 1.0
+"""Largest commanded yaw rate (rad/s), either way."""
+TURN_RADIUS = 0.45
+"""Distance (m) from the base's vertical axis to an ANYmal C foot at its nominal stance: the lever
+that turns a yaw rate into a foot speed in :func:`command_speed`."""
 
 
 STANCE_DEPTH_RANGE = ((2.0, 0.022), (0.6, 0.026))
@@ -279,18 +295,70 @@ def stance_depth_for_period(period: float) -> float:
     return slow_d + (fast_d - slow_d) * (f - 1.0 / slow_t) / (1.0 / fast_t - 1.0 / slow_t)
 
 
-def gait_for_speed(speed: float) -> tuple[float, float]:
-    """Period T0 (s) and step length s (m) for a commanded forward speed ``v`` (m/s), ``v = 2s/T0``.
+def check_command(forward: float, lateral: float = 0.0, yaw_rate: float = 0.0) -> None:
+    """Raise a ValueError naming the first command component outside its range
+    (:data:`FORWARD_SPEED_RANGE`, ±:data:`MAX_LATERAL_SPEED`, ±:data:`MAX_YAW_RATE`)."""
+    lo, hi = FORWARD_SPEED_RANGE
+    limits = (
+        ("forward_speed", forward, lo, hi, "m/s"),
+        ("lateral_speed", lateral, -MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
+        ("yaw_rate", yaw_rate, -MAX_YAW_RATE, MAX_YAW_RATE, "rad/s"),
+    )
+    for name, value, low, high, unit in limits:
+        if not (math.isfinite(value) and low <= value <= high):
+            raise ValueError(f"{name} must be in [{low:g}, {high:g}] {unit}; got {value!r}")
 
-    Keeps the paper's s = 0.1 m and shortens the period, ``T0 = 2s/v`` within :data:`PERIOD_RANGE`;
-    below 0.1 m/s the period stays 2 s and the step shortens, above 1/3 m/s the period stays 0.6 s
-    and the step lengthens (0.15 m at 0.5 m/s).
+
+def command_speed(forward: float, lateral: float = 0.0, yaw_rate: float = 0.0) -> float:
+    """The speed (m/s) a command asks of the feet: ``√(vx² + vy² + (ωz·r)²)`` with ``r`` =
+    :data:`TURN_RADIUS`, the foot speed of a turn on the spot."""
+    return math.sqrt(forward**2 + lateral**2 + (yaw_rate * TURN_RADIUS) ** 2)
+
+
+def cadence_period(speed: float) -> float:
+    """Trot period T0 (s) for a foot speed ``v`` (m/s, :func:`command_speed`), an ANYmal-like
+    cadence that rises with speed::
+
+        T0 = clip(2·s0 / v, T_fast(v), 2 s),   T_fast(v) = 0.6 s - 0.3 s/(m/s)·max(v - 0.5 m/s, 0)
+
+    with ``s0`` = :data:`NOMINAL_STEP_LENGTH`. The paper's 0.1 m step is kept while the period
+    shrinks (2 s at 0.1 m/s, 1 s at 0.2 m/s, 0.6 s at 1/3 m/s); to 0.5 m/s the period stays 0.6 s
+    and the steps lengthen to 0.15 m; beyond, the period shortens again, to 0.45 s (0.225 m steps,
+    2.2 Hz) at 1 m/s. Below 0.1 m/s, and for a zero command (a trot in place), the period is the
+    paper's 2 s.
     """
-    if not (math.isfinite(speed) and 0.0 <= speed <= MAX_FORWARD_SPEED):
-        raise ValueError(f"forward_speed must be in [0, {MAX_FORWARD_SPEED}] m/s; got {speed!r}")
-    lo, hi = PERIOD_RANGE
-    period = hi if speed == 0 else min(max(2 * NOMINAL_STEP_LENGTH / speed, lo), hi)
-    return period, speed * period / 2
+    if not (math.isfinite(speed) and speed >= 0.0):
+        raise ValueError(f"speed must be finite and >= 0 m/s; got {speed!r}")
+    if speed == 0:
+        return PERIOD_RANGE[1]
+    fast = max(FAST_PERIOD - PERIOD_PER_SPEED * max(speed - FAST_SPEED, 0.0), PERIOD_RANGE[0])
+    return min(max(2 * NOMINAL_STEP_LENGTH / speed, fast), PERIOD_RANGE[1])
+
+
+def gait_for_command(forward: float, lateral: float = 0.0, yaw_rate: float = 0.0) -> tuple[float, float]:
+    """Period T0 (s) and forward step length s (m) for a command (m/s, m/s, rad/s).
+
+    T0 is :func:`cadence_period` of :func:`command_speed`; ``s = vx·T0/2`` for a forward command
+    and 0 otherwise (a backward command walks a trot in place plus a backward stride, see
+    :meth:`TrotGait.stride_fraction`). Raises a ValueError for a command outside the ranges.
+    """
+    check_command(forward, lateral, yaw_rate)
+    period = cadence_period(command_speed(forward, lateral, yaw_rate))
+    return period, max(forward, 0.0) * period / 2
+
+
+def gait_for_speed(speed: float) -> tuple[float, float]:
+    """:func:`gait_for_command` of a straight-ahead command ``speed`` (m/s), ``v = 2s/T0``."""
+    return gait_for_command(speed)
+
+
+def linear_stride(sigma: ArrayLike, velocity: ArrayLike, stance_duration: float) -> Array:
+    """Foot offsets ``(..., 4, 3)`` (m, base frame) that carry the body at ``velocity (..., 2)``
+    (m/s, base x and y): each foot travels ``σ·v·(Ts + τ)``, ``σ (..., 4)`` its place in its stride
+    (:meth:`TrotGait.stride_fraction`), so stance feet sweep back at ``-v``."""
+    sigma, velocity = np.asarray(sigma, dtype=np.float64), np.asarray(velocity, dtype=np.float64)
+    xy = sigma[..., None] * (velocity * stance_duration)[..., None, :]
+    return np.concatenate([xy, np.zeros_like(xy[..., :1])], axis=-1)
 
 
 def turn_directions(nominal: ArrayLike) -> Array:

@@ -407,6 +407,17 @@ class RobotKinematics:
         foot, anchors, axes = self._chain(q)
         return np.swapaxes(np.cross(axes, foot[..., None, :] - anchors), -1, -2)
 
+    def shank_angular_velocity(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """Angular velocity of each shank relative to the base, in the base frame (rad/s),
+        ``(..., 4, 3)``: ``Σ_j axis_j(q)·q̇_j`` over the leg's joints, for joint angles ``q`` (rad) and
+        velocities ``qd`` (rad/s), both ``(..., 4, 3)``. A foot sphere fixed to the shank rolls
+        on the ground at this rate (plus the base's), which leg odometry must account for."""
+        q, qd = _finite(q, "q"), _finite(qd, "qd")
+        _check_last_dims(q, (C.N_LEGS, 3), "q")
+        _check_last_dims(qd, (C.N_LEGS, 3), "qd")
+        axes = self._chain(q)[2]  # (..., 4, 3 joints, 3 xyz)
+        return np.einsum("...jk,...j->...k", axes, qd)
+
     # --- inverse ---------------------------------------------------------------------------
 
     def inverse(self, p: ArrayLike) -> IKResult:

@@ -26,10 +26,10 @@ from gymnasium import spaces
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
 from quadtrot_env.config import QuadTrotConfig
-from quadtrot_env.gait import FootPlanner, TrotGait, turn_directions, turning_stride
+from quadtrot_env.gait import FootPlanner, TrotGait, linear_stride, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
 from quadtrot_env.observation import OBSERVATION
-from quadtrot_env.tables import COMMAND, COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
+from quadtrot_env.tables import COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 from quadtrot_env.world import World, imu_delay
 
 MAX_ANGULAR_RATE = 100.0
@@ -44,7 +44,6 @@ IMU_NOISE_CHUNK = 4096
 _C_STEP, _C_DELAY, _C_SPLIT = COUNTERS.index("step"), COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
 _C_READINGS, _C_NOISE_ROW = COUNTERS.index("imu_readings"), COUNTERS.index("noise_row")
 _O = {name: OUTCOME.index(name) for name in OUTCOME}
-_CMD_YAW_RATE = COMMAND.index("yaw_rate")
 _IMU_QUAT, _IMU_GYRO = IMU_READING["quat"], IMU_READING["gyro"]
 
 
@@ -81,9 +80,10 @@ class TrotSetup:
         self.nominal_feet = self._nominal_feet()
         self.home_feet = kin.foot_positions(np.zeros((C.N_LEGS, 3)))
         self.planner = FootPlanner(self.gait, self.nominal_feet, self.home_feet, cfg.stand_duration)
-        self._check_plan_reachable()
         self.turn_directions = turn_directions(self.nominal_feet)
-        self.command = np.array([self.gait.speed, 0.0, cfg.yaw_rate])
+        forward = self.gait.speed if cfg.forward_speed is None else cfg.forward_speed
+        self.command = np.array([forward, cfg.lateral_speed, cfg.yaw_rate])  # COMMAND
+        self.check_reachable(self.command[None])
         self.max_steps = max(1, math.ceil(cfg.episode_duration / self.dt - 1e-6))  # tolerates dt's rounding
         steps = min(self.max_steps, MAX_PLAN_TABLE_STEPS) + 2  # later steps are planned as they come
         t = np.arange(steps) * self.dt
@@ -101,18 +101,22 @@ class TrotSetup:
     def unwrapped(self) -> TrotSetup:
         return self
 
-    def planned_feet(self, t: np.ndarray, yaw_rate: Any = None) -> np.ndarray:
-        """Planned feet ``(..., 4, 3)`` (m, base frame) at times ``t``: the trot plus the turning
-        stride of ``yaw_rate`` (rad/s, broadcasting against ``t``; the config's by default). The step
-        reads the same from its tables (:func:`~quadtrot_env.step_math.foot_targets`)."""
-        cfg = self.config
-        rate = cfg.yaw_rate if yaw_rate is None else np.asarray(yaw_rate, dtype=np.float64)
+    def planned_feet(self, t: np.ndarray, command: Any = None) -> np.ndarray:
+        """Planned feet ``(..., 4, 3)`` (m, base frame) at times ``t``: the trot plus the strides of
+        ``command`` (:data:`~quadtrot_env.tables.COMMAND` ``(..., 3)``, broadcasting against ``t``;
+        the config's by default) once trotting. The step reads the same from its tables
+        (:func:`~quadtrot_env.step_math.foot_targets`)."""
+        cfg, g = self.config, self.gait
+        t = np.asarray(t, dtype=np.float64)
+        command = np.broadcast_to(
+            self.command if command is None else np.asarray(command, dtype=np.float64), (*t.shape, 3)
+        )
         feet = self.planner.plan(t).position
-        if np.any(rate):
-            sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
-            rate = np.where(t >= cfg.stand_duration, rate, 0.0)
-            feet = feet + turning_stride(sigma, rate, self.gait.swing_duration, self.turn_directions)
-        return feet
+        trotting = (t >= cfg.stand_duration)[..., None]
+        sigma = np.where(trotting, g.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0)), 0.0)
+        velocity = command[..., :2] - np.array([g.speed, 0.0])
+        feet = feet + linear_stride(sigma, velocity, g.stance_duration)
+        return feet + turning_stride(sigma, command[..., 2], g.swing_duration, self.turn_directions)
 
     def planned_swing(self, steps: np.ndarray) -> np.ndarray:
         """Which feet the plan has in the air at control steps ``steps (n,)``, ``(n, 4)`` bool."""
@@ -135,17 +139,20 @@ class TrotSetup:
         feet[:, 2] = -(self.config.base_height - kin.foot_radius)
         return feet
 
-    def _check_plan_reachable(self) -> None:
+    def check_reachable(self, commands: np.ndarray) -> None:
+        """Raise a ValueError if the planned feet of any command ``(k, 3)`` (over the stand-up and
+        one gait period) leave the leg's reach, naming the command and the reach."""
         t = np.linspace(0.0, self.config.stand_duration + self.gait.period, 401)
-        ik = self.kinematics.inverse(self.planner.plan(t).position)
-        if not np.all(ik.success):
-            worst = float(ik.residual.max())
-            raise ValueError(
-                "the planned foot path is out of the leg's reach (worst miss "
-                f"{worst * 1000:.1f} mm) for base_height={self.config.base_height}, "
-                f"step_height={self.config.step_height}, step_length={self.config.step_length}; "
-                f"the foot can reach {self._reach_text()} below the hip"
-            )
+        for command in np.asarray(commands, dtype=np.float64).reshape(-1, 3):
+            ik = self.kinematics.inverse(self.planned_feet(t, command))
+            if not np.all(ik.success):
+                cfg = self.config
+                raise ValueError(
+                    f"the planned foot path is out of the leg's reach (worst miss {float(ik.residual.max()) * 1000:.1f} "
+                    f"mm) for command (vx, vy, wz) = {tuple(round(float(c), 4) for c in command)} at gait period "
+                    f"{self.gait.period:g} s, base_height={cfg.base_height}, step_height={cfg.step_height}, "
+                    f"step_length={cfg.step_length}; the foot can reach {self._reach_text()} below the hip"
+                )
 
     def _reach_text(self) -> str:
         k = self.kinematics
@@ -178,6 +185,8 @@ class TrotSetup:
             "stand_duration": cfg.stand_duration,
             "gait_period": self.gait.period,
             "swing_duration": self.gait.swing_duration,
+            "stance_duration": self.gait.stance_duration,
+            "plan_speed": self.gait.speed,
             "base_height": cfg.base_height,
             "max_foot_offset": cfg.max_foot_offset,
             "max_tilt": cfg.max_tilt,
@@ -229,7 +238,7 @@ class StepPipeline:
         self.report_time = np.zeros(n)
         self.contact = np.zeros((n, C.N_LEGS))
         self.foot_force = np.zeros((n, C.N_LEGS))
-        self.v_command = np.zeros(n)
+        self.v_command = np.zeros((n, 3))  # the command being tracked (0 while standing)
         self.terms = np.zeros((n, REWARD_TERMS.size))
         self.reward = np.zeros(n)
         self.outcome = np.zeros((n, OUTCOME.size), dtype=np.uint8)
@@ -457,7 +466,7 @@ class StepPipeline:
         k = self.counters[rows, _C_STEP] + 1
         late = rows[k >= len(setup.plan_feet)]
         t = (self.counters[late, _C_STEP] + 1) * setup.dt
-        plan = setup.planned_feet(t, self.commands[late, _CMD_YAW_RATE])
+        plan = setup.planned_feet(t, self.commands[late])
         offsets = applied[late].reshape(-1, C.N_LEGS, 3) * setup.config.max_foot_offset
         self.targets[late] = plan + offsets
 

@@ -20,10 +20,18 @@ from numba import njit
 
 from quadtrot_env import config, jit, layout, tables
 from quadtrot_env.config import RewardScales
-from quadtrot_env.tables import MOTION, OUTCOME, REWARD_TERMS
+from quadtrot_env.tables import COMMAND, MOTION, OUTCOME, REWARD_TERMS
 
 FORWARD_VELOCITY_SIGMA = 0.1
 """Width (m/s) of the Gaussian velocity-tracking kernel."""
+
+TRACKING_SIGMA_FRACTION = 0.5
+"""Width of the command-tracking kernels as a fraction of the command's size: standing still
+under any command earns ``e^-4`` (1.8 %) of a tracking term."""
+MIN_TRACKING_SPEED = 0.1
+"""Command size (m/s) below which the linear-tracking width stops shrinking (σ ≥ 0.05 m/s)."""
+MIN_TRACKING_YAW_RATE = 0.2
+"""Yaw-rate command (rad/s) below which the yaw-tracking width stops shrinking (σ ≥ 0.1 rad/s)."""
 
 TERM_NAMES: tuple[str, ...] = REWARD_TERMS.names
 """Reward terms in :class:`RewardScales` order, the order of :func:`scaled_terms`' output."""
@@ -34,9 +42,12 @@ INFO_KEYS: tuple[str, ...] = tuple(f"reward_{name}" for name in TERM_NAMES)
 _R_ALIVE, _R_ATTITUDE, _R_FORWARD = (REWARD_TERMS.index(k) for k in ("alive", "attitude", "forward_velocity"))
 _R_LATERAL, _R_HEADING, _R_HEIGHT = (REWARD_TERMS.index(k) for k in ("lateral_drift", "heading", "height"))
 _R_ACTION, _R_ACTION_RATE, _R_TORQUE = (REWARD_TERMS.index(k) for k in ("action", "action_rate", "torque"))
+_R_LINEAR, _R_YAW = REWARD_TERMS.index("linear_tracking"), REWARD_TERMS.index("yaw_tracking")
 _M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
 _M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
+_M_YAW_RATE = MOTION.index("yaw_rate")
 _O_ERROR = OUTCOME.index("physics_error")
+_CMD_FORWARD, _CMD_LATERAL, _CMD_YAW = (COMMAND.index(k) for k in ("forward", "lateral", "yaw_rate"))
 
 
 @njit(cache=True)
@@ -58,8 +69,28 @@ def forward_velocity(v_forward: float, v_command: float) -> float:
 
 
 @njit(cache=True)
-def lateral_drift(v_lateral: float) -> float:
-    return -(v_lateral * v_lateral)
+def lateral_drift(v_lateral: float, v_command: float) -> float:
+    """``-(v_lat - v_lat,cmd)²``, m/s: sideways speed off the command."""
+    err = v_lateral - v_command
+    return -(err * err)
+
+
+@njit(cache=True)
+def linear_tracking(v_forward: float, v_lateral: float, c_forward: float, c_lateral: float) -> float:
+    """``exp(-|v - c|² / σ²)`` of the horizontal velocity (m/s, along the commanded heading) and its
+    command, ``σ = 0.5·max(|c|, 0.1 m/s)``: the kernel narrows with the command, so standing
+    still never pays under a small command (a fixed σ = 0.25 m/s pays 96 % of it at 0.1 m/s)."""
+    ex, ey = v_forward - c_forward, v_lateral - c_lateral
+    sigma = TRACKING_SIGMA_FRACTION * max(math.sqrt(c_forward * c_forward + c_lateral * c_lateral), MIN_TRACKING_SPEED)
+    return math.exp(-(ex * ex + ey * ey) / (sigma * sigma))
+
+
+@njit(cache=True)
+def yaw_tracking(yaw_rate: float, command: float) -> float:
+    """``exp(-(ω - ω_cmd)² / σ²)`` (rad/s), ``σ = 0.5·max(|ω_cmd|, 0.2 rad/s)``."""
+    err = yaw_rate - command
+    sigma = TRACKING_SIGMA_FRACTION * max(abs(command), MIN_TRACKING_YAW_RATE)
+    return math.exp(-(err * err) / (sigma * sigma))
 
 
 @njit(cache=True)
@@ -105,7 +136,7 @@ def torque(force: np.ndarray) -> float:
 @njit(cache=True)
 def scaled_terms(
     motion: np.ndarray,
-    v_command: float,
+    command: np.ndarray,
     a: np.ndarray,
     last_action: np.ndarray,
     force: np.ndarray,
@@ -115,18 +146,23 @@ def scaled_terms(
     """Write ``scale · term`` of every term into ``out`` (``REWARD_TERMS`` columns); return their sum.
 
     ``motion`` is the base motion (:data:`~quadtrot_env.tables.MOTION`: roll, pitch, heading error
-    in rad, forward and lateral velocity in m/s, height error in m); ``scales`` is
+    in rad, forward and lateral velocity in m/s, height error in m, yaw rate in rad/s); ``command`` the command being
+    tracked (:data:`~quadtrot_env.tables.COMMAND`; 0 while standing up); ``scales`` is
     :func:`scale_vector` of the scales.
     """
     out[_R_ALIVE] = alive()
     out[_R_ATTITUDE] = attitude(motion[_M_ROLL], motion[_M_PITCH])
-    out[_R_FORWARD] = forward_velocity(motion[_M_FORWARD], v_command)
-    out[_R_LATERAL] = lateral_drift(motion[_M_LATERAL])
+    out[_R_FORWARD] = forward_velocity(motion[_M_FORWARD], command[_CMD_FORWARD])
+    out[_R_LATERAL] = lateral_drift(motion[_M_LATERAL], command[_CMD_LATERAL])
     out[_R_HEADING] = heading(motion[_M_HEADING])
     out[_R_HEIGHT] = height(motion[_M_HEIGHT])
     out[_R_ACTION] = action(a)
     out[_R_ACTION_RATE] = action_rate(a, last_action)
     out[_R_TORQUE] = torque(force)
+    out[_R_LINEAR] = linear_tracking(
+        motion[_M_FORWARD], motion[_M_LATERAL], command[_CMD_FORWARD], command[_CMD_LATERAL]
+    )
+    out[_R_YAW] = yaw_tracking(motion[_M_YAW_RATE], command[_CMD_YAW])
     total = 0.0
     for k in range(out.shape[0]):
         out[k] *= scales[k]
@@ -148,7 +184,7 @@ def reward_terms(
     terms: np.ndarray,
     reward: np.ndarray,
 ) -> None:
-    """:func:`scaled_terms` for each listed robot (arrays ``(n, ...)``; ``actuator_force (n, nu)``
+    """:func:`scaled_terms` for each listed robot (arrays ``(n, ...)``, ``v_command (n, 3)``; ``actuator_force (n, nu)``
     read at ``actuators``), into ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a
     physics divergence."""
     force = np.empty(actuators.shape[0])

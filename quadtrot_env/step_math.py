@@ -40,6 +40,7 @@ _OBS_LAST_ACTION, _OBS_COMMAND = OBSERVATION.start("last_action"), OBSERVATION.s
 _N_JOINTS, _N_ACTION = OBSERVATION.sizes["joint_pos"], OBSERVATION.sizes["last_action"]
 _M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
 _M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
+_M_YAW_RATE = MOTION.index("yaw_rate")
 _I_FREE_QPOS, _I_FREE_QVEL = MODEL_INDEX.index("free_qpos"), MODEL_INDEX.index("free_qvel")
 _I_QUAT, _I_GYRO, _I_SLOTS = (
     MODEL_INDEX.index("imu_quat"),
@@ -51,7 +52,12 @@ _I_BODY, _N_BODIES = MODEL_INDEX.start("body_contact"), MODEL_INDEX.sizes["body_
 _I_JOINT_QPOS, _I_JOINT_QVEL = MODEL_INDEX.start("joint_qpos"), MODEL_INDEX.start("joint_qvel")
 _P_STAND, _P_PERIOD, _P_HEIGHT = (PARAMS.index(k) for k in ("stand_duration", "gait_period", "base_height"))
 _P_SWING, _P_OFFSET = PARAMS.index("swing_duration"), PARAMS.index("max_foot_offset")
-_CMD_FORWARD, _CMD_YAW_RATE = COMMAND.index("forward"), COMMAND.index("yaw_rate")
+_P_STANCE, _P_PLAN_SPEED = PARAMS.index("stance_duration"), PARAMS.index("plan_speed")
+_CMD_FORWARD, _CMD_LATERAL, _CMD_YAW_RATE = (
+    COMMAND.index("forward"),
+    COMMAND.index("lateral"),
+    COMMAND.index("yaw_rate"),
+)
 _P_MAX_TILT, _P_MIN_H, _P_MAX_H = (PARAMS.index(k) for k in ("max_tilt", "min_height", "max_height"))
 _P_MAX_STEPS = PARAMS.index("max_steps")
 _P_BIAS, _P_TILT_NOISE, _P_GYRO_NOISE = (PARAMS.index(k) for k in ("bias_step", "tilt_noise", "gyro_noise"))
@@ -107,12 +113,15 @@ def foot_targets(
     out: np.ndarray,
 ) -> int:
     """Foot targets ``(n, 4, 3)`` (m, base frame) at the end of each robot's step: the planned feet
-    of step ``k + 1`` from ``plan (steps, 4, 3)``, plus the turning stride of the robot's commanded
-    yaw rate (``σ·rate·Ts`` along ``turn_directions (4, 3)``, with ``turn_sigma (steps, 4)`` the
-    feet's stride fractions, 0 while standing; :func:`quadtrot_env.gait.turning_stride`), plus the
-    action's offsets (``max_foot_offset`` per unit). Returns how many listed robots are past the
-    end of the table (their rows are left for the caller, which plans them)."""
-    scale, swing = params[_P_OFFSET], params[_P_SWING]
+    of step ``k + 1`` from ``plan (steps, 4, 3)`` (the trot at the table's forward speed
+    ``plan_speed``), plus the strides of the robot's command, plus the action's offsets
+    (``max_foot_offset`` per unit). With ``σ = turn_sigma[k + 1] (4,)`` the feet's stride fractions
+    (0 while standing): the turning stride ``σ·ωz·Ts`` along ``turn_directions (4, 3)``
+    (:func:`quadtrot_env.gait.turning_stride`) and the linear stride ``σ·Δv·(Ts + τ)`` of the
+    command's velocity minus the table's, ``Δv = (vx - plan_speed, vy)``
+    (:func:`quadtrot_env.gait.linear_stride`). Returns how many listed robots are past the end of
+    the table (their rows are left for the caller, which plans them)."""
+    scale, swing, stance = params[_P_OFFSET], params[_P_SWING], params[_P_STANCE]
     beyond = 0
     for r in rows:
         k = counters[r, _C_STEP] + 1
@@ -120,10 +129,15 @@ def foot_targets(
             beyond += 1
             continue
         turn = commands[r, _CMD_YAW_RATE] * swing
+        dx = (commands[r, _CMD_FORWARD] - params[_P_PLAN_SPEED]) * stance
+        dy = commands[r, _CMD_LATERAL] * stance
         for leg in range(plan.shape[1]):
-            stride = turn_sigma[k, leg] * turn
+            sigma = turn_sigma[k, leg]
+            stride = sigma * turn
+            linear = (sigma * dx, sigma * dy, 0.0)
             for j in range(3):
-                out[r, leg, j] = (plan[k, leg, j] + stride * turn_directions[leg, j]) + action[r, 3 * leg + j] * scale
+                target = (plan[k, leg, j] + stride * turn_directions[leg, j]) + linear[j]
+                out[r, leg, j] = target + action[r, 3 * leg + j] * scale
     return beyond
 
 
@@ -328,7 +342,9 @@ def _observation(
 def _motion(free_qpos: np.ndarray, free_qvel: np.ndarray, heading: float, height: float, out: np.ndarray) -> None:
     """The base's true motion from its free joint (``qpos (7,)``: position, quaternion; ``qvel (6,)``,
     world linear velocity first) into ``out`` (:data:`~quadtrot_env.tables.MOTION`): roll, pitch,
-    heading error to ``heading``, forward and lateral velocity along it, height minus ``height``."""
+    heading error to ``heading``, forward and lateral velocity along it, height minus ``height``,
+    and the yaw rate (MuJoCo's free-joint angular velocity is in the body frame, so ``ω_z,world =
+    R[2, :]·ω``)."""
     roll, pitch, yaw = rotations.rpy_of_quat(free_qpos[3], free_qpos[4], free_qpos[5], free_qpos[6])
     out[_M_ROLL], out[_M_PITCH] = roll, pitch
     out[_M_HEADING] = wrap_angle(yaw - heading)
@@ -337,6 +353,9 @@ def _motion(free_qpos: np.ndarray, free_qvel: np.ndarray, heading: float, height
     out[_M_FORWARD] = c * vx + s * vy
     out[_M_LATERAL] = -s * vx + c * vy
     out[_M_HEIGHT] = free_qpos[2] - height
+    w, x, y, z = free_qpos[3], free_qpos[4], free_qpos[5], free_qpos[6]
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    out[_M_YAW_RATE] = r20 * free_qvel[3] + r21 * free_qvel[4] + r22 * free_qvel[5]
 
 
 @njit(cache=True)
@@ -376,7 +395,8 @@ def observe(
     step's clipped action) and the base motion, position and time; after a divergence these keep
     their last finite values (MuJoCo resets a diverged simulation). Then the outcome flags (fell:
     tilt beyond ``max_tilt``, height out of ``[min_height, max_height]`` or the trunk or a thigh on
-    the ground; terminated; truncated after ``max_steps``) and the command speed for the reward.
+    the ground; terminated; truncated after ``max_steps``) and the command for the reward (``v_command (n, 3)``, 0 while
+    standing).
     The step counter advances.
     """
     imu = np.empty(_IMU_SIZE)
@@ -406,7 +426,9 @@ def observe(
         outcome[r, _O_FELL] = fell and not error
         outcome[r, _O_TERMINATED] = terminated
         outcome[r, _O_TRUNCATED] = not terminated and counters[r, _C_STEP] >= max_steps
-        v_command[r] = commands[r, _CMD_FORWARD] if t >= stand else 0.0
+        trotting = t >= stand
+        for a in range(v_command.shape[1]):
+            v_command[r, a] = commands[r, a] if trotting else 0.0
 
 
 @njit(cache=True)

@@ -38,6 +38,7 @@ MOTION = Layout(
         "forward_velocity": 1,
         "lateral_velocity": 1,
         "height_error": 1,
+        "yaw_rate": 1,  # world-vertical angular velocity (rad/s)
     }
 )
 """The base body's motion (rad, m/s, m), measured from the free joint along the commanded heading."""
@@ -77,7 +78,7 @@ COUNTERS = Layout(
 
 COMMAND = Layout({"forward": 1, "lateral": 1, "yaw_rate": 1})
 """A robot's command once trotting: forward and lateral speed (m/s), yaw rate (rad/s); it is
-the observation's ``command`` and turns the robot's heading reference and feet."""
+the observation's ``command``, strides the robot's feet and turns its heading reference."""
 
 MODEL_INDEX = Layout(
     {
@@ -100,6 +101,8 @@ PARAMS = Layout(
         "stand_duration": 1,
         "gait_period": 1,
         "swing_duration": 1,  # Ts = T0/2, the turning stride's time scale
+        "stance_duration": 1,  # Ts + τ, the linear stride's time scale
+        "plan_speed": 1,  # forward speed (m/s) the plan table carries; commands stride the difference
         "base_height": 1,
         "max_foot_offset": 1,
         "max_tilt": 1,  # deg

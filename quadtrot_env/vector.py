@@ -42,6 +42,7 @@ from gymnasium.vector.utils import batch_space
 from quadtrot_env import constants as C
 from quadtrot_env import rewards
 from quadtrot_env.config import FIELD_BOUNDS, QuadTrotConfig
+from quadtrot_env.gait import check_command
 from quadtrot_env.model import default_scene_path
 from quadtrot_env.physics import BatchPhysics
 from quadtrot_env.pipeline import StepPipeline, TrotSetup
@@ -50,6 +51,7 @@ from quadtrot_env.world import build_model
 
 _ROLL, _PITCH, _HEADING = MOTION.index("roll"), MOTION.index("pitch"), MOTION.index("heading_error")
 _FORWARD, _LATERAL = MOTION.index("forward_velocity"), MOTION.index("lateral_velocity")
+_YAW_RATE = MOTION.index("yaw_rate")
 _TERMINATED, _TRUNCATED = OUTCOME.index("terminated"), OUTCOME.index("truncated")
 RESET_INFO_KEYS = ("time", "physics_error")
 """Keys of a reset's info (the single env's ``_get_reset_info``)."""
@@ -119,18 +121,32 @@ class QuadTrotVectorEnv(VectorEnv):
         """A copy of the model with the nominal trunk (no payload or mass randomisation)."""
         return self.setup.nominal_model()
 
+    def set_commands(self, commands: Any, ids: Any = None) -> None:
+        """Command robots ``ids`` (all by default) with ``commands`` (``(vx m/s, vy m/s, ωz rad/s)``,
+        one ``(3,)`` for all or ``(len(ids), 3)``), from each one's next reset on. The gait (period,
+        stance depth) is the batch's config's; a command strides the feet within it, so robot ``i``
+        walks the episodes of ``gym.make("QuadTrot-v0", **kwargs)`` with its command's strides. Raises
+        a ValueError for a command out of range or out of the legs' reach."""
+        rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
+        values = np.broadcast_to(np.asarray(commands, dtype=np.float64), (len(rows), 3))
+        for command in np.unique(values, axis=0):
+            check_command(*(float(c) for c in command))
+        self.setup.check_reachable(np.unique(values, axis=0))
+        self.pipeline.next_commands[rows] = values
+
     def set_yaw_rates(self, yaw_rate: Any, ids: Any = None) -> None:
-        """Command robots ``ids`` (all by default) to turn at ``yaw_rate`` (rad/s, one value or one
-        per robot, within ±0.5), from each one's next reset on: robot ``i`` then walks the episodes
-        of ``gym.make("QuadTrot-v0", yaw_rate=yaw_rate[i], **kwargs)``. (The forward speed fixes the
-        gait's period and step, shared by the batch.)"""
+        """:meth:`set_commands` with only the yaw rate changed (rad/s, one value or one per robot,
+        within ±1): robot ``i`` then walks the episodes of ``gym.make("QuadTrot-v0",
+        yaw_rate=yaw_rate[i], **kwargs)``."""
         rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
         rates = np.broadcast_to(np.asarray(yaw_rate, dtype=np.float64), rows.shape)
         bound = FIELD_BOUNDS["yaw_rate"]
         bad = [float(v) for v in rates if not (np.isfinite(v) and bound.contains(float(v)))]
         if bad:
             raise ValueError(f"yaw_rate must be {bound}; got {bad[:3]}")
-        self.pipeline.next_commands[rows, COMMAND.index("yaw_rate")] = rates
+        commands = self.pipeline.next_commands[rows].copy()
+        commands[:, COMMAND.index("yaw_rate")] = rates
+        self.set_commands(commands, rows)
 
     @property
     def commands(self) -> np.ndarray:
@@ -249,6 +265,7 @@ class QuadTrotVectorEnv(VectorEnv):
             "base_pos": p.base_pos.copy(),
             "forward_velocity": m[:, _FORWARD].copy(),
             "lateral_velocity": m[:, _LATERAL].copy(),
+            "yaw_rate": m[:, _YAW_RATE].copy(),
             "ik_clamped": p.flag("ik_clamped"),
             "physics_error": p.flag("physics_error"),
             "fell": p.flag("fell"),
@@ -256,6 +273,7 @@ class QuadTrotVectorEnv(VectorEnv):
             "foot_force": p.foot_force.copy(),
             "foot_pos": p.foot_pos(),
             "planned_swing": p.planned_swing().copy(),
+            "command": p.v_command.copy(),
         }
         for k, key in enumerate(rewards.INFO_KEYS):
             values[key] = p.terms[:, k].copy()

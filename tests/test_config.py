@@ -61,7 +61,7 @@ def test_each_field_accepts_numpy_scalars_and_stores_plain_numbers(name):
         ({"push_interval": 1e-9, "push_duration": 1e-10}, r"push_interval must be at least one control step"),
         ({"frame_skip": True}, r"frame_skip must be an integer in \[1, 50\]; got True"),
         ({"frame_skip": 5.0}, r"frame_skip must be an integer"),
-        ({"forward_speed": "0.2"}, r"forward_speed must be a finite number in \[0, 0.5\] m/s; got '0.2'"),
+        ({"forward_speed": "0.2"}, r"forward_speed must be a finite number in \[-0.5, 1\] m/s; got '0.2'"),
         ({"max_tilt": "30"}, r"max_tilt must be a finite number in \(0, 90\) deg; got '30'"),
         ({"reward_scales": {"attitude": float("nan")}}, r"reward_scales.attitude must be .*; got nan"),
         ({"reward_scales": {"alive": float("inf")}}, r"reward_scales.alive"),

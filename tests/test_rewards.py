@@ -26,17 +26,22 @@ from quadtrot_env.tables import MOTION, REWARD_TERMS
 SIGMA = 0.1  # the documented width (m/s) of the velocity-tracking kernel
 
 
-def _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, v_cmd, a, a_prev, tau) -> dict[str, float]:
+def _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, a_prev, tau) -> dict[str, float]:
+    c_fwd, c_lat, c_yaw = cmd
+    sigma_v = 0.5 * max(math.hypot(c_fwd, c_lat), 0.1)
+    sigma_w = 0.5 * max(abs(c_yaw), 0.2)
     return {
         "alive": 1.0,
         "attitude": -(roll**2 + pitch**2),
-        "forward_velocity": math.exp(-((v_fwd - v_cmd) ** 2) / SIGMA**2),
-        "lateral_drift": -(v_lat**2),
+        "forward_velocity": math.exp(-((v_fwd - c_fwd) ** 2) / SIGMA**2),
+        "lateral_drift": -((v_lat - c_lat) ** 2),
         "heading": -(heading**2),
         "height": -(dz**2),
         "action": -float(np.sum(np.square(a))),
         "action_rate": -float(np.sum(np.square(np.asarray(a) - np.asarray(a_prev)))),
         "torque": -float(np.sum(np.square(tau))),
+        "linear_tracking": math.exp(-((v_fwd - c_fwd) ** 2 + (v_lat - c_lat) ** 2) / sigma_v**2),
+        "yaw_tracking": math.exp(-((yaw_rate - c_yaw) ** 2) / sigma_w**2),
     }
 
 
@@ -46,27 +51,28 @@ def test_reward_terms_are_laid_out_in_reward_scales_order():
 
 
 @pytest.mark.parametrize(
-    ("roll", "pitch", "heading", "v_fwd", "v_lat", "dz", "v_cmd"),
+    ("roll", "pitch", "heading", "v_fwd", "v_lat", "dz", "yaw_rate", "cmd"),
     [
-        (0.1, 0.2, -0.3, 0.3, 0.05, -0.02, 0.1),  # pitch matters, σ = 0.1 (0.2 m/s error → e^-4)
-        (0.0, -0.05, 0.0, 0.1, 0.0, 0.0, 0.1),
-        (-0.2, 0.0, 0.7, -0.1, -0.2, 0.04, 0.5),
+        (0.1, 0.2, -0.3, 0.3, 0.05, -0.02, 0.0, (0.1, 0.0, 0.0)),  # pitch matters, σ = 0.1 (0.2 m/s error → e^-4)
+        (0.0, -0.05, 0.0, 0.1, 0.0, 0.0, 0.3, (0.1, 0.0, 0.0)),
+        (-0.2, 0.0, 0.7, -0.1, -0.2, 0.04, -0.5, (0.5, 0.2, -0.8)),  # wide σ for a large command
+        (0.0, 0.0, 0.0, 0.02, -0.01, 0.0, 0.05, (0.0, 0.0, 0.0)),  # σ floors at 0.05 m/s, 0.1 rad/s
     ],
 )
-def test_each_term_is_its_formula_on_hand_made_states(roll, pitch, heading, v_fwd, v_lat, dz, v_cmd):
+def test_each_term_is_its_formula_on_hand_made_states(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd):
     rng = np.random.default_rng(7)
     a, a_prev, tau = rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(0, 30, 12)
     motion = np.zeros(MOTION.size)
     for name, value in zip(
-        ("roll", "pitch", "heading_error", "forward_velocity", "lateral_velocity", "height_error"),
-        (roll, pitch, heading, v_fwd, v_lat, dz),
+        ("roll", "pitch", "heading_error", "forward_velocity", "lateral_velocity", "height_error", "yaw_rate"),
+        (roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate),
         strict=True,
     ):
         motion[MOTION[name]] = value
     scales = RewardScales(*(1.0 + k for k in range(len(REWARD_TERMS.names))))  # distinct per term
     out = np.empty(len(REWARD_TERMS.names))
-    total = rewards.scaled_terms(motion, v_cmd, a, a_prev, tau, rewards.scale_vector(scales), out)
-    expected = _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, v_cmd, a, a_prev, tau)
+    total = rewards.scaled_terms(motion, np.array(cmd), a, a_prev, tau, rewards.scale_vector(scales), out)
+    expected = _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, a_prev, tau)
     for name in REWARD_TERMS.names:
         assert out[REWARD_TERMS.index(name)] == pytest.approx(getattr(scales, name) * expected[name], rel=1e-12), name
     assert total == pytest.approx(sum(getattr(scales, k) * v for k, v in expected.items()), rel=1e-12)
@@ -80,7 +86,7 @@ def _roll_pitch_yaw(quat: np.ndarray) -> tuple[float, float, float]:
     return math.atan2(R[2, 1], R[2, 2]), math.asin(-R[2, 0]), math.atan2(R[1, 0], R[0, 0])
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"yaw_rate": 0.3, "forward_speed": 0.3}])
+@pytest.mark.parametrize("kwargs", [{}, {"yaw_rate": 0.3, "forward_speed": 0.3, "lateral_speed": -0.1}])
 def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
     """Each step's info terms equal the formulas applied to MuJoCo's state after that step."""
     scales = RewardScales(*(1.0 + 0.5 * k for k in range(len(REWARD_TERMS.names))))
@@ -101,11 +107,16 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
         heading = (yaw - reference + math.pi) % (2 * math.pi) - math.pi
         c, s = math.cos(reference), math.sin(reference)
         v_fwd, v_lat = c * d.qvel[0] + s * d.qvel[1], -s * d.qvel[0] + c * d.qvel[1]
-        v_cmd = u.gait.speed if trotting else 0.0
+        forward = u.gait.speed if cfg.forward_speed is None else cfg.forward_speed
+        cmd = (forward, cfg.lateral_speed, cfg.yaw_rate) if trotting else (0.0, 0.0, 0.0)
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, d.qpos[3:7])
+        yaw_rate = float(R.reshape(3, 3)[2] @ d.qvel[3:6])  # free-joint ω is in the body frame
         tau = np.array([d.actuator(n).force[0] for n in quadtrot_env.constants.ACTUATOR_NAMES])
         expected = _documented_terms(
-            roll, pitch, heading, v_fwd, v_lat, d.qpos[2] - cfg.base_height, v_cmd, a, a_prev, tau
+            roll, pitch, heading, v_fwd, v_lat, d.qpos[2] - cfg.base_height, yaw_rate, cmd, a, a_prev, tau
         )
+        np.testing.assert_array_equal(info["command"], cmd)
         for name, value in expected.items():
             assert info[f"reward_{name}"] == pytest.approx(getattr(scales, name) * value, rel=1e-9, abs=1e-12), (
                 k,

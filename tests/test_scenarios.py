@@ -203,8 +203,9 @@ def test_yaw_rate_command_turns_the_robot():
     ("kwargs", "match"),
     [
         ({"scenario": "moon"}, "allowed"),
-        ({"forward_speed": 0.8}, r"\[0, 0.5\]"),
-        ({"yaw_rate": -1.0}, "yaw_rate"),
+        ({"forward_speed": 1.2}, r"forward_speed must be a finite number in \[-0.5, 1\] m/s; got 1.2"),
+        ({"lateral_speed": 0.4}, r"lateral_speed must be a finite number in \[-0.3, 0.3\] m/s"),
+        ({"yaw_rate": -1.5}, r"yaw_rate must be a finite number in \[-1, 1\] rad/s"),
         ({"slope_deg": 30.0}, "slope_deg"),
         ({"friction": (0.5, 0.2)}, "friction"),
         ({"push_duration": 3.0}, "push_duration"),

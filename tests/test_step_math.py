@@ -63,9 +63,16 @@ def test_compiled_kernels_match_their_python_source():
         step_math._motion.py_func(qpos, qvel, ref, 0.5, slow)
         np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
 
-        args = (fast, 0.1, rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 40)
+        args = (
+            fast,
+            rng.normal(size=3) * 0.3,
+            rng.uniform(-1, 1, 12),
+            rng.uniform(-1, 1, 12),
+            rng.normal(size=12) * 40,
+        )
         scales = rewards.scale_vector(RewardScales())
-        out_fast, out_slow = np.empty(9), np.empty(9)
+        n_terms = len(rewards.TERM_NAMES)
+        out_fast, out_slow = np.empty(n_terms), np.empty(n_terms)
         total = rewards.scaled_terms(*args, scales, out_fast)
         assert total == pytest.approx(rewards.scaled_terms.py_func(*args, scales, out_slow), rel=1e-12)
         np.testing.assert_allclose(out_fast, out_slow, rtol=1e-12, atol=0)
@@ -112,17 +119,19 @@ def test_reward_terms_come_out_in_named_order():
         "alive": rewards.alive(),
         "attitude": rewards.attitude(m["roll"], m["pitch"]),
         "forward_velocity": rewards.forward_velocity(m["forward_velocity"], 0.1),
-        "lateral_drift": rewards.lateral_drift(m["lateral_velocity"]),
+        "lateral_drift": rewards.lateral_drift(m["lateral_velocity"], 0.05),
         "heading": rewards.heading(m["heading_error"]),
         "height": rewards.height(m["height_error"]),
         "action": rewards.action(a),
         "action_rate": rewards.action_rate(a, a_prev),
         "torque": rewards.torque(tau),
+        "linear_tracking": rewards.linear_tracking(m["forward_velocity"], m["lateral_velocity"], 0.1, 0.05),
+        "yaw_tracking": rewards.yaw_tracking(m["yaw_rate"], -0.3),
     }
     assert set(expected) == set(rewards.TERM_NAMES) == set(REWARD_TERMS)
-    scales = np.arange(1.0, 10.0)
-    out = np.empty(9)
-    total = rewards.scaled_terms(motion, 0.1, a, a_prev, tau, scales, out)
+    scales = np.arange(1.0, 1.0 + len(rewards.TERM_NAMES))
+    out = np.empty(len(rewards.TERM_NAMES))
+    total = rewards.scaled_terms(motion, np.array([0.1, 0.05, -0.3]), a, a_prev, tau, scales, out)
     for k, name in enumerate(rewards.TERM_NAMES):
         assert out[REWARD_TERMS.index(name)] == out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
     assert total == pytest.approx(out.sum(), rel=1e-12)

@@ -1,0 +1,185 @@
+"""The classical ladder on the omnidirectional commands, pushes and slopes (issue 12's floors).
+
+Usage: python benchmarks/bench_ladder.py [--seeds 10] [--first-seed 4000] [--workers 2] [--parts commands push slope]
+
+Policies: ``OpenLoopTrot`` → ``PIAttitudeController`` (the reference) → ``FootPlacementPI``, each
+with SB3's ``predict``, on the same seeds (4000 on by default: never tuned on). Everything is
+measured from the simulator state in ``info``:
+
+* **commands**: flat ground, each of :data:`COMMANDS` for :data:`COMMAND_DURATION` s. Over
+  ``t ≥ stand + 2 s`` (after the trot has come up to speed): mean forward and lateral velocity
+  along the commanded heading and mean yaw rate, against the command; RMS roll and pitch. Floor
+  per episode: no fall, every component within ``max(10 % of the command, 0.05)``, RMS roll and
+  pitch ≤ 2°.
+* **push**: the paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal
+  direction (9 s). Floor: no fall.
+* **slope**: ±10° at 0.3 m/s (9 s). Progress along the slope = mean horizontal forward velocity
+  over ``t ≥ stand + 2 s`` divided by ``cos(slope)``. Floor: ≥ 80 % of the command, no fall.
+
+Writes ``benchmarks/results/ladder.{json,md}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from common import machine, parallel_map, write_results
+
+import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
+
+POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
+COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.3, 0.0), (0.0, 0.0, 1.0), (-0.3, 0.0, 0.0), (0.6, 0.0, 0.6), (0.1, 0.0, 0.0))
+"""The issue's commands (vx m/s, vy m/s, ωz rad/s)."""
+COMMAND_DURATION = 10.0
+"""Episode length (s) of a command run."""
+SETTLE = 2.0
+"""Seconds of trot left out of the means (the body speeds up from standing)."""
+TRACK_FRACTION, TRACK_FLOOR = 0.10, 0.05
+"""Tracking tolerance per component: ``max(10 % of the command, 0.05)`` (m/s or rad/s)."""
+MAX_RMS_TILT_DEG = 2.0
+PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
+SLOPE_DEG, SLOPE_SPEED, SLOPE_PROGRESS = 10.0, 0.3, 0.80
+
+PARTS = {
+    "commands": [
+        {"forward_speed": c[0], "lateral_speed": c[1], "yaw_rate": c[2], "episode_duration": COMMAND_DURATION}
+        for c in COMMANDS
+    ],
+    "push": [PUSH],
+    "slope": [{"slope_deg": s, "forward_speed": SLOPE_SPEED} for s in (SLOPE_DEG, -SLOPE_DEG)],
+}
+
+
+def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
+    """One episode's measures (see the module doc)."""
+    env = gym.make("QuadTrot-v0", **kwargs)
+    cfg = env.unwrapped.config
+    ctrl = POLICIES[policy](env)
+    obs, _ = env.reset(seed=seed)
+    state, start, rows, fell = None, True, [], False
+    while True:
+        action, state = ctrl.predict(obs, state, np.array([start]))
+        start = False
+        obs, _, terminated, truncated, info = env.step(action)
+        if info["time"] >= cfg.stand_duration + SETTLE:
+            rows.append(
+                (
+                    info["forward_velocity"],
+                    info["lateral_velocity"],
+                    info["yaw_rate"],
+                    info["roll_deg"],
+                    info["pitch_deg"],
+                )
+            )
+        if terminated or truncated:
+            fell = bool(terminated)
+            break
+    env.close()
+    r = np.array(rows) if rows else np.zeros((1, 5))
+    command = np.array(env.unwrapped.setup.command)
+    velocity = r[:, :3].mean(axis=0)
+    tolerance = np.maximum(TRACK_FRACTION * np.abs(command), TRACK_FLOOR)
+    return {
+        "fell": float(fell),
+        "duration_s": float(info["time"]),
+        "vx": float(velocity[0]),
+        "vy": float(velocity[1]),
+        "wz": float(velocity[2]),
+        "worst_error_over_tolerance": float(np.max(np.abs(velocity - command) / tolerance)),
+        "rms_roll_deg": float(np.sqrt(np.mean(r[:, 3] ** 2))),
+        "rms_pitch_deg": float(np.sqrt(np.mean(r[:, 4] ** 2))),
+        "slope_progress": float(velocity[0] / math.cos(math.radians(cfg.slope_deg)) / command[0])
+        if command[0]
+        else 0.0,
+    }
+
+
+def meets(part: str, m: dict[str, float]) -> bool:
+    """The issue's floor for one episode of ``part``."""
+    if m["fell"]:
+        return False
+    if part == "commands":
+        return m["worst_error_over_tolerance"] <= 1.0 and max(m["rms_roll_deg"], m["rms_pitch_deg"]) <= MAX_RMS_TILT_DEG
+    if part == "slope":
+        return m["slope_progress"] >= SLOPE_PROGRESS
+    return True
+
+
+def case_name(kwargs: dict[str, Any]) -> str:
+    if "lateral_speed" in kwargs:
+        return f"cmd ({kwargs['forward_speed']:g}, {kwargs['lateral_speed']:g}, {kwargs['yaw_rate']:g})"
+    if "slope_deg" in kwargs:
+        return f"slope {kwargs['slope_deg']:+g} deg at {SLOPE_SPEED} m/s"
+    return "push 600 N x 0.1 s every 2 s"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=4000)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--parts", nargs="+", choices=sorted(PARTS), default=list(PARTS))
+    parser.add_argument("--policies", nargs="+", choices=sorted(POLICIES), default=list(POLICIES))
+    args = parser.parse_args()
+    if args.seeds < 1:
+        parser.error(f"--seeds must be >= 1; got {args.seeds}")
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    jobs = [
+        (part, i, p, s) for part in args.parts for i in range(len(PARTS[part])) for p in args.policies for s in seeds
+    ]
+    results = parallel_map(_run, jobs, args.workers, "ladder")
+    table: dict[str, dict[str, Any]] = {}
+    for (part, i, p, s), m in zip(jobs, results, strict=True):
+        row = table.setdefault(case_name(PARTS[part][i]), {"part": part}).setdefault(p, {"episodes": []})
+        row["episodes"].append({"seed": s, **m, "meets_floor": meets(part, m)})
+    for row in table.values():
+        for p in args.policies:
+            eps = row[p]["episodes"]
+            row[p]["meets_floor"] = f"{sum(e['meets_floor'] for e in eps)}/{len(eps)}"
+            row[p]["falls"] = int(sum(e["fell"] for e in eps))
+            for k in (
+                "vx",
+                "vy",
+                "wz",
+                "rms_roll_deg",
+                "rms_pitch_deg",
+                "slope_progress",
+                "worst_error_over_tolerance",
+            ):
+                row[p][f"{k}_mean"] = float(np.mean([e[k] for e in eps]))
+    result = {"machine": machine(), "seeds": seeds, "policies": args.policies, "table": table}
+    md = [
+        "# Classical ladder: commands, pushes, slopes",
+        "",
+        f"`python benchmarks/bench_ladder.py`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
+        "the floor; in brackets the mean measure (commands: mean (vx, vy, ωz); slope: progress / command; push: falls).",
+        "",
+        "| case | " + " | ".join(args.policies) + " |",
+        "|---|" + "---|" * len(args.policies),
+    ]
+    for name, row in table.items():
+        cells = []
+        for p in args.policies:
+            r = row[p]
+            if row["part"] == "commands":
+                extra = f"({r['vx_mean']:.2f}, {r['vy_mean']:.2f}, {r['wz_mean']:.2f}); tilt {max(r['rms_roll_deg_mean'], r['rms_pitch_deg_mean']):.1f}°"
+            elif row["part"] == "slope":
+                extra = f"progress {r['slope_progress_mean']:.2f}"
+            else:
+                extra = f"{r['falls']} falls"
+            cells.append(f"{r['meets_floor']} [{extra}]")
+        md.append(f"| {name} | " + " | ".join(cells) + " |")
+    write_results("ladder", result, md)
+
+
+def _run(part: str, i: int, policy: str, seed: int) -> dict[str, float]:
+    return episode(PARTS[part][i], policy, seed)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,232 @@
+"""Foot placement on top of the PI reference: the third step of the classical ladder.
+
+:class:`FootPlacementPI` is :class:`~controllers.pi_attitude.PIAttitudeController` (attitude loop,
+sway, catch, heading loop, all unchanged) plus velocity feedback through the feet, using only what
+a real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
+command in the observation. It never reads the simulator's base state.
+
+1. **Leg odometry** (:mod:`controllers.odometry`): the base velocity from the stance legs,
+   ``v = -mean(J(q)·q̇ + ω × p)``, levelled by the IMU and turned onto the commanded heading,
+   low-passed with time constant ``velocity_filter``. The error is taken against the *planned*
+   body velocity, the command plus the sway plan's own weave, so the deliberate ±3 cm sway is not
+   read as a tracking error. It is faded in over the first ``ramp_periods`` gait periods of the
+   trot, while the body speeds up from standing to the command (an error the loop must not chase).
+   The controller itself speeds up gently: its stride starts at zero and blends up to the command
+   over ``accel_time`` s (a full-speed stride from standing made the 1 m/s trot stumble).
+2. **Stride correction** (speed tracking): stance feet sweep at the command plus
+   ``Δv = kp·e + ∫ki·e dt`` (``e`` = planned minus measured velocity, clipped to
+   ``max_stride_correction``), as the linear stride ``σ·Δv·(Ts + τ)``
+   (:func:`~quadtrot_env.gait.linear_stride`), each leg's ``Δv`` latched at its touch-down (a
+   stance foot's sweep is not changed under it) and blended in over its swing. A foot that slips, or a slope that takes away
+   progress, is made up by sweeping faster. The gains are ``stride_kp``, ``stride_ki`` for periods
+   up to ``gain_period`` (0.6 s) and shrink as ``(gain_period/T0)²`` for slower trots: at the
+   paper's 2 s trot the stance-leg estimate swings with the ±3 cm sway and the full gains tilt the
+   body 1° RMS, five times the PI's own.
+3. **Raibert placement** (balance): Raibert's landing point is ``(Ts + τ)/2·v + k·(v̂ - v_cmd)``.
+   The plan already lands each foot at stance time × command / 2 (its stride); the controller
+   moves that landing by ``k·(v̂ - v_plan)`` (``raibert_gain``), clipped to ``max_placement``,
+   blended in over the swing and held through the stance (a foot on the ground stays where it
+   landed). A push that speeds the body up makes the next feet land further out and catch it,
+   sideways too. (Using the measured velocity in the stance-time term as well, a gain of
+   ``(Ts + τ)/2 + k``, tipped the 1 m/s trot over in probe runs: on a position-controlled trot the
+   stride, not the landing point, sets the speed.)
+
+Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
+axis (0.08 m), clipped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import gymnasium as gym
+import numpy as np
+
+from controllers.odometry import heading_frame, stance_velocity
+from controllers.pi_attitude import STATE, STATE_SIZE, PIAttitudeController, PIConfig, _blend
+from quadtrot_env import constants as C
+from quadtrot_env.layout import slices
+from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.rotations import gravity_to_roll_pitch
+
+PLACEMENT_FIELDS: dict[str, int] = {
+    "velocity": 2,  # filtered leg-odometry velocity along the commanded heading (m/s)
+    "stride_integral": 2,  # integral term of the stride correction (m/s)
+    "stride_hold": 2 * C.N_LEGS,  # per leg: the stride correction it landed with, held in stance (m/s)
+    "stride_from": 2 * C.N_LEGS,  # per leg: the correction it lifted off with (m/s)
+    "placement": 2 * C.N_LEGS,  # per leg: the placement offset of the last step (m, x y)
+    "hold": 2 * C.N_LEGS,  # per leg: the placement it landed with, held in stance (m)
+}
+"""Columns this controller appends to the PI's state, by name."""
+PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s in slices(PLACEMENT_FIELDS).items()}
+
+
+@dataclass(frozen=True)
+class FootPlacementConfig:
+    """Gains of :class:`FootPlacementPI` (velocities in m/s, times in s, lengths in m).
+
+    ``pi`` is the attitude controller underneath: the reference's defaults."""
+
+    pi: PIConfig = field(default_factory=PIConfig)
+    velocity_filter: float = 0.15
+    stride_kp: float = 0.2
+    stride_ki: float = 1.0
+    gain_period: float = 0.6
+    max_stride_correction: float = 0.3
+    raibert_gain: float = 0.05
+    max_placement: float = 0.03
+    ramp_periods: float = 1.0
+    accel_time: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.pi, PIConfig):
+            raise TypeError(f"FootPlacementConfig.pi must be a PIConfig; got {type(self.pi).__name__}")
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "pi":
+                continue
+            if f.type == "bool":
+                if not isinstance(value, bool):
+                    raise ValueError(f"FootPlacementConfig.{f.name} must be True or False; got {value!r}")
+            elif isinstance(value, bool) or not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"FootPlacementConfig.{f.name} must be a finite number >= 0; got {value!r}")
+        if self.velocity_filter == 0:
+            raise ValueError("FootPlacementConfig.velocity_filter must be > 0 s")
+
+
+class FootPlacementPI(PIAttitudeController):
+    """The PI reference plus leg-odometry velocity feedback through stride and foot placement.
+
+    Args:
+        env: as for :class:`~controllers.pi_attitude.PIAttitudeController`.
+        config: gains (:class:`FootPlacementConfig`).
+
+    ``predict`` follows SB3 like the PI's; the state has the PI's columns (:data:`STATE`) then
+    :data:`PLACEMENT`.
+    """
+
+    state_size = STATE_SIZE + sum(PLACEMENT_FIELDS.values())
+
+    def __init__(self, env: gym.Env, config: FootPlacementConfig | None = None) -> None:
+        self.placement_config = config or FootPlacementConfig()
+        super().__init__(env, self.placement_config.pi)
+        self.kinematics = env.unwrapped.kinematics
+        self.stance_duration_s = float(self.gait.stance_duration)
+        # Gentler on slow trots, whose stance-leg estimate swings with the sway (see the module doc).
+        cfg = self.placement_config
+        scale = min(1.0, cfg.gain_period / self.gait.period) ** 2
+        self._stride_kp, self._stride_ki = cfg.stride_kp * scale, cfg.stride_ki * scale
+
+    def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
+        t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
+        was_in_air = state[:, STATE["in_air"]] > 0.5
+        extra = self._placement_offsets(obs, state, t, was_in_air)
+        return super()._offsets(obs, state) + extra
+
+    def _placement_offsets(
+        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, was_in_air: np.ndarray
+    ) -> np.ndarray:
+        """Stride correction plus Raibert placement, ``(n, 4, 3)``; updates ``state``."""
+        cfg = self.placement_config
+        trot_time = t - self.dt - self.stand_duration
+        trotting = trot_time >= 0
+        ramp = _blend(trot_time / max(cfg.ramp_periods * self.gait.period, 1e-9))[:, None]
+        accel = _blend(trot_time / max(cfg.accel_time, 1e-9))[:, None]
+        command = obs[:, OBS_SLICES["command"]][:, :2]
+        error = ramp * self._velocity_error(obs, state, t, accel * command, trotting)  # (n, 2), planned - measured
+        integral = state[:, PLACEMENT["stride_integral"]] + self._stride_ki * error * self.dt
+        limit = cfg.max_stride_correction
+        integral = np.where(trotting[:, None], np.clip(integral, -limit, limit), 0.0)
+        state[:, PLACEMENT["stride_integral"]] = integral
+        correction = np.clip(self._stride_kp * error + integral, -limit, limit)
+        now = self._at(t)
+        per_leg = (
+            self._latched(state, correction, now["swing"], now["progress"], was_in_air)
+            - (1.0 - accel)[..., None] * command[:, None, :]
+        )
+        offset = np.zeros((len(obs), C.N_LEGS, 3))
+        offset[..., :2] = now["sigma"][..., None] * per_leg * self.stance_duration_s  # σ·Δv·(Ts + τ) per leg
+        offset[..., :2] += self._placement(state, -error, now["swing"], now["progress"], was_in_air, trotting)
+        return offset
+
+    def _latched(
+        self,
+        state: np.ndarray,
+        correction: np.ndarray,
+        in_air: np.ndarray,
+        progress: np.ndarray,
+        was_in_air: np.ndarray,
+    ) -> np.ndarray:
+        """Each leg's stride correction ``(n, 4, 2)`` (m/s): a stance leg keeps the one it landed
+        with (changing a stance foot's sweep would drag it over the ground); a swing leg blends
+        from the one it lifted off with to the current ``correction (n, 2)``."""
+        n = len(state)
+        hold = state[:, PLACEMENT["stride_hold"]].reshape(n, C.N_LEGS, 2)
+        start = state[:, PLACEMENT["stride_from"]].reshape(n, C.N_LEGS, 2)
+        now = np.broadcast_to(correction[:, None, :], hold.shape)
+        landed, lifted = was_in_air & ~in_air, ~was_in_air & in_air
+        hold[landed] = now[landed]
+        start[lifted] = hold[lifted]
+        b = _blend(progress)[..., None]
+        out = np.where(in_air[..., None], start + (now - start) * b, hold)
+        state[:, PLACEMENT["stride_hold"]] = hold.reshape(n, -1)
+        state[:, PLACEMENT["stride_from"]] = start.reshape(n, -1)
+        return out
+
+    def _velocity_error(
+        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, command: np.ndarray, trotting: np.ndarray
+    ) -> np.ndarray:
+        """Planned (``command`` plus the sway's weave) minus measured body velocity along the
+        commanded heading ``(n, 2)`` (m/s); 0 while standing up. Updates the filtered estimate."""
+        n = len(obs)
+        q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)
+        qd = obs[:, OBS_SLICES["joint_vel"]].reshape(n, C.N_LEGS, 3)
+        gyro = obs[:, OBS_SLICES["gyro"]]
+        contact = (obs[:, OBS_SLICES["foot_contact"]] > 0.5) & self._loaded(t - self.dt)
+        gravity = obs[:, OBS_SLICES["gravity"]]
+        v_body, valid = stance_velocity(self.kinematics, q, qd, gyro, gravity, contact)
+        tilt = gravity_to_roll_pitch(gravity)
+        measured = heading_frame(v_body, tilt, obs[:, OBS_SLICES["heading_error"]][:, 0])
+        alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
+        velocity = state[:, PLACEMENT["velocity"]]
+        velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)
+        state[:, PLACEMENT["velocity"]] = velocity
+        planned = command + self._sway_rate(t - self.dt)
+        return np.where(trotting[:, None], planned - velocity, 0.0)
+
+    def _loaded(self, t: np.ndarray) -> np.ndarray:
+        """Feet the plan has fully on the ground at run time ``t``, ``(n, 4)``: stance minus the
+        load-transfer windows, where a foot half-loaded slides (a touching swing foot scuffs)."""
+        g = self.gait
+        since_switch = g.leg_time(t - self.stand_duration)  # [0, T0): unload, air, load, stance
+        return (since_switch >= g.swing_duration + g.handover) | (t < self.stand_duration)[:, None]
+
+    def _sway_rate(self, t: np.ndarray) -> np.ndarray:
+        """Velocity ``(n, 2)`` (m/s) of the planned body sway at run time ``t`` (central difference)."""
+        h = 0.5 * self.dt
+        gait_t = t - self.stand_duration
+        return (self.sway.offset(gait_t + h) - self.sway.offset(gait_t - h)) / (2 * h)
+
+    def _placement(
+        self,
+        state: np.ndarray,
+        excess: np.ndarray,
+        in_air: np.ndarray,
+        progress: np.ndarray,
+        was_in_air: np.ndarray,
+        trotting: np.ndarray,
+    ) -> np.ndarray:
+        """Raibert offsets ``(n, 4, 2)`` (m) for a body moving ``excess`` (m/s) faster than planned."""
+        cfg, n = self.placement_config, len(state)
+        gain = cfg.raibert_gain
+        target = np.clip(gain * excess, -cfg.max_placement, cfg.max_placement)  # (n, 2)
+        hold = state[:, PLACEMENT["hold"]].reshape(n, C.N_LEGS, 2)
+        last = state[:, PLACEMENT["placement"]].reshape(n, C.N_LEGS, 2)
+        landed = was_in_air & ~in_air
+        hold[landed] = last[landed]
+        b = _blend(progress)[..., None]  # 0 at lift-off → 1 at touch-down
+        out = np.where(in_air[..., None], hold + (target[:, None, :] - hold) * b, hold)
+        out = np.where(trotting[:, None, None], out, 0.0)
+        state[:, PLACEMENT["hold"]] = np.where(trotting[:, None, None], hold, 0.0).reshape(n, -1)
+        state[:, PLACEMENT["placement"]] = out.reshape(n, -1)
+        return out

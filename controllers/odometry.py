@@ -1,0 +1,72 @@
+"""Leg odometry: the base's velocity from what a robot measures (joint encoders, gyro, IMU, contacts).
+
+A stance foot's sphere rolls on the ground without slipping: its centre ``p`` (forward kinematics,
+base frame {B}) moves in the world at ``Ω × (-r·ĝ)``, with ``Ω = ω + ω_shank`` the foot's angular
+velocity (gyro plus :meth:`~quadtrot_env.kinematics.RobotKinematics.shank_angular_velocity`),
+``r`` the foot radius and ``ĝ`` the gravity direction in {B} (the centre sits ``r`` above the
+contact point). In {B} the same centre moves at ``v + ω × p + J(q)·q̇``, so each foot in contact
+gives ``v = ρ·Ω × (-r·ĝ) - ω × p - J(q)·q̇``; the estimate is their mean.
+
+``ρ`` (``rolling``) is the fraction of that rolling the foot really does. The rubber foot, with
+rolling friction, neither rolls cleanly nor stays put: in MuJoCo a stance foot centre moves at
+0.47 of the pure-rolling rate (0.030 against 0.063 m/s, trotting at 1 m/s; the rest is slip of
+the contact point). :data:`ROLLING_FRACTION` = 0.5 is that calibration, as one would calibrate a
+real robot's odometry on a treadmill; at ρ = 0 or 1 the estimate is off by about ±3 % of the speed. The IMU's roll and
+pitch turn it into the heading frame (gravity-aligned, x along the body's heading); the observation's
+heading error turns that onto the commanded heading, the frame the command is given in.
+
+All arrays are batched over robots ``n``; legs in the order LF, RF, LH, RH; SI units.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadtrot_env.kinematics import RobotKinematics
+from quadtrot_env.rotations import turn_back
+
+ROLLING_FRACTION = 0.5
+"""Fraction of pure rolling a stance foot does (see the module doc)."""
+
+
+def stance_velocity(
+    kinematics: RobotKinematics,
+    q: np.ndarray,
+    qd: np.ndarray,
+    gyro: np.ndarray,
+    gravity: np.ndarray,
+    contact: np.ndarray,
+    rolling: float = ROLLING_FRACTION,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Base velocity in {B} (m/s, ``(n, 3)``) from the feet in contact, and whether any was.
+
+    Args:
+        kinematics: the robot's legs.
+        q, qd: joint angles (rad) and velocities (rad/s), ``(n, 4, 3)``.
+        gyro: base angular velocity in {B} (rad/s), ``(n, 3)``.
+        gravity: unit gravity direction in {B}, ``(n, 3)`` (the observation's).
+        contact: ``(n, 4)`` bool, the feet on the ground.
+        rolling: the rolling fraction ``ρ``.
+
+    Rows with no foot in contact get a zero velocity and ``False``.
+    """
+    p = kinematics.foot_positions(q)  # (n, 4, 3)
+    foot_v = np.einsum("nlij,nlj->nli", kinematics.jacobian(q), qd)
+    spin = gyro[:, None, :] + kinematics.shank_angular_velocity(q, qd)  # (n, 4, 3)
+    radius = np.asarray(kinematics.foot_radius, dtype=np.float64)[..., None]  # (4, 1) or scalar
+    roll = rolling * np.cross(spin, -radius * gravity[:, None, :])
+    per_foot = roll - foot_v - np.cross(gyro[:, None, :], p)
+    weight = contact.astype(np.float64)[..., None]
+    count = weight.sum(axis=1)  # (n, 1)
+    valid = count[:, 0] > 0
+    velocity = (per_foot * weight).sum(axis=1) / np.maximum(count, 1.0)
+    return velocity, valid
+
+
+def heading_frame(velocity: np.ndarray, roll_pitch: np.ndarray, heading_error: np.ndarray) -> np.ndarray:
+    """Horizontal velocity ``(n, 2)`` (m/s) along the commanded heading: ``velocity`` in {B}
+    ``(n, 3)`` turned level by the IMU's roll and pitch ``(n, 2)`` (z-y-x Euler,
+    ``Ry(pitch)·Rx(roll)·v``), then by ``heading_error (n,)`` (yaw minus the commanded heading, rad)."""
+    level = turn_back(-roll_pitch[:, 0], -roll_pitch[:, 1], velocity)
+    c, s = np.cos(heading_error), np.sin(heading_error)
+    return np.stack([c * level[:, 0] - s * level[:, 1], s * level[:, 0] + c * level[:, 1]], axis=-1)

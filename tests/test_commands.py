@@ -1,0 +1,247 @@
+"""Omnidirectional commands: the cadence, the strides, the reach check, leg odometry, the
+foot-placement controller and the joystick task (issue 12). Short episodes; the full tables are
+``benchmarks/bench_ladder.py``."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import quadtrot_env
+from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
+from controllers.foot_placement import PLACEMENT
+from controllers.odometry import heading_frame, stance_velocity
+from quadtrot_env import rewards
+from quadtrot_env.gait import cadence_period, command_speed, gait_for_command, linear_stride
+from quadtrot_env.joystick import CommandSampler
+
+
+def _run(env: gym.Env, policy, seed: int, settle: float = 2.5) -> tuple[np.ndarray, bool, list[dict]]:
+    """Mean (vx, vy, ωz) after ``stand + settle`` s, whether it fell, and every info."""
+    obs, _ = env.reset(seed=seed)
+    state, start, infos = None, True, []
+    while True:
+        action, state = policy.predict(obs, state, np.array([start]))
+        start = False
+        obs, _, terminated, truncated, info = env.step(action)
+        infos.append(info)
+        if terminated or truncated:
+            break
+    late = [i for i in infos if i["time"] >= env.unwrapped.config.stand_duration + settle]
+    v = np.array([(i["forward_velocity"], i["lateral_velocity"], i["yaw_rate"]) for i in late]).mean(axis=0)
+    return v, bool(terminated), infos
+
+
+# --- gait ----------------------------------------------------------------------------------------
+
+
+def test_cadence_is_the_documented_formula():
+    assert cadence_period(0.0) == 2.0 and cadence_period(0.05) == 2.0  # the paper's period when slow
+    assert cadence_period(0.2) == pytest.approx(1.0)  # 0.1 m steps: T0 = 2·0.1 / v
+    assert cadence_period(0.5) == pytest.approx(0.6)  # held at 0.6 s to 0.5 m/s
+    assert cadence_period(0.75) == pytest.approx(0.525)  # then 0.3 s shorter per m/s
+    assert cadence_period(1.0) == pytest.approx(0.45)
+    assert command_speed(0.0, 0.0, 1.0) == pytest.approx(0.45)  # a turn on the spot: ωz·0.45 m
+    period, step = gait_for_command(-0.3)
+    assert step == 0.0 and period == pytest.approx(cadence_period(0.3))  # backwards: strides, no forward step
+    with pytest.raises(ValueError, match=r"lateral_speed must be in \[-0.3, 0.3\] m/s; got 0.5"):
+        gait_for_command(0.2, 0.5)
+    with pytest.raises(ValueError, match=r"forward_speed must be in \[-0.5, 1\] m/s"):
+        gait_for_command(math.nan)
+
+
+def test_linear_stride_sweeps_stance_feet_back_at_the_command():
+    gait = quadtrot_env.TrotGait(0.6, 0.04, 0.0, handover=0.03)
+    t = np.linspace(0.0, 0.6, 601)
+    v = np.array([0.4, -0.2])
+    x = linear_stride(gait.stride_fraction(t), v, gait.stance_duration)  # (t, 4, 3)
+    stance = ~gait.offsets(t).swing
+    rate = np.gradient(x, t, axis=0)[..., :2]
+    inner = stance & np.roll(stance, 1, axis=0) & np.roll(stance, -1, axis=0)
+    np.testing.assert_allclose(rate[inner], np.broadcast_to(-v, rate[inner].shape), atol=1e-6)
+    assert np.all(x[..., 2] == 0.0)
+
+
+# --- env -----------------------------------------------------------------------------------------
+
+
+def test_info_command_is_the_command_once_trotting():
+    env = gym.make("QuadTrot-v0", forward_speed=0.4, lateral_speed=-0.1, yaw_rate=0.2, episode_duration=1.2)
+    env.reset(seed=0)
+    commands = [(info["time"], info["command"]) for info in (env.step(np.zeros(12))[4] for _ in range(120))]
+    for t, c in commands:
+        np.testing.assert_array_equal(c, [0.4, -0.1, 0.2] if t >= 1.0 else [0.0, 0.0, 0.0])
+
+
+def test_a_command_the_legs_cannot_reach_is_refused_with_the_command_named():
+    with pytest.raises(ValueError, match=r"out of the leg's reach .* command \(vx, vy, wz\) = \(1.0, 0.0, 0.0\)"):
+        gym.make("QuadTrot-v0", forward_speed=1.0, base_height=0.56)
+
+
+@pytest.mark.parametrize(("command", "axis"), [((0.3, 0.2, 0.0), 1), ((-0.3, 0.0, 0.0), 0), ((0.0, 0.0, 0.8), 2)])
+def test_the_pi_walks_sideways_backwards_and_turns_on_command(command, axis):
+    env = gym.make(
+        "QuadTrot-v0", forward_speed=command[0], lateral_speed=command[1], yaw_rate=command[2], episode_duration=5.0
+    )
+    v, fell, _ = _run(env, PIAttitudeController(env), seed=21)
+    assert not fell
+    assert np.sign(v[axis]) == np.sign(command[axis]) and abs(v[axis]) > 0.3 * abs(
+        command[axis]
+    )  # the PI lags sideways
+
+
+def test_vector_robots_take_their_own_commands():
+    """A robot given a lateral command by set_commands walks the single env made with it."""
+    envs = gym.make_vec("QuadTrot-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_duration=1.5)
+    envs.unwrapped.set_commands(np.array([[0.1, 0.0, 0.0], [0.1, 0.05, 0.2]]))
+    obs, _ = envs.reset(seed=40)
+    single = gym.make("QuadTrot-v0", lateral_speed=0.05, yaw_rate=0.2, episode_duration=1.5)
+    s_obs, _ = single.reset(seed=41)
+    np.testing.assert_array_equal(obs[1], s_obs)
+    rng = np.random.default_rng(0)
+    for _ in range(150):
+        a = rng.uniform(-0.2, 0.2, (2, 12))
+        obs, *_ = envs.step(a)
+        s_obs, *_ = single.step(a[1])
+        np.testing.assert_array_equal(obs[1], s_obs)
+    with pytest.raises(ValueError, match="lateral_speed must be in"):
+        envs.unwrapped.set_commands([0.1, 0.6, 0.0])
+
+
+# --- leg odometry ----------------------------------------------------------------------------
+
+
+def test_odometry_of_a_still_foot_is_minus_its_relative_velocity(our_kin):
+    """Feet moved by joint rates so that each sweeps back at -v in {B}: the estimate is v."""
+    rng = np.random.default_rng(1)
+    q = np.tile([0.0, 0.6, -1.2], (2, 4, 1)) + rng.normal(0, 0.05, (2, 4, 3))
+    v = np.array([[0.5, -0.1, 0.02], [-0.3, 0.2, 0.0]])
+    J = our_kin.jacobian(q)
+    qd = np.linalg.solve(J, -np.broadcast_to(v[:, None, :], (2, 4, 3))[..., None])[..., 0]
+    gravity = np.tile([0.0, 0.0, -1.0], (2, 1))
+    est, valid = stance_velocity(our_kin, q, qd, np.zeros((2, 3)), gravity, np.ones((2, 4), bool), rolling=0.0)
+    np.testing.assert_allclose(est, v, atol=1e-9)
+    assert valid.all()
+    # The rolling term adds ρ·Ω × (r·up) per foot; a foot in the air does not count.
+    contact = np.array([[True, False, False, False], [False, False, False, False]])
+    est, valid = stance_velocity(our_kin, q, qd, np.zeros((2, 3)), gravity, contact, rolling=1.0)
+    spin = our_kin.shank_angular_velocity(q, qd)[0, 0]
+    r = np.atleast_1d(our_kin.foot_radius)[0]
+    np.testing.assert_allclose(est[0], v[0] + np.cross(spin, [0.0, 0.0, r]), atol=1e-9)
+    assert valid.tolist() == [True, False] and np.all(est[1] == 0.0)
+    turned = heading_frame(np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 2)), np.array([0.5]))
+    np.testing.assert_allclose(turned, [[math.cos(0.5), math.sin(0.5)]])
+
+
+def test_odometry_tracks_the_true_velocity_of_a_fast_trot():
+    env = gym.make("QuadTrot-v0", forward_speed=0.8, lateral_speed=0.1, episode_duration=4.0)
+    off = FootPlacementConfig(stride_ki=0.0, raibert_gain=0.0, max_placement=0.0)
+    policy = FootPlacementPI(env, off)
+    obs, _ = env.reset(seed=5)
+    state, errors, start = None, [], True
+    while True:
+        action, state = policy.predict(obs, state, np.array([start]))
+        start = False
+        obs, _, terminated, truncated, info = env.step(action)
+        if info["time"] >= 2.0:
+            errors.append(state[0, PLACEMENT["velocity"]] - [info["forward_velocity"], info["lateral_velocity"]])
+        if terminated or truncated:
+            break
+    assert not terminated
+    bias = np.abs(np.mean(errors, axis=0))
+    assert np.all(bias < 0.05), bias  # m/s, from joint encoders, gyro, IMU and contacts only
+
+
+# --- foot placement ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", [(1.0, 0.0, 0.0), (0.5, 0.3, 0.0)])
+def test_foot_placement_tracks_fast_and_sideways_commands(command):
+    env = gym.make(
+        "QuadTrot-v0", forward_speed=command[0], lateral_speed=command[1], yaw_rate=command[2], episode_duration=6.0
+    )
+    v, fell, infos = _run(env, FootPlacementPI(env), seed=31)
+    assert not fell
+    tolerance = np.maximum(0.1 * np.abs(command), 0.05)
+    assert np.all(np.abs(v - command) <= tolerance), (v, command)
+    tilt = np.array([(i["roll_deg"], i["pitch_deg"]) for i in infos if i["time"] >= 3.0])
+    assert np.sqrt(np.mean(tilt**2, axis=0)).max() <= 2.0
+
+
+def test_stride_feedback_is_what_makes_the_backward_walk_track():
+    """Without its stride correction the controller walks backwards 25-35 % short of the command."""
+    env = gym.make("QuadTrot-v0", forward_speed=-0.3, episode_duration=6.0)
+    on, fell_on, _ = _run(env, FootPlacementPI(env), seed=32)
+    off, fell_off, _ = _run(env, FootPlacementPI(env, FootPlacementConfig(stride_ki=0.0)), seed=32)
+    assert not (fell_on or fell_off)
+    assert abs(on[0] + 0.3) <= 0.05 < abs(off[0] + 0.3)
+
+
+def test_foot_placement_config_rejects_bad_gains():
+    with pytest.raises(ValueError, match=r"FootPlacementConfig.stride_ki must be a finite number >= 0; got -1"):
+        FootPlacementConfig(stride_ki=-1)
+    with pytest.raises(TypeError, match="must be a PIConfig"):
+        FootPlacementConfig(pi={"kp": 1.0})
+
+
+# --- joystick --------------------------------------------------------------------------------
+
+
+def test_joystick_resamples_seeded_commands_every_interval():
+    env = gym.make("QuadTrotJoystick-v0", episode_duration=7.0, command_interval=2.0)
+    env.reset(seed=9)
+    schedule = env.unwrapped.command_schedule
+    assert schedule.shape == (3, 3)
+    seen = [(info["time"], info["command"]) for info in (env.step(np.zeros(12))[4] for _ in range(600))]
+    for t, c in seen:
+        expected = np.zeros(3) if t < 1.0 else schedule[min(int((t - 1.0 + 1e-9) // 2.0), 2)]
+        np.testing.assert_allclose(c, expected, atol=0, rtol=0, err_msg=f"t={t}")
+    env.reset(seed=9)
+    np.testing.assert_array_equal(env.unwrapped.command_schedule, schedule)
+    env.reset(seed=10)
+    assert not np.array_equal(env.unwrapped.command_schedule, schedule)
+
+
+def test_joystick_heading_reference_is_continuous_across_command_changes():
+    env = gym.make(
+        "QuadTrotJoystick-v0", episode_duration=6.0, command_interval=1.0, zero_fraction=0.0, small_fraction=0.0
+    )
+    pi = PIAttitudeController(env)
+    _, fell, infos = _run(env, pi, seed=4, settle=0.0)
+    assert not fell
+    heading = np.array([i["heading_error_deg"] for i in infos])
+    assert np.max(np.abs(np.diff(heading))) < 2.0  # degrees per 10 ms step: no jump at the changes
+
+
+def test_joystick_draws_zero_small_and_full_commands():
+    sampler = CommandSampler()
+    rng = np.random.default_rng(0)
+    draws = np.array([sampler.draw(rng) for _ in range(4000)])
+    zero = np.all(draws == 0.0, axis=1)
+    small = ~zero & np.all(np.abs(draws) <= [0.1, 0.1, 0.2], axis=1)
+    assert 0.08 < zero.mean() < 0.12 and 0.18 < small.mean() < 0.26
+    assert draws[:, 0].min() < -0.45 and draws[:, 0].max() > 0.95 and np.abs(draws[:, 2]).max() > 0.95
+
+
+def test_joystick_tracking_reward_does_not_pay_standing_still():
+    assert rewards.linear_tracking(0.0, 0.0, 0.1, 0.0) == pytest.approx(math.exp(-4))
+    assert rewards.linear_tracking(0.0, 0.0, 1.0, 0.0) == pytest.approx(math.exp(-4))
+    assert rewards.yaw_tracking(0.0, 0.4) == pytest.approx(math.exp(-4))
+    env = gym.make("QuadTrotJoystick-v0", episode_duration=2.0)
+    env.reset(seed=1)
+    for _ in range(150):
+        _, reward, *_, info = env.step(np.zeros(12))
+        assert reward == pytest.approx(sum(info[k] for k in rewards.INFO_KEYS), rel=1e-12)
+    assert info["reward_forward_velocity"] == 0.0 and info["reward_linear_tracking"] > 0.0
+
+
+def test_joystick_refuses_command_kwargs_and_bad_ranges():
+    with pytest.raises(TypeError, match=r"samples the command itself; drop \['forward_speed'\]"):
+        gym.make("QuadTrotJoystick-v0", forward_speed=0.5)
+    with pytest.raises(ValueError, match=r"forward_range\[1\] must be a finite number in \[-0.5, 1\] m/s; got 2.0"):
+        gym.make("QuadTrotJoystick-v0", forward_range=(0.0, 2.0))
+    with pytest.raises(ValueError, match="zero_fraction \\+ small_fraction must be <= 1"):
+        gym.make("QuadTrotJoystick-v0", zero_fraction=0.6, small_fraction=0.6)
