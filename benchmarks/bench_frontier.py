@@ -1,0 +1,708 @@
+"""Failure frontiers: for every policy and stress axis, the hardest level it still walks at.
+
+Usage: python benchmarks/bench_frontier.py [--policies pi ...] [--axes push ...] [--seeds 20]
+[--first-seed 3000] [--tol 0.0625] [--resume] [--quick] [--json]
+
+**What it measures.** For each policy (the classical ladder :data:`LADDER` and each shipped PPO
+agent under ``benchmarks/agents/ppo_residual_push/seed_*``) and each stress axis (:func:`axes`),
+the *frontier*: the largest level of the axis at which at least :data:`PASS_FRACTION` (90 %) of
+the seeds *pass*. An episode passes when the robot
+
+* **survives**: no fall (tilt, height or trunk/thigh contact termination) and no physics error over
+  the whole episode (the default 9 s: 1 s stand-up, 8 s of trot, a push every 2 s of trot on the
+  push axis), and
+* **tracks** the command within :data:`TRACKING_TOLERANCE` (20 %) (:func:`tracks`): the mean, over
+  the trot (``t >= stand_duration``), of the base velocity along the commanded heading, divided by
+  ``cos(slope)`` so that it is the progress along the slope's surface, is within 20 % of the
+  commanded speed; on the yaw-rate axis also the mean yaw rate over the trot (the commanded rate
+  plus the change of the unwrapped heading error over the trot, divided by its duration) is within
+  20 % of the commanded yaw rate. Zero commands get an absolute floor (:data:`SPEED_FLOOR`,
+  :data:`YAW_RATE_FLOOR`) instead of 20 % of nothing.
+
+**Levels.** Each axis (:class:`Axis`) runs from its nominal level (fraction 0; the base command on
+flat ground with nothing added) to its hardest level (fraction 1), limited by
+``quadtrot_env.config.FIELD_BOUNDS`` read at run time (the speed and yaw-rate axes end at the
+bounds themselves). Every level is one batch of ``--seeds`` robots on the native vector env
+(robot ``i`` = the single env reset with seed ``first_seed + i``).
+
+**Bisection** (:func:`bisect_frontier`, on the fraction of the axis): the nominal level must pass,
+else the frontier is 0 ("fails at nominal"); if the hardest level passes the frontier is the
+hardest level ("≥ hardest"); otherwise the interval [last pass, first fail] is halved until it is
+narrower than ``--tol`` (a fraction of the axis; default 1/16) and the last passing level is the
+frontier. Bisection assumes pass/fail is monotone in the level; it need not be (a level can fail
+between two that pass), so every level tried, with its survival and tracking fractions, is in the
+JSON, and the frontier is "a largest passing level found", not a proof that all easier levels pass.
+
+**Base command.** Every axis but the speed axis walks at :data:`BASE_SPEED` (0.3 m/s, a 0.67 s
+trot period). At the paper's 0.1 m/s the 20 % band is ±2 cm/s, narrower than the speed
+ripple a single push leaves, and the open loop tracks 0.1 m/s as well as the PI: the frontier
+would measure the band, not the controller. 0.3 m/s is inside the range every policy walks at on
+flat ground, so the nominal level passes and the axes separate the policies.
+
+The shipped agents run on their training env configuration minus its world knobs (so
+``base_policy="pi"``, their actions being residuals on the PI inside the env), with each axis's
+knobs, as in ``benchmarks/rl_vs_pi.py``. Seeds start at 3000: never used for tuning or training
+(gait 100-109, robustness 0-19, rl_vs_pi 2000-2019, training 1-3 and 1000-1004).
+
+Writes ``benchmarks/results/frontier.{json,md,png}``; every finished (policy, axis) frontier is
+appended to ``benchmarks/results/frontier_checkpoint.jsonl`` as soon as it is found, and
+``--resume`` skips those already there (for the same seeds, tolerance and axis definition).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import functools
+import io
+import json
+import math
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from common import RESULTS, machine, write_results
+from tqdm import tqdm
+
+import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from controllers import OpenLoopTrot, PIAttitudeController
+from quadtrot_env.config import FIELD_BOUNDS, SCENARIO_KNOBS
+from quadtrot_env.evaluation import Policy
+from quadtrot_env.vector import QuadTrotVectorEnv
+
+# --- what passes -------------------------------------------------------------------------------
+
+TRACKING_TOLERANCE = 0.20
+"""Relative tracking error allowed (speed along the command, and yaw rate on the yaw axis)."""
+SPEED_FLOOR = 0.02
+"""Absolute speed error (m/s) allowed when the commanded speed is (near) zero."""
+YAW_RATE_FLOOR = 0.02
+"""Absolute yaw-rate error (rad/s) allowed when the commanded yaw rate is (near) zero (about 9° of
+heading over the 8 s of trot)."""
+PASS_FRACTION = 0.90
+"""Fraction of seeds that must survive and track for a level to pass."""
+
+# --- how it is run -----------------------------------------------------------------------------
+
+DEFAULT_SEEDS = 20
+FIRST_SEED = 3000
+"""Test seeds from here: never used for tuning, training or the other benchmarks."""
+DEFAULT_TOL = 1.0 / 16.0
+"""Bisection stops when [last pass, first fail] is narrower than this fraction of the axis."""
+BASE_SPEED = 0.3
+"""Forward speed (m/s) commanded on every axis but the speed axis (see the module doc)."""
+QUICK_SEEDS = 2
+QUICK_TOL = 0.5
+QUICK_EPISODE = 3.0
+"""``--quick``: seeds, tolerance (fraction of the axis) and episode length (s) of the smoke run."""
+AGENT_ROOT = Path(__file__).resolve().parent / "agents" / "ppo_residual_push"
+CHECKPOINT = RESULTS / "frontier_checkpoint.jsonl"
+NAME = "frontier"
+
+# --- the axes (hardest levels; the config bounds may cut them) ---------------------------------
+
+PUSH_DURATION = 0.1
+"""Each push lasts 0.1 s, so the impulse (N·s) is 0.1 × the force (N)."""
+PUSH_INTERVAL = 2.0
+"""One push, at a random time and horizontal direction, in every 2 s of trot."""
+MAX_PUSH_IMPULSE = 60.0
+"""Hardest push (N·s): 600 N for 0.1 s, a 1.2 m/s kick to the ~50 kg robot."""
+MAX_SLOPE = 15.0
+"""Steepest slope tried (deg), up or down."""
+MAX_TERRAIN = 0.1
+"""Roughest terrain tried (m, peak to peak)."""
+NOMINAL_FRICTION = 0.8
+"""The foot-ground sliding friction of the shipped model (``assets/anymal_c.xml``)."""
+MIN_FRICTION = 0.05
+"""Slipperiest ground tried (the friction bound is open at 0)."""
+MAX_IMU_LATENCY = 0.05
+"""Longest IMU delay tried (s)."""
+MAX_PAYLOAD = 50.0
+"""Heaviest payload tried (kg; about the robot's own mass)."""
+PAYLOAD_OFFSET = 0.1
+"""Payload CoM offset drawn in ±0.1 m along the trunk's x and y (as the ``payload`` preset)."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One stress axis: its levels run from ``nominal`` (fraction 0) to ``hardest`` (fraction 1).
+
+    ``knob`` is the config field a level sets, ``scale`` turns a level into the knob's value
+    (the push axis counts N·s and sets N), and ``extra`` are fixed kwargs of every level of the axis.
+    """
+
+    name: str
+    label: str
+    unit: str
+    knob: str
+    nominal: float
+    hardest: float
+    scale: float = 1.0
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def level(self, fraction: float) -> float:
+        """The axis level (in ``unit``) at ``fraction`` of the way from nominal to hardest."""
+        return (1.0 - fraction) * self.nominal + fraction * self.hardest  # exact at both ends
+
+    def env_kwargs(self, fraction: float) -> dict[str, Any]:
+        """The env kwargs of the level at ``fraction`` (on top of the base command); none at
+        fraction 0, the nominal world, which is thus the same run for every axis."""
+        if fraction == 0.0:
+            return {}
+        value = self.level(fraction) * self.scale
+        if self.knob == "friction":
+            return {**self.extra, "friction": (value, value)}
+        return {**self.extra, self.knob: value}
+
+    def definition(self) -> dict[str, Any]:
+        """What identifies the axis in the results and the checkpoint."""
+        return {k: v for k, v in asdict(self).items() if k != "label"} | {"extra": dict(self.extra)}
+
+
+def _capped(knob: str, value: float, scale: float = 1.0) -> float:
+    """``value`` (in axis units, knob = ``value × scale``) within the knob's config bound."""
+    bound = FIELD_BOUNDS[knob]
+    return float(np.clip(value * scale, bound.low, bound.high) / scale)
+
+
+def axes() -> dict[str, Axis]:
+    """The stress axes, their hardest levels cut by ``FIELD_BOUNDS`` as it is now (read at run time,
+    so a wider speed or yaw-rate bound widens those axes)."""
+    speed, yaw = FIELD_BOUNDS["forward_speed"], FIELD_BOUNDS["yaw_rate"]
+    push = {"push_duration": PUSH_DURATION, "push_interval": PUSH_INTERVAL}
+    force_per_impulse = 1.0 / PUSH_DURATION
+    out = [
+        Axis(
+            "push",
+            "push",
+            "N·s",
+            "push_force",
+            0.0,
+            _capped("push_force", MAX_PUSH_IMPULSE, force_per_impulse),
+            force_per_impulse,
+            push,
+        ),
+        Axis("slope_up", "slope up", "°", "slope_deg", 0.0, _capped("slope_deg", MAX_SLOPE)),
+        Axis("slope_down", "slope down", "°", "slope_deg", 0.0, _capped("slope_deg", MAX_SLOPE, -1.0), -1.0),
+        Axis("terrain", "terrain", "m", "terrain_amplitude", 0.0, _capped("terrain_amplitude", MAX_TERRAIN)),
+        Axis("friction", "low friction", "μ", "friction", NOMINAL_FRICTION, MIN_FRICTION),
+        Axis("speed", "speed", "m/s", "forward_speed", BASE_SPEED, float(speed.high)),
+        Axis("yaw_rate", "yaw rate", "rad/s", "yaw_rate", 0.0, float(yaw.high)),
+        Axis("imu_latency", "IMU latency", "s", "imu_latency", 0.0, _capped("imu_latency", MAX_IMU_LATENCY)),
+        Axis(
+            "payload",
+            "payload",
+            "kg",
+            "payload_mass",
+            0.0,
+            _capped("payload_mass", MAX_PAYLOAD),
+            extra={"payload_offset": PAYLOAD_OFFSET},
+        ),
+    ]
+    return {a.name: a for a in out}
+
+
+# --- tracking ----------------------------------------------------------------------------------
+
+
+def within(measured: float, command: float, floor: float) -> bool:
+    """``measured`` is within :data:`TRACKING_TOLERANCE` of ``command`` (at least ± ``floor``)."""
+    return bool(abs(measured - command) <= max(TRACKING_TOLERANCE * abs(command), floor))
+
+
+def tracks(speed: float, yaw_rate: float, command_speed: float, command_yaw_rate: float, check_yaw: bool) -> bool:
+    """The tracking test of one episode (module doc): mean speed along the command (m/s, along the
+    slope's surface) within 20 % of the commanded speed and, with ``check_yaw``, the mean yaw rate
+    (rad/s) within 20 % of the commanded yaw rate."""
+    if not math.isfinite(speed) or not within(speed, command_speed, SPEED_FLOOR):
+        return False
+    return not check_yaw or (math.isfinite(yaw_rate) and within(yaw_rate, command_yaw_rate, YAW_RATE_FLOOR))
+
+
+def mean_yaw_rate(time_s: np.ndarray, heading_error_deg: np.ndarray, command_yaw_rate: float) -> float:
+    """Mean yaw rate (rad/s) over ``time_s``: the commanded rate (the heading reference turns at it)
+    plus the net change of the unwrapped heading error over the window."""
+    if time_s.size < 2 or time_s[-1] <= time_s[0]:
+        return float("nan")
+    error = np.unwrap(np.radians(heading_error_deg))
+    return float(command_yaw_rate + (error[-1] - error[0]) / (time_s[-1] - time_s[0]))
+
+
+def along_slope(horizontal_speed: float, slope_deg: float) -> float:
+    """Progress along the ground's surface (m/s) from the horizontal speed along the heading."""
+    return horizontal_speed / math.cos(math.radians(slope_deg))
+
+
+# --- bisection ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Bisection:
+    """Result of :func:`bisect_frontier`: the frontier (fraction of the axis), how it ended
+    (``"nominal_fails"``, ``"all_pass"`` or ``"bracketed"``) and every fraction tried, in order."""
+
+    frontier: float
+    status: str
+    tried: tuple[float, ...]
+
+
+def bisect_frontier(passes: Callable[[float], bool], tol: float) -> Bisection:
+    """The largest fraction in [0, 1] for which ``passes`` holds, assuming it is monotone (passes up
+    to a point, fails beyond): 0 must pass (else frontier 0, ``"nominal_fails"``); if 1 passes,
+    frontier 1 (``"all_pass"``); otherwise the bracket [last pass, first fail] is halved until it
+    is at most ``tol`` wide and its lower end is returned (``"bracketed"``)."""
+    if not 0.0 < tol <= 1.0:
+        raise ValueError(f"tol must be in (0, 1]; got {tol!r}")
+    tried: list[float] = []
+
+    def test(fraction: float) -> bool:
+        tried.append(fraction)
+        return passes(fraction)
+
+    if not test(0.0):
+        return Bisection(0.0, "nominal_fails", tuple(tried))
+    if test(1.0):
+        return Bisection(1.0, "all_pass", tuple(tried))
+    lo, hi = 0.0, 1.0
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if test(mid):
+            lo = mid
+        else:
+            hi = mid
+    return Bisection(lo, "bracketed", tuple(tried))
+
+
+# --- policies ----------------------------------------------------------------------------------
+
+LADDER: dict[str, Callable[[Any], Policy]] = {
+    "open_loop": OpenLoopTrot,
+    "pi": PIAttitudeController,
+}
+"""The classical ladder, easiest first: name → constructor taking the (vector) env."""
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A policy to test: how to build it for an env, and the env kwargs it needs under the axis's."""
+
+    name: str
+    build: Callable[[Any], Policy]
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+
+@functools.lru_cache(maxsize=8)
+def _agent(path: str) -> Any:
+    import torch
+
+    from quadtrot_env.agents import load_agent
+
+    torch.set_num_threads(1)  # a tiny MLP; the physics has the cores
+    return load_agent(path)
+
+
+def agent_spec(path: Path) -> PolicySpec:
+    """A shipped agent: its training env kwargs minus the world knobs (so ``base_policy="pi"``)."""
+    agent = _agent(str(path))
+    base = {k: v for k, v in agent.env_kwargs.items() if k not in SCENARIO_KNOBS}
+    return PolicySpec(f"ppo_{path.name}", lambda env: agent, base)
+
+
+def policy_names() -> list[str]:
+    """Every policy the script knows: the ladder, then one per shipped agent."""
+    return [*LADDER, *(f"ppo_{p.name}" for p in sorted(AGENT_ROOT.glob("seed_*")))]
+
+
+def policy_spec(name: str) -> PolicySpec:
+    if name in LADDER:
+        return PolicySpec(name, LADDER[name])
+    return agent_spec(AGENT_ROOT / name.removeprefix("ppo_"))
+
+
+# --- one level: a batch of seeds ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Level:
+    """One level tried: where on the axis, the fractions of seeds that survived and that survived
+    and tracked (the pass fraction), the survivors' mean speed and yaw rate, when it was stopped
+    (``stopped_s``: too many falls to pass, so ``survival`` is an upper bound; ``None``: ran to the
+    end), whether it reused an earlier run (``cached``) and its run time."""
+
+    fraction: float
+    level: float
+    survival: float
+    tracking: float
+    passed: bool
+    mean_speed_mps: float
+    mean_yaw_rate: float
+    stopped_s: float | None
+    cached: bool
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Per robot of one batch: survived the episode, mean speed along the slope and mean yaw rate
+    over the trot, and the batch's commands; ``stopped_s``: the time at which the batch was stopped
+    because more robots had fallen than a passing level allows (``None``: it ran to the end)."""
+
+    survived: np.ndarray
+    speed: np.ndarray
+    yaw_rate: np.ndarray
+    command_speed: float
+    command_yaw_rate: float
+    stopped_s: float | None = None
+
+
+def run_batch(
+    spec: PolicySpec, kwargs: Mapping[str, Any], seeds: int, first_seed: int, max_falls: int | None = None
+) -> Batch:
+    """Robots ``first_seed ... first_seed + seeds - 1`` of one level, one episode each, in one vector
+    env; stopped early once more than ``max_falls`` robots have fallen (the level has failed)."""
+    env = QuadTrotVectorEnv(num_envs=seeds, **{**spec.env_kwargs, **kwargs})
+    try:
+        policy = spec.build(env)
+        obs, _ = env.reset(seed=first_seed)
+        state, start = None, np.ones(seeds, dtype=bool)
+        alive = np.ones(seeds, dtype=bool)
+        survived = np.ones(seeds, dtype=bool)
+        stopped: float | None = None
+        rows: list[tuple[np.ndarray, ...]] = []
+        for _ in range(env.max_episode_steps):
+            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+            start = np.zeros(seeds, dtype=bool)
+            obs, _, terminated, truncated, info = env.step(action)
+            rows.append((alive.copy(), info["time"], info["forward_velocity"], info["heading_error_deg"]))
+            survived &= ~(alive & terminated)
+            alive &= ~(terminated | truncated)
+            if max_falls is not None and (~survived).sum() > max_falls and alive.any():
+                stopped = float(np.max(info["time"]))
+                break
+            if not alive.any():
+                break
+        cfg = env.config
+        speed, yaw = _trot_means(rows, cfg.stand_duration, cfg.yaw_rate, cfg.slope_deg)
+        return Batch(survived, speed, yaw, float(env.gait.speed), float(cfg.yaw_rate), stopped)
+    finally:
+        env.close()
+
+
+def _trot_means(
+    rows: list[tuple[np.ndarray, ...]], stand: float, yaw_rate: float, slope_deg: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per robot: mean speed along the slope and mean yaw rate over its trot (``t >= stand``) until
+    its episode ended."""
+    live, t, v, heading = (np.array([r[k] for r in rows]) for k in range(4))  # each (T, n)
+    speed, yaw = np.full(live.shape[1], np.nan), np.full(live.shape[1], np.nan)
+    for i in range(live.shape[1]):
+        keep = live[:, i] & (t[:, i] >= stand - 1e-9)
+        if keep.any():
+            speed[i] = along_slope(float(v[keep, i].mean()), slope_deg)
+            yaw[i] = mean_yaw_rate(t[keep, i], heading[keep, i], yaw_rate)
+    return speed, yaw
+
+
+def max_falls(seeds: int) -> int:
+    """The most falls a passing level can have: more, and fewer than :data:`PASS_FRACTION` pass."""
+    return math.floor(seeds * (1.0 - PASS_FRACTION) + 1e-9)
+
+
+def evaluate_level(
+    spec: PolicySpec,
+    axis: Axis,
+    fraction: float,
+    settings: Settings,
+    cache: dict[str, Batch],
+) -> Level:
+    """Run one level (or reuse ``cache``: the nominal level is one run for all axes) and judge it:
+    it passes when ≥ :data:`PASS_FRACTION` of the seeds survive and track."""
+    began = time.perf_counter()
+    kwargs = {**settings.base_kwargs(), **axis.env_kwargs(fraction)}
+    key = json.dumps([spec.name, kwargs], sort_keys=True)
+    cached = key in cache
+    if not cached:
+        cache[key] = run_batch(spec, kwargs, settings.seeds, settings.first_seed, max_falls(settings.seeds))
+    b = cache[key]
+    check_yaw = axis.knob == "yaw_rate"
+    ok = np.array(
+        [
+            bool(b.survived[i]) and tracks(b.speed[i], b.yaw_rate[i], b.command_speed, b.command_yaw_rate, check_yaw)
+            for i in range(settings.seeds)
+        ]
+    )
+    return Level(
+        fraction=fraction,
+        level=axis.level(fraction),
+        survival=float(b.survived.mean()),
+        tracking=float(ok.mean()),
+        passed=bool(ok.mean() >= PASS_FRACTION - 1e-12),
+        mean_speed_mps=_survivor_mean(b.speed, b.survived),
+        mean_yaw_rate=_survivor_mean(b.yaw_rate, b.survived),
+        stopped_s=b.stopped_s,
+        cached=cached,
+        seconds=time.perf_counter() - began,
+    )
+
+
+def _survivor_mean(values: np.ndarray, survived: np.ndarray) -> float:
+    """Mean over the robots that survived (NaN if none did)."""
+    kept = values[survived & np.isfinite(values)]
+    return float(kept.mean()) if kept.size else math.nan
+
+
+# --- one frontier, the checkpoint --------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What a frontier depends on besides the policy and the axis (part of the checkpoint key)."""
+
+    seeds: int
+    first_seed: int
+    tol: float
+    base_speed: float
+    episode_duration: float | None
+
+    def base_kwargs(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"forward_speed": self.base_speed}
+        if self.episode_duration is not None:
+            out["episode_duration"] = self.episode_duration
+        return out
+
+    def key(self, policy: str, axis: Axis) -> dict[str, Any]:
+        return {
+            "policy": policy,
+            "axis": axis.definition(),
+            **asdict(self),
+            "tracking_tolerance": TRACKING_TOLERANCE,
+            "pass_fraction": PASS_FRACTION,
+        }
+
+
+def find_frontier(
+    spec: PolicySpec, axis: Axis, settings: Settings, on_level: Callable[[Level], None], cache: dict[str, Batch]
+) -> dict[str, Any]:
+    """Bisect ``axis`` for ``spec``; the record written to the checkpoint and the JSON."""
+    levels: list[Level] = []
+
+    def passes(fraction: float) -> bool:
+        level = evaluate_level(spec, axis, fraction, settings, cache)
+        levels.append(level)
+        on_level(level)
+        return level.passed
+
+    result = bisect_frontier(passes, settings.tol)
+    failed = [lv.level for lv in levels if not lv.passed and lv.fraction > result.frontier]
+    return {
+        "key": settings.key(spec.name, axis),
+        "policy": spec.name,
+        "axis": axis.name,
+        "unit": axis.unit,
+        "status": result.status,
+        "frontier_fraction": result.frontier,
+        "frontier_level": axis.level(result.frontier),
+        "first_fail_level": min(failed, key=lambda x: abs(x - axis.nominal)) if failed else None,
+        "levels": [asdict(lv) for lv in levels],
+        "seconds": float(sum(lv.seconds for lv in levels)),
+    }
+
+
+def read_checkpoint(path: Path) -> list[dict[str, Any]]:
+    """The records in ``path`` (a torn last line from an interrupted write is skipped)."""
+    if not path.is_file():
+        return []
+    records = []
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return records
+
+
+def append_checkpoint(path: Path, record: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a") as f:
+        f.write(json.dumps(record) + "\n")
+        f.flush()
+
+
+# --- output ------------------------------------------------------------------------------------
+
+
+def cell(record: dict[str, Any]) -> str:
+    """A table cell: the frontier with its unit, ``≥`` when the hardest level passed, ``fails at
+    nominal`` when even the nominal level failed."""
+    if record["status"] == "nominal_fails":
+        return "fails at nominal"
+    value = f"{record['frontier_level']:.3g} {record['unit']}"
+    return f"≥ {value}" if record["status"] == "all_pass" else value
+
+
+def markdown(
+    records: dict[tuple[str, str], dict[str, Any]],
+    policies: list[str],
+    axis_defs: dict[str, Axis],
+    settings: Settings,
+    wall_s: float,
+) -> list[str]:
+    names = [a for a in axis_defs if any((p, a) in records for p in policies)]
+    seeds = f"seeds {settings.first_seed}-{settings.first_seed + settings.seeds - 1}"
+    lines = [
+        f"# Failure frontiers ({settings.seeds} {seeds}, base command {settings.base_speed:g} m/s)",
+        "",
+        f"Largest level at which ≥ {PASS_FRACTION:.0%} of the seeds survive the episode (no fall, no physics "
+        f"error) and track the command within {TRACKING_TOLERANCE:.0%} (mean speed along the commanded heading, "
+        "along the slope's surface; on the yaw-rate axis also the mean yaw rate), found by bisection to "
+        f"{settings.tol:g} of each axis. ≥ = the hardest level tried passed. Axis ranges (nominal → hardest): "
+        + ", ".join(f"{a.label} {a.nominal:g} → {a.hardest:g} {a.unit}" for a in (axis_defs[n] for n in names))
+        + ".",
+        "",
+        "| policy | " + " | ".join(axis_defs[n].label for n in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for p in policies:
+        cells = [cell(records[(p, n)]) if (p, n) in records else "—" for n in names]
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    levels = sum(len(r["levels"]) for r in records.values())
+    lines += [
+        "",
+        f"{levels} levels of {settings.seeds} episodes; {sum(r['seconds'] for r in records.values()) / 60:.1f} min "
+        f"of level runs ({wall_s / 60:.1f} min wall in the last invocation). Every level tried, with its survival "
+        "and tracking fractions, is in `frontier.json`.",
+        "",
+        "![frontier](frontier.png)",
+        "",
+        "Produced by `python benchmarks/bench_frontier.py`.",
+    ]
+    return lines
+
+
+def plot(
+    records: dict[tuple[str, str], dict[str, Any]], policies: list[str], axis_defs: dict[str, Axis], path: Path
+) -> None:
+    """Heat map: rows policies, columns axes, colour = frontier as a fraction of the axis, text = level."""
+    names = [a for a in axis_defs if any((p, a) in records for p in policies)]
+    grid = np.full((len(policies), len(names)), np.nan)
+    fig, ax = plt.subplots(figsize=(1.45 * len(names) + 2.5, 0.55 * len(policies) + 1.8))
+    for i, p in enumerate(policies):
+        for j, n in enumerate(names):
+            r = records.get((p, n))
+            if r is None:
+                continue
+            grid[i, j] = r["frontier_fraction"]
+            text = "✗" if r["status"] == "nominal_fails" else cell(r).replace(" ", "\n", 1)
+            ax.text(
+                j,
+                i,
+                text,
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="white" if r["frontier_fraction"] < 0.5 else "black",
+            )
+    image = ax.imshow(grid, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
+    ax.set_xticks(range(len(names)), [f"{axis_defs[n].label}\n({axis_defs[n].unit})" for n in names], fontsize=8)
+    ax.set_yticks(range(len(policies)), policies, fontsize=8)
+    fig.colorbar(image, ax=ax, label="frontier / axis range (nominal → hardest)")
+    ax.set_title(f"Failure frontiers: ≥ {PASS_FRACTION:.0%} of seeds survive and track within {TRACKING_TOLERANCE:.0%}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# --- main --------------------------------------------------------------------------------------
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policies", nargs="+", default=None, help=f"default: all of {policy_names()}")
+    parser.add_argument("--axes", nargs="+", default=None, choices=list(axes()), help="default: all")
+    parser.add_argument("--seeds", type=int, default=None, help=f"episodes per level (default {DEFAULT_SEEDS})")
+    parser.add_argument("--first-seed", type=int, default=FIRST_SEED)
+    parser.add_argument(
+        "--tol", type=float, default=None, help=f"bisection tolerance, fraction of an axis (default {DEFAULT_TOL:g})"
+    )
+    parser.add_argument("--resume", action="store_true", help="skip (policy, axis) pairs in the checkpoint")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"smoke run: {QUICK_SEEDS} seeds, tol {QUICK_TOL:g}, "
+        f"{QUICK_EPISODE:g} s episodes, written to a temporary folder",
+    )
+    parser.add_argument("--json", action="store_true", help="print the result JSON (default: the markdown table)")
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default benchmarks/results)")
+    args = parser.parse_args(argv)
+    known = policy_names()
+    args.policies = args.policies or known
+    bad = sorted(set(args.policies) - set(known))
+    if bad:
+        parser.error(f"unknown policies {bad}; known: {known}")
+    args.axes = args.axes or list(axes())
+    args.seeds = args.seeds or (QUICK_SEEDS if args.quick else DEFAULT_SEEDS)
+    args.tol = args.tol or (QUICK_TOL if args.quick else DEFAULT_TOL)
+    if args.out is None:
+        args.out = Path(tempfile.gettempdir()) / "frontier_quick" if args.quick else RESULTS
+    return args
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    began = time.perf_counter()
+    settings = Settings(args.seeds, args.first_seed, args.tol, BASE_SPEED, QUICK_EPISODE if args.quick else None)
+    axis_defs = {n: a for n, a in axes().items() if n in args.axes}
+    checkpoint = args.out / CHECKPOINT.name
+    done = {json.dumps(r["key"], sort_keys=True): r for r in read_checkpoint(checkpoint)} if args.resume else {}
+    records: dict[tuple[str, str], dict[str, Any]] = {}
+    cache: dict[str, Batch] = {}
+    pairs = [(p, a) for p in args.policies for a in axis_defs]
+    bar = tqdm(pairs, desc=NAME, file=sys.stderr)
+    for p, a in bar:
+        key = json.dumps(settings.key(p, axis_defs[a]), sort_keys=True)
+        if key in done:
+            records[(p, a)] = done[key]
+            continue
+        spec = policy_spec(p)
+
+        def show(level: Level, p: str = p, a: str = a) -> None:
+            bar.set_postfix_str(f"{p} {a} {level.level:.3g}: {level.tracking:.0%} {'pass' if level.passed else 'fail'}")
+
+        records[(p, a)] = find_frontier(spec, axis_defs[a], settings, show, cache)
+        append_checkpoint(checkpoint, records[(p, a)])
+    wall = time.perf_counter() - began
+    result = {
+        "benchmark": NAME,
+        "machine": machine(),
+        "settings": asdict(settings),
+        "tracking_tolerance": TRACKING_TOLERANCE,
+        "pass_fraction": PASS_FRACTION,
+        "speed_floor_mps": SPEED_FLOOR,
+        "yaw_rate_floor": YAW_RATE_FLOOR,
+        "axes": {n: a.definition() for n, a in axis_defs.items()},
+        "policies": {p: dict(policy_spec(p).env_kwargs) for p in args.policies},
+        "wall_seconds_last_invocation": wall,
+        "level_seconds_total": float(sum(r["seconds"] for r in records.values())),
+        "frontiers": {p: {a: records[(p, a)] for a in axis_defs} for p in args.policies},
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    plot(records, args.policies, axis_defs, args.out / f"{NAME}.png")
+    md = markdown(records, args.policies, axis_defs, settings, wall)
+    with contextlib.redirect_stdout(sys.stdout if args.json else io.StringIO()):  # write_results prints the JSON
+        write_results(NAME, result, md, out_dir=args.out)
+    if not args.json:
+        print("\n".join(md))
+    return result
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    return run(parse_args(argv))
+
+
+if __name__ == "__main__":
+    main()
