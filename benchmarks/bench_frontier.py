@@ -546,6 +546,23 @@ def cell(record: dict[str, Any]) -> str:
     return f"≥ {value}" if record["status"] == "all_pass" else value
 
 
+def failure(record: dict[str, Any], axis: Axis, base_speed: float) -> str:
+    """Why the level just beyond the frontier failed: falls, or what the survivors did (speed, or
+    yaw rate on the yaw axis, against the command); ``—`` when the hardest level passed."""
+    beyond = [lv for lv in record["levels"] if not lv["passed"] and lv["fraction"] >= record["frontier_fraction"]]
+    if record["status"] == "all_pass" or not beyond:
+        return "—"
+    lv = min(beyond, key=lambda x: x["fraction"])
+    where = f"at {lv['level']:.3g} {axis.unit}"
+    if lv["survival"] < PASS_FRACTION:
+        bound = "≤ " if lv["stopped_s"] is not None else ""  # a stopped batch: more might have fallen
+        return f"{where}: falls ({bound}{lv['survival']:.0%} survive)"
+    speed = lv["level"] if axis.knob == "forward_speed" else base_speed
+    if axis.knob == "yaw_rate" and not within(lv["mean_yaw_rate"], lv["level"], YAW_RATE_FLOOR):
+        return f"{where}: turns {lv['mean_yaw_rate']:.2f} rad/s ({lv['tracking']:.0%} track)"
+    return f"{where}: {lv['mean_speed_mps']:.2f} m/s for {speed:g} ({lv['tracking']:.0%} track)"
+
+
 def markdown(
     records: dict[tuple[str, str], dict[str, Any]],
     policies: list[str],
@@ -571,6 +588,20 @@ def markdown(
     for p in policies:
         cells = [cell(records[(p, n)]) if (p, n) in records else "—" for n in names]
         lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Why the first level beyond the frontier failed (falls: fewer than 90 % survive, ≤ where the batch was "
+        "stopped once too many had fallen; otherwise the survivors' mean speed against the command, or "
+        "their yaw rate on the yaw-rate axis, and the fraction that tracked):",
+        "",
+        "| policy | " + " | ".join(axis_defs[n].label for n in names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for p in policies:
+        cells = [
+            failure(records[(p, n)], axis_defs[n], settings.base_speed) if (p, n) in records else "—" for n in names
+        ]
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
     levels = sum(len(r["levels"]) for r in records.values())
     lines += [
         "",
@@ -591,14 +622,16 @@ def plot(
     """Heat map: rows policies, columns axes, colour = frontier as a fraction of the axis, text = level."""
     names = [a for a in axis_defs if any((p, a) in records for p in policies)]
     grid = np.full((len(policies), len(names)), np.nan)
-    fig, ax = plt.subplots(figsize=(1.45 * len(names) + 2.5, 0.55 * len(policies) + 1.8))
+    fig, ax = plt.subplots(figsize=(1.1 * len(names) + 2.5, 0.5 * len(policies) + 1.6))
     for i, p in enumerate(policies):
         for j, n in enumerate(names):
             r = records.get((p, n))
             if r is None:
                 continue
             grid[i, j] = r["frontier_fraction"]
-            text = "✗" if r["status"] == "nominal_fails" else cell(r).replace(" ", "\n", 1)
+            text = {"nominal_fails": "fails at\nnominal", "all_pass": f"≥ {r['frontier_level']:.3g}"}.get(
+                r["status"], f"{r['frontier_level']:.3g}"
+            )
             ax.text(
                 j,
                 i,
@@ -611,8 +644,12 @@ def plot(
     image = ax.imshow(grid, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
     ax.set_xticks(range(len(names)), [f"{axis_defs[n].label}\n({axis_defs[n].unit})" for n in names], fontsize=8)
     ax.set_yticks(range(len(policies)), policies, fontsize=8)
-    fig.colorbar(image, ax=ax, label="frontier / axis range (nominal → hardest)")
-    ax.set_title(f"Failure frontiers: ≥ {PASS_FRACTION:.0%} of seeds survive and track within {TRACKING_TOLERANCE:.0%}")
+    fig.colorbar(image, ax=ax, label="frontier, fraction of the axis")
+    ax.set_title(
+        f"Failure frontiers: ≥ {PASS_FRACTION:.0%} of seeds survive and track within {TRACKING_TOLERANCE:.0%} "
+        "(colour: fraction of the axis from nominal to hardest)",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
