@@ -1,7 +1,7 @@
 """Failure frontiers: for every policy and stress axis, the hardest level it still walks at.
 
 Usage: python benchmarks/bench_frontier.py [--policies pi ...] [--axes push ...] [--seeds 20]
-[--first-seed 3000] [--tol 0.0625] [--resume] [--quick] [--json]
+[--first-seed 3000] [--tol 0.0625] [--base-speed 0.3] [--resume] [--quick] [--json] [--out DIR]
 
 **What it measures.** For each policy (the classical ladder :data:`LADDER` and each shipped PPO
 agent under ``benchmarks/agents/ppo_residual_push/seed_*``) and each stress axis (:func:`axes`),
@@ -34,10 +34,12 @@ between two that pass), so every level tried, with its survival and tracking fra
 JSON, and the frontier is "a largest passing level found", not a proof that all easier levels pass.
 
 **Base command.** Every axis but the speed axis walks at :data:`BASE_SPEED` (0.3 m/s, a 0.67 s
-trot period). At the paper's 0.1 m/s the 20 % band is ±2 cm/s, narrower than the speed
-ripple a single push leaves, and the open loop tracks 0.1 m/s as well as the PI: the frontier
-would measure the band, not the controller. 0.3 m/s is inside the range every policy walks at on
-flat ground, so the nominal level passes and the axes separate the policies.
+trot period; ``--base-speed`` changes it). At the paper's 0.1 m/s (T0 = 2 s) the 20 % band is
+±2 cm/s (40 N·s pushes take the PI's mean from 0.107 to 0.066 m/s there), and 8 s hold only four
+gait cycles; at 0.3 m/s they hold twelve, the band is ±6 cm/s, and the open loop and the PI both track
+it on flat ground (0.29 m/s), so their nominal levels pass and the axes separate them. The shipped
+agents were trained at 0.1 m/s: 0.3 m/s is outside their training distribution, which the table
+shows (at nominal one of the three walks 25 % fast).
 
 The shipped agents run on their training env configuration minus its world knobs (so
 ``base_policy="pi"``, their actions being residuals on the PI inside the env), with each axis's
@@ -171,9 +173,9 @@ def _capped(knob: str, value: float, scale: float = 1.0) -> float:
     return float(np.clip(value * scale, bound.low, bound.high) / scale)
 
 
-def axes() -> dict[str, Axis]:
+def axes(base_speed: float = BASE_SPEED) -> dict[str, Axis]:
     """The stress axes, their hardest levels cut by ``FIELD_BOUNDS`` as it is now (read at run time,
-    so a wider speed or yaw-rate bound widens those axes)."""
+    so a wider speed or yaw-rate bound widens those axes); the speed axis starts at ``base_speed``."""
     speed, yaw = FIELD_BOUNDS["forward_speed"], FIELD_BOUNDS["yaw_rate"]
     push = {"push_duration": PUSH_DURATION, "push_interval": PUSH_INTERVAL}
     force_per_impulse = 1.0 / PUSH_DURATION
@@ -192,7 +194,7 @@ def axes() -> dict[str, Axis]:
         Axis("slope_down", "slope down", "°", "slope_deg", 0.0, _capped("slope_deg", MAX_SLOPE, -1.0), -1.0),
         Axis("terrain", "terrain", "m", "terrain_amplitude", 0.0, _capped("terrain_amplitude", MAX_TERRAIN)),
         Axis("friction", "low friction", "μ", "friction", NOMINAL_FRICTION, MIN_FRICTION),
-        Axis("speed", "speed", "m/s", "forward_speed", BASE_SPEED, float(speed.high)),
+        Axis("speed", "speed", "m/s", "forward_speed", base_speed, float(speed.high)),
         Axis("yaw_rate", "yaw rate", "rad/s", "yaw_rate", 0.0, float(yaw.high)),
         Axis("imu_latency", "IMU latency", "s", "imu_latency", 0.0, _capped("imu_latency", MAX_IMU_LATENCY)),
         Axis(
@@ -560,7 +562,7 @@ def failure(record: dict[str, Any], axis: Axis, base_speed: float) -> str:
     speed = lv["level"] if axis.knob == "forward_speed" else base_speed
     if axis.knob == "yaw_rate" and not within(lv["mean_yaw_rate"], lv["level"], YAW_RATE_FLOOR):
         return f"{where}: turns {lv['mean_yaw_rate']:.2f} rad/s ({lv['tracking']:.0%} track)"
-    return f"{where}: {lv['mean_speed_mps']:.2f} m/s for {speed:g} ({lv['tracking']:.0%} track)"
+    return f"{where}: {lv['mean_speed_mps']:.2f} m/s for {speed:.3g} ({lv['tracking']:.0%} track)"
 
 
 def markdown(
@@ -605,9 +607,9 @@ def markdown(
     levels = sum(len(r["levels"]) for r in records.values())
     lines += [
         "",
-        f"{levels} levels of {settings.seeds} episodes; {sum(r['seconds'] for r in records.values()) / 60:.1f} min "
-        f"of level runs ({wall_s / 60:.1f} min wall in the last invocation). Every level tried, with its survival "
-        "and tracking fractions, is in `frontier.json`.",
+        f"{levels} levels of {settings.seeds} episodes, {sum(r['seconds'] for r in records.values()) / 60:.1f} min "
+        "of runs in all (the sum over levels; the nominal level is run once per policy). Every level tried, with "
+        "its survival and tracking fractions, is in `frontier.json`.",
         "",
         "![frontier](frontier.png)",
         "",
@@ -667,6 +669,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--tol", type=float, default=None, help=f"bisection tolerance, fraction of an axis (default {DEFAULT_TOL:g})"
     )
+    parser.add_argument(
+        "--base-speed",
+        type=float,
+        default=BASE_SPEED,
+        help=f"forward speed (m/s) of every axis but the speed axis (default {BASE_SPEED:g}; the paper's gait is 0.1)",
+    )
     parser.add_argument("--resume", action="store_true", help="skip (policy, axis) pairs in the checkpoint")
     parser.add_argument(
         "--quick",
@@ -692,8 +700,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     began = time.perf_counter()
-    settings = Settings(args.seeds, args.first_seed, args.tol, BASE_SPEED, QUICK_EPISODE if args.quick else None)
-    axis_defs = {n: a for n, a in axes().items() if n in args.axes}
+    settings = Settings(args.seeds, args.first_seed, args.tol, args.base_speed, QUICK_EPISODE if args.quick else None)
+    axis_defs = {n: a for n, a in axes(args.base_speed).items() if n in args.axes}
     checkpoint = args.out / CHECKPOINT.name
     done = {json.dumps(r["key"], sort_keys=True): r for r in read_checkpoint(checkpoint)} if args.resume else {}
     records: dict[tuple[str, str], dict[str, Any]] = {}
