@@ -73,7 +73,7 @@ from common import RESULTS, machine, write_results
 from tqdm import tqdm
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from controllers import OpenLoopTrot, PIAttitudeController
+from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import FIELD_BOUNDS, SCENARIO_KNOBS
 from quadtrot_env.evaluation import Policy
 from quadtrot_env.vector import QuadTrotVectorEnv
@@ -286,6 +286,7 @@ def bisect_frontier(passes: Callable[[float], bool], tol: float) -> Bisection:
 LADDER: dict[str, Callable[[Any], Policy]] = {
     "open_loop": OpenLoopTrot,
     "pi": PIAttitudeController,
+    "foot_placement": FootPlacementPI,
 }
 """The classical ladder, easiest first: name → constructor taking the (vector) env."""
 

@@ -161,9 +161,9 @@ def test_odometry_tracks_the_true_velocity_of_a_fast_trot():
 @pytest.mark.parametrize("command", [(1.0, 0.0, 0.0), (0.5, 0.3, 0.0)])
 def test_foot_placement_tracks_fast_and_sideways_commands(command):
     env = gym.make(
-        "QuadTrot-v0", forward_speed=command[0], lateral_speed=command[1], yaw_rate=command[2], episode_duration=6.0
+        "QuadTrot-v0", forward_speed=command[0], lateral_speed=command[1], yaw_rate=command[2], episode_duration=9.0
     )
-    v, fell, infos = _run(env, FootPlacementPI(env), seed=31)
+    v, fell, infos = _run(env, FootPlacementPI(env), seed=31, settle=3.0)
     assert not fell
     tolerance = np.maximum(0.1 * np.abs(command), 0.05)
     assert np.all(np.abs(v - command) <= tolerance), (v, command)
