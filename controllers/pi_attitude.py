@@ -31,6 +31,32 @@ physics needs (each addition is a field, so each can be switched off and measure
 * **Heading** (not in the paper, which leaves yaw uncontrolled and so drifts): a PI on the IMU heading
   error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
   σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's place in its stride (−½…½).
+* **Compliance feed-forward** (``compliance``): the joints are position servos (stiffness
+  ``actuator_kp``), so a loaded leg gives: under half the weight each foot moves by ``J·J^T/k_p·F``,
+  about 5 mm fore-aft and 11 mm sideways, front and hind legs mirrored. On a diagonal pair the part of
+  that give along the turning direction ``ẑ × p`` is the same rotation at both feet, so the body
+  sits turned by about ±0.3° over its feet, the sign flipping with the pair: a yaw step of about 0.6°
+  at every hand-over (the "yaw swing" of the paper's Fig. 20; the spreading part is held by friction
+  and does nothing). Each foot is commanded back along ``ẑ × p`` by its planned share of the weight
+  times that give, from the kinematics, ``actuator_kp`` and the nominal mass (no sensing): the
+  stance-to-stance yaw step drops to a few hundredths of a degree.
+* **Yaw hold** (``yaw_kp``, ``yaw_kd``): the turning stride steers only through the feet's travel
+  and takes seconds; the hand-over transients are faster. The leg-vector method turns the body about
+  the vertical as it tilts it: stance legs also turn by ``Rz(ψ_c)^T`` with ``ψ_c`` the change since
+  their touch-down of ``-yaw_kp·ψ - yaw_kd·(ω_z - ω_cmd)`` (IMU heading error, gyro yaw rate less
+  the commanded one). Only the change within a stance acts (no integral: the turning stride holds
+  the mean heading, and an integral here would chase the IMU's heading bias). ``yaw_kd`` damps the
+  body's yaw oscillation on its legs after each hand-over.
+  ``yaw_kp = 1``, ``yaw_kd = 0.06`` s: larger gains (2 and 0.1 s) straighten the flat run further but
+  tilt the body more with 4 ms of IMU latency (max roll 0.68° against 0.53°, seeds 0-2), and
+  ``yaw_kd = 0.15`` s shakes the robot off its trot.
+
+Not solved here: the body still drifts 2-3 cm sideways (cycle-averaged). The drift is the roll
+loop's own output: the stance legs lean by the PI's change during each stance, a landing foot is put
+down level under its hip, so every stance moves the support sideways by the leg length times that
+change and the body's lateral offset from its line is ``h·u_roll`` (to a millimetre). Steering the
+support back (foot placement on that offset or on leg-odometry velocity) was tried: it helps on the
+flat run but tips the robot over with 4 ms of IMU latency.
 
 Gains (``kp = 1``, ``ki = 40`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
 within a control step, so the loop is delay-limited; the pitch loop, with its long fore-aft lever
@@ -54,7 +80,7 @@ from quadtrot_env import constants as C
 from quadtrot_env.gait import turn_directions, turning_stride
 from quadtrot_env.layout import slices
 from quadtrot_env.observation import OBS_SLICES
-from quadtrot_env.rotations import gravity_to_roll_pitch, turn_back
+from quadtrot_env.rotations import gravity_to_roll_pitch, turn_back, turn_back_yaw
 
 STATE_FIELDS: dict[str, int] = {
     "integral": 2,  # roll, pitch integral terms (rad, output units)
@@ -63,6 +89,7 @@ STATE_FIELDS: dict[str, int] = {
     "touchdown": 2 * C.N_LEGS,  # per leg: the PI output minus the IMU tilt at its last touch-down (rad)
     "liftoff": 3 * C.N_LEGS,  # per leg: its compensation (m) when it last lifted off
     "in_air": C.N_LEGS,  # per leg: 1 while the plan has it in the air
+    "yaw_touchdown": C.N_LEGS,  # per leg: the yaw hold's output at its last touch-down (rad)
 }
 """Columns of the controller state (SB3 ``state``), by name."""
 STATE = slices(STATE_FIELDS)
@@ -86,6 +113,9 @@ class PIConfig:
     per_leg: bool = True
     catch_gain: float = 1.0
     catch_deadband: float = 0.08
+    yaw_kp: float = 1.0
+    yaw_kd: float = 0.06
+    compliance: bool = True
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -98,8 +128,9 @@ class PIConfig:
 
     @classmethod
     def paper(cls) -> PIConfig:
-        """The paper's plain loop: the PI rotation on all four feet, no heading, sway or catch."""
-        return cls(heading_control=False, sway=False, per_leg=False, catch_gain=0.0)
+        """The paper's plain loop: the PI rotation on all four feet, no heading, sway, catch or
+        compliance compensation."""
+        return cls(heading_control=False, sway=False, per_leg=False, catch_gain=0.0, compliance=False)
 
 
 _SWAY_CACHE: dict[tuple, SwayPlan] = {}
@@ -114,6 +145,23 @@ def _nominal_sway(env: object) -> SwayPlan:
         model = env.nominal_model()
         _SWAY_CACHE[key] = plan_sway(model, env.kinematics, env.gait, env.nominal_feet, env.config.base_height)
     return _SWAY_CACHE[key]
+
+
+def _leg_compliance(env: object) -> dict[str, np.ndarray]:
+    """What :meth:`PIAttitudeController._give` needs, from the robot's own model: each leg's give
+    along its turning direction per newton of vertical foot load, ``((J·J^T / k_p)·ẑ)·t̂`` (m/N,
+    ``(4,)``; ``J`` the foot Jacobian at the loaded nominal stance, ``k_p`` the joint servos'
+    stiffness ``actuator_kp``), those unit directions ``t̂ = ẑ × p_nominal / |p_nominal|`` ``(4, 3)``,
+    and the nominal robot's weight (N)."""
+    kin, gait = env.kinematics, env.gait
+    nominal = np.asarray(env.nominal_feet, dtype=np.float64)
+    jac = kin.jacobian(kin.inverse(nominal + np.array([0.0, 0.0, -gait.stance_depth])).q)  # (4, 3, 3)
+    give = (jac @ np.swapaxes(jac, -1, -2))[..., 2] / float(env.config.actuator_kp)  # (4, 3) m/N
+    tangent = turn_directions(nominal)
+    tangent /= np.linalg.norm(tangent, axis=-1, keepdims=True)
+    model = env.nominal_model()
+    weight = float(np.sum(model.body_mass)) * float(-model.opt.gravity[2])
+    return {"give": (give * tangent).sum(axis=-1), "tangent": tangent, "weight": np.array(weight)}
 
 
 def _blend(x: np.ndarray) -> np.ndarray:
@@ -152,13 +200,14 @@ class PIAttitudeController:
         self.stand_duration = float(core.config.stand_duration)
         self._turn_dir = turn_directions(self.nominal)  # ẑ × p_nominal, (4, 3)
         self.sway = _nominal_sway(core) if self.config.sway else SwayPlan.zero(self.gait.period)
+        self._compliance = _leg_compliance(core) if self.config.compliance else None
         self._state: np.ndarray | None = None
         self._tables = self._step_tables()
 
     def _step_tables(self) -> dict[str, np.ndarray] | None:
         """Everything that depends only on time, at every control step of the stand-up and of one
         gait period (the plan is periodic): planned feet minus the sway, the sway, the swing flags,
-        the airborne progress and the stride fraction. ``None`` when the stand-up or the period is
+        the airborne progress, the stride fraction and the legs' give under load. ``None`` when the stand-up or the period is
         not a whole number of steps (then they are computed each call)."""
         stand, period = self.stand_duration / self.dt, self.gait.period / self.dt
         if abs(stand - round(stand)) > 1e-9 or abs(period - round(period)) > 1e-9:
@@ -176,7 +225,15 @@ class PIAttitudeController:
         feet[..., :2] -= sway[:, None, :]
         trotting = t >= self.stand_duration
         sigma = np.where(trotting[:, None], self.gait.stride_fraction(np.maximum(t - self.stand_duration, 0.0)), 0.0)
-        return {"feet": feet, "sway": sway, "swing": plan.swing, "progress": self._air_progress(t), "sigma": sigma}
+        give = np.zeros_like(feet) if self._compliance is None else self._give(t, plan.position[..., 2], plan.swing)
+        return {
+            "feet": feet,
+            "sway": sway,
+            "swing": plan.swing,
+            "progress": self._air_progress(t),
+            "sigma": sigma,
+            "give": give,
+        }
 
     def _at(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """The time-only terms at run times ``t``, from the tables when there are tables."""
@@ -186,7 +243,7 @@ class PIAttitudeController:
         step = np.rint(t / self.dt).astype(np.intp)
         n_stand = int(tab["stand_steps"])
         k = np.where(step < n_stand, step, n_stand + (step - n_stand) % (len(tab["feet"]) - n_stand))
-        return {name: tab[name][k] for name in ("feet", "sway", "swing", "progress", "sigma")}
+        return {name: tab[name][k] for name in ("feet", "sway", "swing", "progress", "sigma", "give")}
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros((n, STATE_SIZE))
@@ -233,10 +290,11 @@ class PIAttitudeController:
         now = self._at(t)
         feet = now["feet"]  # (n, 4, 3) planned feet minus the sway, base frame
         if cfg.per_leg:
-            comp = self._per_leg_compensation(feet, now["swing"], now["progress"], u, tilt, state)
+            yaw = self._yaw_hold(obs)
+            comp = self._per_leg_compensation(feet, now["swing"], now["progress"], u, tilt, yaw, state)
         else:
             comp = turn_back(u[:, None, 0], u[:, None, 1], feet) - feet  # the paper's R_c^T p - p
-        offset = comp
+        offset = comp - now["give"]
         offset[..., :2] -= now["sway"][:, None, :]
         if cfg.heading_control:
             offset += self._turning_stride(obs, now["sigma"], standing, state)
@@ -257,6 +315,16 @@ class PIAttitudeController:
         u = cfg.kp * gains * scale * error + integral
         return u if cfg.per_leg else np.clip(u, -cfg.max_correction, cfg.max_correction)
 
+    def _yaw_hold(self, obs: np.ndarray) -> np.ndarray:
+        """The yaw hold's output ``(n,)`` (rad): ``-yaw_kp·ψ - yaw_kd·(ω_z - ω_cmd)`` from the IMU
+        heading error ``ψ`` and the gyro's yaw rate less the commanded one; 0 without ``heading_control``."""
+        cfg = self.config
+        if not cfg.heading_control:
+            return np.zeros(len(obs))
+        error = obs[:, OBS_SLICES["heading_error"]][:, 0]
+        rate = obs[:, OBS_SLICES["gyro"]][:, 2] - obs[:, OBS_SLICES["command"]][:, 2]
+        return -cfg.yaw_kp * error - cfg.yaw_kd * rate
+
     def _per_leg_compensation(
         self,
         feet: np.ndarray,
@@ -264,18 +332,23 @@ class PIAttitudeController:
         progress: np.ndarray,
         u: np.ndarray,
         tilt: np.ndarray,
+        yaw: np.ndarray,
         state: np.ndarray,
     ) -> np.ndarray:
-        """Compensation ``(n, 4, 3)``: stance legs turn by the PI's change since their touch-down;
-        swing legs move from their lift-off offset to the level frame (plus the catch)."""
+        """Compensation ``(n, 4, 3)``: stance legs turn by the PI's change since their touch-down (and
+        about the vertical by the yaw hold's change since then); swing legs move from their
+        lift-off offset to the level frame (plus the catch)."""
         cfg, n = self.config, len(feet)
         was_in_air = state[:, STATE["in_air"]] > 0.5
         touchdown = state[:, STATE["touchdown"]].reshape(n, C.N_LEGS, 2)
         liftoff = state[:, STATE["liftoff"]].reshape(n, C.N_LEGS, 3)
+        yaw_touchdown = state[:, STATE["yaw_touchdown"]]
         landed = was_in_air & ~in_air
         touchdown[landed] = np.broadcast_to((u - tilt)[:, None, :], (n, C.N_LEGS, 2))[landed]
+        yaw_touchdown[landed] = np.broadcast_to(yaw[:, None], (n, C.N_LEGS))[landed]
         lean = np.clip(u[:, None, :] - touchdown, -cfg.max_correction, cfg.max_correction)  # (n, 4, 2)
-        stance_comp = turn_back(lean[..., 0], lean[..., 1], feet) - feet
+        turn = np.clip(yaw[:, None] - yaw_touchdown, -cfg.max_correction, cfg.max_correction)  # (n, 4)
+        stance_comp = turn_back(lean[..., 0], lean[..., 1], turn_back_yaw(turn, feet)) - feet
         lifted = ~was_in_air & in_air
         liftoff[lifted] = stance_comp[lifted]
 
@@ -287,6 +360,7 @@ class PIAttitudeController:
         state[:, STATE["touchdown"]] = touchdown.reshape(n, -1)
         state[:, STATE["liftoff"]] = liftoff.reshape(n, -1)
         state[:, STATE["in_air"]] = in_air
+        state[:, STATE["yaw_touchdown"]] = yaw_touchdown
         return np.where(in_air[..., None], swing_comp, stance_comp)
 
     def _catch(self, feet: np.ndarray, in_air: np.ndarray, lean: np.ndarray) -> np.ndarray:
@@ -301,6 +375,19 @@ class PIAttitudeController:
         out = np.zeros_like(feet)
         out[..., 2] = np.minimum(turned[..., 2], 0.0)  # only the falling side's foot goes down
         return out
+
+    def _give(self, t: np.ndarray, z: np.ndarray, swing: np.ndarray) -> np.ndarray:
+        """How far each foot gives way along its turning direction under its planned share of the
+        weight, ``(n, 4, 3)`` (m, base frame): ``F_i·g_i·t̂_i`` (:func:`_leg_compliance`). The share
+        follows the plan's loading and unloading ramps (the stance-depth profile ``-z/depth``), split
+        over the feet on the ground, and fades in over the stand-up."""
+        depth = self.gait.stance_depth
+        level = np.where(~swing, np.clip(-z / depth, 0.0, 1.0) if depth > 0 else 1.0, 0.0)
+        level = np.where((t < self.stand_duration)[:, None], 1.0, level)
+        share = level / np.maximum(level.sum(axis=1, keepdims=True), 1e-9)
+        c = self._compliance
+        force = share * c["weight"] * _blend(t / self.stand_duration)[:, None]  # (n, 4) N
+        return (force * c["give"])[..., None] * c["tangent"]
 
     def _air_progress(self, t: np.ndarray) -> np.ndarray:
         """Fraction of the airborne time elapsed per leg, ``(n, 4)`` (0 on the ground)."""

@@ -151,6 +151,15 @@ def turn_back(roll: ArrayLike, pitch: ArrayLike, p: ArrayLike) -> NDArray[np.flo
     return np.stack([cp * x - sp * z1, y1, sp * x + cp * z1], axis=-1)  # Ry^T
 
 
+def turn_back_yaw(yaw: ArrayLike, p: ArrayLike) -> NDArray[np.float64]:
+    """``Rz(yaw)^T · p`` for vectors ``p (..., 3)``, with ``yaw`` broadcasting against ``p[..., 0]``:
+    commanding it to the stance feet turns the body by ``yaw`` about the vertical."""
+    p = np.asarray(p, dtype=np.float64)
+    c, s = np.cos(yaw), np.sin(yaw)
+    x, y = p[..., 0], p[..., 1]
+    return np.stack([c * x + s * y, -s * x + c * y, p[..., 2]], axis=-1)
+
+
 def quat_multiply(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     """Hamilton product ``a ⊗ b`` of two quaternions ``(4,)`` (:func:`mul_quat`)."""
     out = np.empty(4)

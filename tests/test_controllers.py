@@ -15,6 +15,7 @@ from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
 from controllers.pi_attitude import STATE, STATE_SIZE
 from quadtrot_env.evaluation import run_episode, score_episode
 from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.rotations import turn_back_yaw
 
 
 @pytest.fixture(scope="module")
@@ -207,6 +208,42 @@ def test_without_the_sway_the_trot_tips(env, pi_metrics):
 def test_heading_hold_keeps_the_heading(env, pi_metrics):
     m = score_episode(env, PIAttitudeController(env, PIConfig(heading_control=False)), seed=0)
     assert pi_metrics["heading_drift_deg"] < 0.5 * m["heading_drift_deg"]
+
+
+def _stance_yaw_steps(env: gym.Env, config: PIConfig) -> float:
+    """Mean |change| (deg) of the body's mean yaw from one diagonal stance to the next (each stance's
+    mean over 40-90 % of its half period, from the second stance on)."""
+    tr = run_episode(env, PIAttitudeController(env, config), seed=0)
+    t, yaw, half = tr.time, tr.rpy[:, 2], tr.gait_period / 2
+    starts = tr.stand_duration + half * np.arange(1, int((t[-1] - tr.stand_duration) / half))
+    means = [yaw[(t > s + 0.4 * half) & (t < s + 0.9 * half)].mean() for s in starts]
+    return float(np.mean(np.abs(np.diff(means))))
+
+
+def test_compliance_feed_forward_stops_the_yaw_step_at_each_hand_over():
+    """A loaded leg gives; on a diagonal pair the give turns the body over its feet, the other way on
+    the other pair. Without any yaw feedback the body steps in yaw at every hand-over; the
+    feed-forward of the give takes that step away."""
+    env = gym.make("QuadTrot-v0", episode_duration=6.0)
+    plain = _stance_yaw_steps(env, PIConfig(heading_control=False, compliance=False))
+    fed = _stance_yaw_steps(env, PIConfig(heading_control=False))
+    assert plain > 0.3 and fed < 0.3 * plain, (plain, fed)
+
+
+def test_yaw_hold_keeps_the_yaw_within_the_paper_s_bound():
+    """Stance legs turning the body back within a stance: the paper's Fig. 20 bound (0.67°) holds,
+    and without the yaw hold (only the slow turning stride) the yaw swings further."""
+    env = gym.make("QuadTrot-v0", episode_duration=5.0)
+    held = score_episode(env, PIAttitudeController(env), seed=0)["max_yaw_change_deg"]
+    loose = score_episode(env, PIAttitudeController(env, PIConfig(yaw_kp=0.0, yaw_kd=0.0)), seed=0)
+    assert held <= 0.67 and held < 0.8 * loose["max_yaw_change_deg"], (held, loose["max_yaw_change_deg"])
+
+
+def test_turn_back_yaw_is_the_transposed_yaw_rotation():
+    theta, p = 0.3, np.array([[0.4, -0.2, -0.5]])
+    c, s = np.cos(theta), np.sin(theta)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(turn_back_yaw(theta, p), p @ rz)
 
 
 def test_the_catch_steps_into_a_fall(env):
