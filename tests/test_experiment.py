@@ -10,8 +10,9 @@ from quadtrot_env.cli import main
 
 pytestmark = pytest.mark.slow  # the whole experiment with its video: about a minute and a half
 
-STRAIGHTNESS = ("pi yaw change from 1 s <= 0.67 deg", "pi sideways drift <= 2 cm")
-"""The paper's Figs. 20-21 floors, reported but not yet met (README, "The paper's experiment")."""
+STRAIGHTNESS = ("pi sideways drift <= 2 cm",)
+"""The paper's Fig. 21 floor, reported but not yet met (README, "The paper's experiment"); the Fig. 20
+yaw floor is met and checked."""
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,9 @@
 ``pi_base`` and the PI episode, again after the PI's ki went from 60 to 40): for each config,
 ``env.reset(seed=5)``, then 300 steps of ``np.random.default_rng(0).uniform(-1, 1, 12)`` actions,
 resetting (no seed) on terminated/truncated and appending the reset observation; plus a full 9 s
-PI episode from seed 0. The trot is chaotic, so any change in the arithmetic shows here.
+PI episode from seed 0. The trot is chaotic, so any change in the arithmetic shows here. The PI
+traces (``pi_base_*``, ``pi_episode_obs``) were re-recorded after the straightness change (the PI's
+compliance feed-forward and yaw hold, issue 12); the other keys are unchanged.
 """
 
 from __future__ import annotations
