@@ -1,4 +1,4 @@
-"""PI reference vs open-loop trot across the scenarios, on the same seeds. Prints JSON; writes results.
+"""The classical ladder (open loop, PI reference, foot placement) across the scenarios, on the same seeds. Prints JSON; writes results.
 
 Usage: python benchmarks/bench_robustness.py [--seeds 20] [--scenarios push payload ...] [--workers 2]
 
@@ -18,7 +18,7 @@ import numpy as np
 from common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from controllers import OpenLoopTrot, PIAttitudeController
+from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import SCENARIOS
 from quadtrot_env.evaluation import score_episode
 
@@ -30,7 +30,7 @@ SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
 }
 """Benchmark cases: every preset, the fastest command, a turn, and domain randomisation."""
 
-POLICIES = {"pi": PIAttitudeController, "open_loop": OpenLoopTrot}
+POLICIES = {"pi": PIAttitudeController, "open_loop": OpenLoopTrot, "foot_placement": FootPlacementPI}
 METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg", "heading_drift_deg")
 GAIT = ("diagonal_agreement", "min_swing_lift_mm")
 
@@ -78,15 +78,16 @@ def plot(table: dict[str, dict[str, dict[str, float]]], path) -> None:
     x = np.arange(len(cases))
     fig, axes = plt.subplots(1, 2, figsize=(12, 4), sharex=True)
     for ax, metric in zip(axes, ("rms_roll_deg", "rms_pitch_deg"), strict=True):
-        for k, (policy, color) in enumerate((("open_loop", "tab:gray"), ("pi", "tab:blue"))):
+        bars = (("open_loop", "tab:gray"), ("pi", "tab:blue"), ("foot_placement", "tab:green"))
+        for k, (policy, color) in enumerate(bars):
             mean = [table[c][policy][f"{metric}_mean"] for c in cases]
             std = [table[c][policy][f"{metric}_std"] for c in cases]
-            ax.bar(x + (k - 0.5) * 0.38, mean, 0.38, yerr=std, color=color, label=policy, capsize=2)
+            ax.bar(x + (k - 1) * 0.27, mean, 0.27, yerr=std, color=color, label=policy, capsize=2)
         ax.set_xticks(x, cases, rotation=35, ha="right")
         ax.set_ylabel(metric.replace("_deg", " (deg)").replace("_", " "))
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend()
-    fig.suptitle("PI reference vs open-loop trot across scenarios (mean ± std over seeds)")
+    fig.suptitle("The classical ladder across scenarios (mean ± std over seeds)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -113,7 +114,7 @@ def main() -> None:
         "checks": checks,
     }
     md = [
-        f"# Robustness: PI reference vs open-loop trot ({args.seeds} seeds per cell)",
+        f"# Robustness: the classical ladder ({args.seeds} seeds per cell)",
         "",
         "Mean ± std over seeds; attitude after the first half cycle of trot; speed error = |mean speed − command|; "
         "trots = episodes meeting every trot floor (swing lift ≥ 30 mm, duty 0.40-0.65, diagonal pairs together "

@@ -49,7 +49,10 @@ physics needs (each addition is a field, so each can be switched off and measure
   body's yaw oscillation on its legs after each hand-over.
   ``yaw_kp = 1``, ``yaw_kd = 0.06`` s: larger gains (2 and 0.1 s) straighten the flat run further but
   tilt the body more with 4 ms of IMU latency (max roll 0.68° against 0.53°, seeds 0-2), and
-  ``yaw_kd = 0.15`` s shakes the robot off its trot.
+  ``yaw_kd = 0.15`` s shakes the robot off its trot. On faster trots the gains shrink as
+  ``(T0 / yaw_hold_period)²`` (full at the paper's 2 s, 0.09 at 0.6 s, 0.05 at 0.45 s): with the full
+  gains the heading of a 1 m/s trot (0.45 s, 0.25 s stances) swung by ±20-40°, and the heading
+  loop alone keeps it within a few degrees there.
 
 Not solved here: the body still drifts 2-3 cm sideways (cycle-averaged). The drift is the roll
 loop's own output: the stance legs lean by the PI's change during each stance, a landing foot is put
@@ -115,6 +118,7 @@ class PIConfig:
     catch_deadband: float = 0.08
     yaw_kp: float = 1.0
     yaw_kd: float = 0.06
+    yaw_hold_period: float = 2.0
     compliance: bool = True
 
     def __post_init__(self) -> None:
@@ -201,6 +205,9 @@ class PIAttitudeController:
         self._turn_dir = turn_directions(self.nominal)  # ẑ × p_nominal, (4, 3)
         self.sway = _nominal_sway(core) if self.config.sway else SwayPlan.zero(self.gait.period)
         self._compliance = _leg_compliance(core) if self.config.compliance else None
+        self._yaw_scale = (
+            min(1.0, self.gait.period / self.config.yaw_hold_period) ** 2 if self.config.yaw_hold_period > 0 else 1.0
+        )
         self._state: np.ndarray | None = None
         self._tables = self._step_tables()
 
@@ -332,7 +339,7 @@ class PIAttitudeController:
             return np.zeros(len(obs))
         error = obs[:, OBS_SLICES["heading_error"]][:, 0]
         rate = obs[:, OBS_SLICES["gyro"]][:, 2] - obs[:, OBS_SLICES["command"]][:, 2]
-        return -cfg.yaw_kp * error - cfg.yaw_kd * rate
+        return self._yaw_scale * (-cfg.yaw_kp * error - cfg.yaw_kd * rate)
 
     def _per_leg_compensation(
         self,

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import quadtrot_env
-from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
+from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
 from controllers.foot_placement import PLACEMENT
 from controllers.odometry import heading_frame, stance_velocity
 from quadtrot_env import rewards
@@ -245,3 +245,16 @@ def test_joystick_refuses_command_kwargs_and_bad_ranges():
         gym.make("QuadTrotJoystick-v0", forward_range=(0.0, 2.0))
     with pytest.raises(ValueError, match="zero_fraction \\+ small_fraction must be <= 1"):
         gym.make("QuadTrotJoystick-v0", zero_fraction=0.6, small_fraction=0.6)
+
+
+def test_the_yaw_hold_fades_on_fast_trots():
+    """With the paper-trot yaw-hold gains a 1 m/s trot's heading swings by tens of degrees; scaled
+    by (T0 / 2 s)² it stays within a few degrees."""
+    env = gym.make("QuadTrot-v0", forward_speed=1.0, episode_duration=6.0)
+    swings = {}
+    for name, cfg in (("scaled", PIConfig()), ("full", PIConfig(yaw_hold_period=0.45))):
+        _, fell, infos = _run(env, PIAttitudeController(env, cfg), seed=33, settle=2.0)
+        heading = [i["heading_error_deg"] for i in infos if i["time"] >= 3.0]
+        swings[name] = (fell, max(np.abs(heading)))
+    assert not swings["scaled"][0] and swings["scaled"][1] < 8.0
+    assert swings["full"][0] or swings["full"][1] > 2 * swings["scaled"][1]
