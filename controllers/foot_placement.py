@@ -12,7 +12,8 @@ command in the observation. It never reads the simulator's base state.
    read as a tracking error. It is faded in over the first ``ramp_periods`` gait periods of the
    trot, while the body speeds up from standing to the command (an error the loop must not chase).
    The controller itself speeds up gently: its stride starts at zero and blends up to the command
-   over ``accel_time`` s (a full-speed stride from standing made the 1 m/s trot stumble).
+   over ``|v_cmd| / max_accel`` s (1 s to 1 m/s; a full-speed stride from standing made the 1 m/s
+   trot stumble, while a 1 s ramp at the paper's 0.1 m/s tipped its turns).
 2. **Stride correction** (speed tracking): stance feet sweep at the command plus
    ``Δv = kp·e + ∫ki·e dt`` (``e`` = planned minus measured velocity, clipped to
    ``max_stride_correction``), as the linear stride ``σ·Δv·(Ts + τ)``
@@ -76,7 +77,7 @@ class FootPlacementConfig:
     raibert_gain: float = 0.05
     max_placement: float = 0.03
     ramp_periods: float = 1.0
-    accel_time: float = 1.0
+    max_accel: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
@@ -131,8 +132,9 @@ class FootPlacementPI(PIAttitudeController):
         trot_time = t - self.dt - self.stand_duration
         trotting = trot_time >= 0
         ramp = _blend(trot_time / max(cfg.ramp_periods * self.gait.period, 1e-9))[:, None]
-        accel = _blend(trot_time / max(cfg.accel_time, 1e-9))[:, None]
         command = obs[:, OBS_SLICES["command"]][:, :2]
+        accel_time = np.maximum(np.linalg.norm(command, axis=-1) / max(cfg.max_accel, 1e-9), 1e-9)
+        accel = _blend(trot_time / accel_time)[:, None]
         error = ramp * self._velocity_error(obs, state, t, accel * command, trotting)  # (n, 2), planned - measured
         integral = state[:, PLACEMENT["stride_integral"]] + self._stride_ki * error * self.dt
         limit = cfg.max_stride_correction

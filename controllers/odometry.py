@@ -8,12 +8,11 @@ contact point). In {B} the same centre moves at ``v + ω × p + J(q)·q̇``, so 
 gives ``v = ρ·Ω × (-r·ĝ) - ω × p - J(q)·q̇``; the estimate is their mean.
 
 ``ρ`` (``rolling``) is the fraction of that rolling the foot really does. The rubber foot, with
-rolling friction, neither rolls cleanly nor stays put: in MuJoCo a stance foot centre moves at
-0.47 of the pure-rolling rate (0.030 against 0.063 m/s, trotting at 1 m/s; the rest is slip of
-the contact point). :data:`ROLLING_FRACTION` = 0.5 is that calibration, as one would calibrate a
-real robot's odometry on a treadmill; at ρ = 0 or 1 the estimate is off by about ±3 % of the speed. The IMU's roll and
-pitch turn it into the heading frame (gravity-aligned, x along the body's heading); the observation's
-heading error turns that onto the commanded heading, the frame the command is given in.
+rolling friction, neither rolls cleanly nor stays put: in MuJoCo a loaded foot centre moves at
+0.4 to 0.9 of the pure-rolling rate depending on speed and controller (the rest is slip of the
+contact point; ``tests/test_commands.py`` measures it). :data:`ROLLING_FRACTION` = 0.5 is a
+calibration within that range, as one would calibrate a real robot's odometry on a treadmill; the
+estimate's remaining error, a few cm/s, is bounded by a test against the true velocity.
 
 All arrays are batched over robots ``n``; legs in the order LF, RF, LH, RH; SI units.
 """

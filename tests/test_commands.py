@@ -258,3 +258,35 @@ def test_the_yaw_hold_fades_on_fast_trots():
         swings[name] = (fell, max(np.abs(heading)))
     assert not swings["scaled"][0] and swings["scaled"][1] < 8.0
     assert swings["full"][0] or swings["full"][1] > 2 * swings["scaled"][1]
+
+
+def test_stance_feet_roll_partly_and_slip_partly():
+    """What the odometry's rolling fraction calibrates: a loaded foot sphere's centre moves at a
+    fraction of the pure-rolling rate ``Ω × r·up`` (the rest is slip of the contact point), between
+    pure slip (0) and pure rolling (1) at slow and fast trots alike."""
+    import mujoco
+
+    from controllers.odometry import ROLLING_FRACTION
+
+    fractions = []
+    for speed in (0.3, 1.0):
+        env = gym.make("QuadTrot-v0", forward_speed=speed, episode_duration=4.0)
+        u = env.unwrapped
+        pi = PIAttitudeController(env)
+        obs, _ = env.reset(seed=11)
+        state, start, moved, rolled, v6 = None, True, [], [], np.zeros(6)
+        while True:
+            action, state = pi.predict(obs, state, np.array([start]))
+            start = False
+            obs, _, terminated, truncated, info = env.step(action)
+            if info["time"] > 2.0:
+                for leg, geom in enumerate(u.world.ids.foot_geoms):
+                    if info["foot_contact"][leg] and info["foot_force"][leg] > 50.0:
+                        mujoco.mj_objectVelocity(u.model, u.data, mujoco.mjtObj.mjOBJ_GEOM, geom, v6, 0)
+                        moved.append(v6[3])
+                        rolled.append(np.cross(v6[:3], [0.0, 0.0, u.model.geom_size[geom][0]])[0])
+            if terminated or truncated:
+                break
+        fractions.append(np.mean(moved) / np.mean(rolled))
+    assert all(0.25 < f < 1.0 for f in fractions), fractions
+    assert min(fractions) <= ROLLING_FRACTION + 0.2 and max(fractions) >= ROLLING_FRACTION - 0.2
