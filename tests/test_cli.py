@@ -1,4 +1,4 @@
-"""The ``quadtrot`` command line: evaluate's outputs and arguments, render's default, train's help."""
+"""The ``quadtrot`` command line: evaluate's outputs and arguments, video, render's default, train's help."""
 
 from __future__ import annotations
 
@@ -67,3 +67,24 @@ def test_train_without_the_rl_extra_shows_the_install_hint(missing, monkeypatch,
     assert "pip install 'quadtrot[rl]'" in capsys.readouterr().out
     with pytest.raises(SystemExit, match=rf"pip install 'quadtrot\[rl\]' \(missing: {missing}\)"):
         main(["train", "--timesteps", "10"])
+
+
+def test_video_records_a_gif_and_an_mp4_of_a_classical_policy(tmp_path, capsys):
+    import imageio.v2 as imageio
+
+    kwargs = json.dumps({"forward_speed": 0.5, "episode_duration": 0.6})
+    gif, mp4 = tmp_path / "walk.gif", tmp_path / "walk.mp4"
+    assert main(["video", "--policy", "foot-placement", "--env-kwargs", kwargs, "--out", str(gif)]) == 0
+    frames = imageio.mimread(gif)
+    assert len(frames) == 8 and frames[0].shape[:2] == (180, 320)  # 0.6 s at 12.5 fps, half size
+    assert main(["video", "--policy", "pi", "--env-kwargs", kwargs, "--out", str(mp4)]) == 0
+    assert mp4.stat().st_size > 0 and str(mp4) in capsys.readouterr().out
+    with pytest.raises(SystemExit, match="--policy must be one of"):
+        main(["video", "--policy", "ppo", "--out", str(tmp_path / "x.gif")])
+
+
+def test_evaluate_runs_the_foot_placement_controller(tmp_path):
+    out = tmp_path / "fp.json"
+    args = ["evaluate", "--policy", "foot-placement", "--episodes", "1", "--json", str(out)]
+    assert main([*args, "--env-kwargs", json.dumps({"forward_speed": 0.4, "episode_duration": 3.0})]) == 0
+    assert json.loads(out.read_text())["summary"]["fell"]["max"] == 0.0
