@@ -54,7 +54,6 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "velocity": 2,  # filtered leg-odometry velocity along the commanded heading (m/s)
     "stride_integral": 2,  # integral term of the stride correction (m/s)
     "stride_hold": 2 * C.N_LEGS,  # per leg: the stride correction it landed with, held in stance (m/s)
-    "stride_from": 2 * C.N_LEGS,  # per leg: the correction it lifted off with (m/s)
     "placement": 2 * C.N_LEGS,  # per leg: the placement offset of the last step (m, x y)
     "hold": 2 * C.N_LEGS,  # per leg: the placement it landed with, held in stance (m)
 }
@@ -161,18 +160,12 @@ class FootPlacementPI(PIAttitudeController):
     ) -> np.ndarray:
         """Each leg's stride correction ``(n, 4, 2)`` (m/s): a stance leg keeps the one it landed
         with (changing a stance foot's sweep would drag it over the ground); a swing leg blends
-        from the one it lifted off with to the current ``correction (n, 2)``."""
+        from it to the current ``correction (n, 2)``."""
         n = len(state)
         hold = state[:, PLACEMENT["stride_hold"]].reshape(n, C.N_LEGS, 2)
-        start = state[:, PLACEMENT["stride_from"]].reshape(n, C.N_LEGS, 2)
         now = np.broadcast_to(correction[:, None, :], hold.shape)
-        landed, lifted = was_in_air & ~in_air, ~was_in_air & in_air
-        hold[landed] = now[landed]
-        start[lifted] = hold[lifted]
-        b = _blend(progress)[..., None]
-        out = np.where(in_air[..., None], start + (now - start) * b, hold)
+        out = _held_through_stance(hold, was_in_air & ~in_air, now, now, in_air, progress)
         state[:, PLACEMENT["stride_hold"]] = hold.reshape(n, -1)
-        state[:, PLACEMENT["stride_from"]] = start.reshape(n, -1)
         return out
 
     def _velocity_error(
@@ -224,11 +217,26 @@ class FootPlacementPI(PIAttitudeController):
         target = np.clip(gain * excess, -cfg.max_placement, cfg.max_placement)  # (n, 2)
         hold = state[:, PLACEMENT["hold"]].reshape(n, C.N_LEGS, 2)
         last = state[:, PLACEMENT["placement"]].reshape(n, C.N_LEGS, 2)
-        landed = was_in_air & ~in_air
-        hold[landed] = last[landed]
-        b = _blend(progress)[..., None]  # 0 at lift-off → 1 at touch-down
-        out = np.where(in_air[..., None], hold + (target[:, None, :] - hold) * b, hold)
+        targets = np.broadcast_to(target[:, None, :], hold.shape)
+        out = _held_through_stance(hold, was_in_air & ~in_air, last, targets, in_air, progress)
         out = np.where(trotting[:, None, None], out, 0.0)
         state[:, PLACEMENT["hold"]] = np.where(trotting[:, None, None], hold, 0.0).reshape(n, -1)
         state[:, PLACEMENT["placement"]] = out.reshape(n, -1)
         return out
+
+
+def _held_through_stance(
+    hold: np.ndarray,
+    landed: np.ndarray,
+    landing: np.ndarray,
+    target: np.ndarray,
+    in_air: np.ndarray,
+    progress: np.ndarray,
+) -> np.ndarray:
+    """A per-leg value ``(n, 4, 2)`` held through each stance and re-aimed in each swing: where a
+    leg has just ``landed`` its ``hold`` (updated in place) becomes ``landing``; a stance leg
+    gives its ``hold``, a swing leg blends from it to ``target`` over its swing (quintic in the
+    airborne ``progress``, 0 at lift-off → 1 at touch-down)."""
+    hold[landed] = landing[landed]
+    b = _blend(progress)[..., None]
+    return np.where(in_air[..., None], hold + (target - hold) * b, hold)

@@ -347,11 +347,6 @@ def gait_for_command(forward: float, lateral: float = 0.0, yaw_rate: float = 0.0
     return period, max(forward, 0.0) * period / 2
 
 
-def gait_for_speed(speed: float) -> tuple[float, float]:
-    """:func:`gait_for_command` of a straight-ahead command ``speed`` (m/s), ``v = 2s/T0``."""
-    return gait_for_command(speed)
-
-
 def linear_stride(sigma: ArrayLike, velocity: ArrayLike, stance_duration: float) -> Array:
     """Foot offsets ``(..., 4, 3)`` (m, base frame) that carry the body at ``velocity (..., 2)``
     (m/s, base x and y): each foot travels ``σ·v·(Ts + τ)``, ``σ (..., 4)`` its place in its stride

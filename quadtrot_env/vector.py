@@ -41,7 +41,7 @@ from gymnasium.vector.utils import batch_space
 
 from quadtrot_env import constants as C
 from quadtrot_env import rewards
-from quadtrot_env.config import FIELD_BOUNDS, QuadTrotConfig
+from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import check_command
 from quadtrot_env.model import default_scene_path
 from quadtrot_env.physics import BatchPhysics
@@ -140,10 +140,6 @@ class QuadTrotVectorEnv(VectorEnv):
         yaw_rate=yaw_rate[i], **kwargs)``."""
         rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
         rates = np.broadcast_to(np.asarray(yaw_rate, dtype=np.float64), rows.shape)
-        bound = FIELD_BOUNDS["yaw_rate"]
-        bad = [float(v) for v in rates if not (np.isfinite(v) and bound.contains(float(v)))]
-        if bad:
-            raise ValueError(f"yaw_rate must be {bound}; got {bad[:3]}")
         commands = self.pipeline.next_commands[rows].copy()
         commands[:, COMMAND.index("yaw_rate")] = rates
         self.set_commands(commands, rows)

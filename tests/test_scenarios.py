@@ -11,7 +11,7 @@ import pytest
 
 from quadtrot_env import constants as C
 from quadtrot_env.config import SCENARIOS, QuadTrotConfig
-from quadtrot_env.gait import gait_for_speed
+from quadtrot_env.gait import gait_for_command
 from quadtrot_env.observation import OBS_SLICES
 
 
@@ -171,7 +171,7 @@ def test_domain_randomization_varies_mass_gain_and_friction_within_ranges():
 
 @pytest.mark.parametrize("speed", [0.0, 0.05, 0.3, 0.5])
 def test_forward_speed_derives_the_gait(speed):
-    period, step = gait_for_speed(speed)
+    period, step = gait_for_command(speed)
     assert 2 * step / period == pytest.approx(speed)
     env = gym.make("QuadTrot-v0", forward_speed=speed).unwrapped
     assert env.gait.period == period and env.gait.step_length == step
