@@ -1,8 +1,8 @@
 """Foot placement on top of the PI reference: the third step of the classical ladder.
 
 :class:`FootPlacementPI` is :class:`~controllers.pi_attitude.PIAttitudeController` (attitude loop,
-sway, catch, heading loop, all unchanged) plus velocity feedback through the feet, using only what
-a real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
+sway, catch, heading loop, all unchanged) plus velocity feedback through the feet and a slope
+estimate, using only what a real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
 command in the observation. It never reads the simulator's base state.
 
 1. **Leg odometry** (:mod:`controllers.odometry`): the base velocity from the stance legs,
@@ -32,6 +32,14 @@ command in the observation. It never reads the simulator's base state.
    ``(Ts + τ)/2 + k``, tipped the 1 m/s trot over in probe runs: on a position-controlled trot the
    stride, not the landing point, sets the speed.)
 
+4. **Terrain** (``terrain``): the ground's slope from the feet on it (:mod:`controllers.terrain`,
+   a least-squares plane through the stance feet, levelled by the IMU, forgetting over
+   ``terrain_filter`` s; less a deadband of ``terrain_deadband``, a 2 % grade, 1.1°, so that flat
+   ground reads flat), and every planned foot height sheared onto it, ``Δz = s·(x, y)``. The
+   body stays level with its feet under its hips, uphill and down: without it a 10° slope
+   saturates the foot offsets (the leg-vector method levels the body by turning the legs about
+   the base, leaving the support 8.7 cm uphill of the centre of mass) and every policy falls.
+
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
 """
@@ -43,6 +51,7 @@ from dataclasses import dataclass, field, fields
 import gymnasium as gym
 import numpy as np
 
+from controllers import terrain
 from controllers.odometry import heading_frame, stance_velocity
 from controllers.pi_attitude import STATE, STATE_SIZE, PIAttitudeController, PIConfig, _blend
 from quadtrot_env import constants as C
@@ -56,6 +65,7 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "stride_hold": 2 * C.N_LEGS,  # per leg: the stride correction it landed with, held in stance (m/s)
     "placement": 2 * C.N_LEGS,  # per leg: the placement offset of the last step (m, x y)
     "hold": 2 * C.N_LEGS,  # per leg: the placement it landed with, held in stance (m)
+    "terrain": terrain.STATE_SIZE,  # running plane fit of the stance feet (m²)
 }
 """Columns this controller appends to the PI's state, by name."""
 PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s in slices(PLACEMENT_FIELDS).items()}
@@ -77,6 +87,9 @@ class FootPlacementConfig:
     max_placement: float = 0.03
     ramp_periods: float = 1.0
     max_accel: float = 1.0
+    terrain: bool = True
+    terrain_filter: float = 0.5
+    terrain_deadband: float = 0.02
 
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
@@ -90,12 +103,14 @@ class FootPlacementConfig:
                     raise ValueError(f"FootPlacementConfig.{f.name} must be True or False; got {value!r}")
             elif isinstance(value, bool) or not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"FootPlacementConfig.{f.name} must be a finite number >= 0; got {value!r}")
-        if self.velocity_filter == 0:
-            raise ValueError("FootPlacementConfig.velocity_filter must be > 0 s")
+        for name in ("velocity_filter", "terrain_filter"):
+            if getattr(self, name) == 0:
+                raise ValueError(f"FootPlacementConfig.{name} must be > 0 s")
 
 
 class FootPlacementPI(PIAttitudeController):
-    """The PI reference plus leg-odometry velocity feedback through stride and foot placement.
+    """The PI reference plus leg-odometry velocity feedback through stride and foot placement, and
+    foot heights that follow the slope felt by the stance feet.
 
     Args:
         env: as for :class:`~controllers.pi_attitude.PIAttitudeController`.
@@ -148,7 +163,23 @@ class FootPlacementPI(PIAttitudeController):
         offset = np.zeros((len(obs), C.N_LEGS, 3))
         offset[..., :2] = now["sigma"][..., None] * per_leg * self.stance_duration_s  # σ·Δv·(Ts + τ) per leg
         offset[..., :2] += self._placement(state, -error, now["swing"], now["progress"], was_in_air, trotting)
+        if cfg.terrain:
+            offset[..., 2] += self._terrain_shear(obs, state, t, now["feet"])
         return offset
+
+    def _terrain_shear(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, feet: np.ndarray) -> np.ndarray:
+        """Planned foot heights moved onto the estimated ground plane, ``(n, 4)`` (m); updates the fit."""
+        n = len(obs)
+        q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)
+        tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
+        contact = self._feet_down(obs, t)
+        alpha = self.dt / self.placement_config.terrain_filter
+        fit = terrain.update_fit(
+            state[:, PLACEMENT["terrain"]], self.kinematics.foot_positions(q), tilt, contact, alpha
+        )
+        state[:, PLACEMENT["terrain"]] = fit
+        slope = terrain.shrink(terrain.gradient(fit), self.placement_config.terrain_deadband)
+        return slope[:, None, 0] * feet[..., 0] + slope[:, None, 1] * feet[..., 1]
 
     def _latched(
         self,
@@ -177,7 +208,7 @@ class FootPlacementPI(PIAttitudeController):
         q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)
         qd = obs[:, OBS_SLICES["joint_vel"]].reshape(n, C.N_LEGS, 3)
         gyro = obs[:, OBS_SLICES["gyro"]]
-        contact = (obs[:, OBS_SLICES["foot_contact"]] > 0.5) & self._loaded(t - self.dt)
+        contact = self._feet_down(obs, t)
         gravity = obs[:, OBS_SLICES["gravity"]]
         v_body, valid = stance_velocity(self.kinematics, q, qd, gyro, gravity, contact)
         tilt = gravity_to_roll_pitch(gravity)
@@ -188,6 +219,10 @@ class FootPlacementPI(PIAttitudeController):
         state[:, PLACEMENT["velocity"]] = velocity
         planned = command + self._sway_rate(t - self.dt)
         return np.where(trotting[:, None], planned - velocity, 0.0)
+
+    def _feet_down(self, obs: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Feet ``(n, 4)`` both sensed in contact and fully loaded by the plan, for the action at ``t``."""
+        return (obs[:, OBS_SLICES["foot_contact"]] > 0.5) & self._loaded(t - self.dt)
 
     def _loaded(self, t: np.ndarray) -> np.ndarray:
         """Feet the plan has fully on the ground at run time ``t``, ``(n, 4)``: stance minus the

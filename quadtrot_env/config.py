@@ -254,7 +254,8 @@ class QuadTrotConfig:
         actuator_kv: position-actuator damping (N·m·s/rad). torque_limit: actuator force range (N·m).
         reset_noise_scale: half-width of the uniform joint-angle noise added at reset (rad).
         max_tilt: tilt of the base z axis from vertical that ends the episode (deg).
-        min_height, max_height: base height range (m) outside which the episode ends.
+        min_height, max_height: range (m) of the base's height above the slope plane outside which
+            the episode ends.
         reward_scales: weights of the reward terms.
         scenario: preset name from :data:`SCENARIOS`; it only sets defaults of the knobs below.
         forward_speed: commanded forward speed (m/s) in ``[-0.5, 1]``; ``None`` = the paper's

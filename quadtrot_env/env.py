@@ -103,7 +103,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     * forward_velocity: ``exp(-(v_fwd - v_cmd)² / 0.1²)`` (v along the commanded heading, m/s)
     * lateral_drift: ``-(v_lat - vy_cmd)²`` (m/s; ``-v_lat²`` without a lateral command)
     * heading: ``-heading_error²``
-    * height: ``-(z - base_height)²``
+    * height: ``-(z - x·tan(slope) - base_height)²`` (the base's height above the slope plane)
     * action: ``-|a|²``; action_rate: ``-|a - a_prev|²``
     * torque: ``-Σ τ²`` (actuator forces, N·m)
     * linear_tracking: ``exp(-|v_xy - c_xy|² / σ²)``, ``σ = 0.5·max(|c_xy|, 0.1 m/s)`` (velocity along
@@ -113,8 +113,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     Each scaled term is in ``info["reward_<name>"]``.
 
     ## Episode end
-    Terminated when the base tilts more than ``max_tilt`` from vertical, its height leaves
-    ``[min_height, max_height]``, the trunk or a thigh touches the floor, or the physics diverges
+    Terminated when the base tilts more than ``max_tilt`` from vertical, its height above the slope
+    plane (``z - x·tan(slope)``, the terrain's mean surface) leaves ``[min_height, max_height]``, the trunk or a thigh touches the floor, or the physics diverges
     (MuJoCo warning or non-finite state; then ``info["physics_error"] = True`` and the last finite
     observation is returned). Truncated by the env itself after ``episode_duration`` s, i.e.
     :attr:`max_episode_steps` ``= ceil(episode_duration / dt)`` steps (900 by default), whatever
@@ -188,7 +188,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       readings, and ``max_foot_offset`` went from 0.05 to 0.08 m (the PI reference's sway and
       compensation need it); ``info["yaw_deg"]`` became ``info["heading_error_deg"]`` (it always was
       the heading error), and foot contacts are read through ground-contact sensors added to the
-      model (same values).
+      model (same values); the height term and the height termination are measured above the slope
+      plane (they used the world height, so a robot walking down a 10° slope "fell" after 1.4 m).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

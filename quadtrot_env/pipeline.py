@@ -188,6 +188,7 @@ class TrotSetup:
             "stance_duration": self.gait.stance_duration,
             "plan_speed": self.gait.speed,
             "base_height": cfg.base_height,
+            "slope_tan": math.tan(math.radians(cfg.slope_deg)),
             "max_foot_offset": cfg.max_foot_offset,
             "max_tilt": cfg.max_tilt,
             "min_height": cfg.min_height,

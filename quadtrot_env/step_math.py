@@ -51,6 +51,7 @@ _I_FOOT, _N_FEET = MODEL_INDEX.start("foot_contact"), MODEL_INDEX.sizes["foot_co
 _I_BODY, _N_BODIES = MODEL_INDEX.start("body_contact"), MODEL_INDEX.sizes["body_contact"]
 _I_JOINT_QPOS, _I_JOINT_QVEL = MODEL_INDEX.start("joint_qpos"), MODEL_INDEX.start("joint_qvel")
 _P_STAND, _P_PERIOD, _P_HEIGHT = (PARAMS.index(k) for k in ("stand_duration", "gait_period", "base_height"))
+_P_SLOPE_TAN = PARAMS.index("slope_tan")
 _P_SWING, _P_OFFSET = PARAMS.index("swing_duration"), PARAMS.index("max_foot_offset")
 _P_STANCE, _P_PLAN_SPEED = PARAMS.index("stance_duration"), PARAMS.index("plan_speed")
 _CMD_FORWARD, _CMD_LATERAL, _CMD_YAW_RATE = (
@@ -339,10 +340,13 @@ def _observation(
 
 
 @njit(cache=True)
-def _motion(free_qpos: np.ndarray, free_qvel: np.ndarray, heading: float, height: float, out: np.ndarray) -> None:
+def _motion(
+    free_qpos: np.ndarray, free_qvel: np.ndarray, heading: float, height: float, slope_tan: float, out: np.ndarray
+) -> None:
     """The base's true motion from its free joint (``qpos (7,)``: position, quaternion; ``qvel (6,)``,
     world linear velocity first) into ``out`` (:data:`~quadtrot_env.tables.MOTION`): roll, pitch,
-    heading error to ``heading``, forward and lateral velocity along it, height minus ``height``,
+    heading error to ``heading``, forward and lateral velocity along it, height above the slope plane
+    ``z = x·slope_tan`` minus ``height``,
     and the yaw rate (MuJoCo's free-joint angular velocity is in the body frame, so ``ω_z,world =
     R[2, :]·ω``)."""
     roll, pitch, yaw = rotations.rpy_of_quat(free_qpos[3], free_qpos[4], free_qpos[5], free_qpos[6])
@@ -352,7 +356,7 @@ def _motion(free_qpos: np.ndarray, free_qvel: np.ndarray, heading: float, height
     vx, vy = free_qvel[0], free_qvel[1]
     out[_M_FORWARD] = c * vx + s * vy
     out[_M_LATERAL] = -s * vx + c * vy
-    out[_M_HEIGHT] = free_qpos[2] - height
+    out[_M_HEIGHT] = free_qpos[2] - free_qpos[0] * slope_tan - height
     w, x, y, z = free_qpos[3], free_qpos[4], free_qpos[5], free_qpos[6]
     r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
     out[_M_YAW_RATE] = r20 * free_qvel[3] + r21 * free_qvel[4] + r22 * free_qvel[5]
@@ -413,12 +417,13 @@ def observe(
             _observation(
                 imu, qpos[r], qvel[r], index, t, heading, contact[r], action[r], commands[r], params, low, high, obs[r]
             )
-            _motion(qpos[r, f : f + 7], qvel[r, fv : fv + 6], heading, params[_P_HEIGHT], motion[r])
+            free = qpos[r, f : f + 7]
+            _motion(free, qvel[r, fv : fv + 6], heading, params[_P_HEIGHT], params[_P_SLOPE_TAN], motion[r])
             base_pos[r, 0], base_pos[r, 1], base_pos[r, 2] = qpos[r, f], qpos[r, f + 1], qpos[r, f + 2]
             report_time[r] = t
         roll, pitch = motion[r, _M_ROLL], motion[r, _M_PITCH]
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch)))))
-        z = base_pos[r, 2]
+        z = base_pos[r, 2] - base_pos[r, 0] * params[_P_SLOPE_TAN]  # above the slope plane
         fell = tilt > params[_P_MAX_TILT] or not params[_P_MIN_H] <= z <= params[_P_MAX_H] or on_floor
         terminated = error or fell
         outcome[r, _O_ERROR] = error
@@ -471,7 +476,7 @@ def observe_reset(
         _observation(
             imu, qpos[r], qvel[r], index, t, heading, contact[r], no_action, commands[r], params, low, high, obs[r]
         )
-        _motion(qpos[r, f : f + 7], qvel[r, fv : fv + 6], heading, params[_P_HEIGHT], motion[r])
+        _motion(qpos[r, f : f + 7], qvel[r, fv : fv + 6], heading, params[_P_HEIGHT], params[_P_SLOPE_TAN], motion[r])
         base_pos[r, 0], base_pos[r, 1], base_pos[r, 2] = qpos[r, f], qpos[r, f + 1], qpos[r, f + 2]
         report_time[r] = t
         for k in range(outcome.shape[1]):

@@ -104,6 +104,7 @@ PARAMS = Layout(
         "stance_duration": 1,  # Ts + τ, the linear stride's time scale
         "plan_speed": 1,  # forward speed (m/s) the plan table carries; commands stride the difference
         "base_height": 1,
+        "slope_tan": 1,  # tan(slope): heights are measured above the slope plane z = x·tan(slope)
         "max_foot_offset": 1,
         "max_tilt": 1,  # deg
         "min_height": 1,

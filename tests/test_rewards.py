@@ -4,7 +4,7 @@ Expected values are computed here from the documented formulas, on hand-made inp
 simulator's own state, never read back from the code under test:
 
 * alive ``1``; attitude ``-(roll² + pitch²)``; forward_velocity ``exp(-(v_fwd - v_cmd)² / 0.1²)``;
-  lateral_drift ``-v_lat²``; heading ``-heading_error²``; height ``-(z - base_height)²``;
+  lateral_drift ``-v_lat²``; heading ``-heading_error²``; height ``-(z - x·tan(slope) - base_height)²``;
   action ``-|a|²``; action_rate ``-|a - a_prev|²``; torque ``-Σ τ²``; reward = Σ scale·term.
 """
 
@@ -78,6 +78,11 @@ def test_each_term_is_its_formula_on_hand_made_states(roll, pitch, heading, v_fw
     assert total == pytest.approx(sum(getattr(scales, k) * v for k, v in expected.items()), rel=1e-12)
 
 
+def height_above_slope(qpos: np.ndarray, cfg) -> float:
+    """The base's height (m) above the slope plane ``z = x·tan(slope)`` through the world origin."""
+    return float(qpos[2] - qpos[0] * math.tan(math.radians(cfg.slope_deg)))
+
+
 def _roll_pitch_yaw(quat: np.ndarray) -> tuple[float, float, float]:
     """z-y-x Euler angles from MuJoCo's own rotation matrix (not the package's conversion)."""
     R = np.empty(9)
@@ -86,7 +91,9 @@ def _roll_pitch_yaw(quat: np.ndarray) -> tuple[float, float, float]:
     return math.atan2(R[2, 1], R[2, 2]), math.asin(-R[2, 0]), math.atan2(R[1, 0], R[0, 0])
 
 
-@pytest.mark.parametrize("kwargs", [{}, {"yaw_rate": 0.3, "forward_speed": 0.3, "lateral_speed": -0.1}])
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"yaw_rate": 0.3, "forward_speed": 0.3, "lateral_speed": -0.1}, {"slope_deg": -10.0}]
+)
 def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
     """Each step's info terms equal the formulas applied to MuJoCo's state after that step."""
     scales = RewardScales(*(1.0 + 0.5 * k for k in range(len(REWARD_TERMS.names))))
@@ -114,7 +121,17 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
         yaw_rate = float(R.reshape(3, 3)[2] @ d.qvel[3:6])  # free-joint ω is in the body frame
         tau = np.array([d.actuator(n).force[0] for n in quadtrot_env.constants.ACTUATOR_NAMES])
         expected = _documented_terms(
-            roll, pitch, heading, v_fwd, v_lat, d.qpos[2] - cfg.base_height, yaw_rate, cmd, a, a_prev, tau
+            roll,
+            pitch,
+            heading,
+            v_fwd,
+            v_lat,
+            height_above_slope(d.qpos, cfg) - cfg.base_height,
+            yaw_rate,
+            cmd,
+            a,
+            a_prev,
+            tau,
         )
         np.testing.assert_array_equal(info["command"], cmd)
         for name, value in expected.items():

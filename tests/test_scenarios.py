@@ -255,3 +255,24 @@ def test_explicit_knobs_win_over_domain_randomization(kwargs, reading):
         assert reading(env), f"seed {seed}: domain randomisation overrode {kwargs}"
         masses.add(float(env.model.body_mass[env.world.ids.base_body]))
     assert len(masses) == 4  # the knobs left alone are still randomised
+
+
+@pytest.mark.parametrize("slope_deg", [-10.0, 10.0])
+def test_height_limits_are_measured_above_the_slope(slope_deg):
+    """A robot standing 3 m further along a slope is as high above the ground as at the start, so it
+    has not fallen, though its world height is out of [min_height, max_height] there."""
+    env = gym.make("QuadTrot-v0", slope_deg=slope_deg).unwrapped
+    env.reset(seed=0)
+    for _ in range(60):
+        env.step(np.zeros(12))
+    rise = 3.0 * math.tan(math.radians(slope_deg))
+    env.data.qpos[0] += 3.0
+    env.data.qpos[2] += rise
+    mujoco.mj_forward(env.model, env.data)
+    _, _, terminated, _, info = env.step(np.zeros(12))
+    assert not (env.config.min_height <= info["base_pos"][2] <= env.config.max_height)
+    assert not terminated and not info["fell"]
+    env.data.qpos[2] += 0.6  # lifted 0.6 m off the slope: above max_height over the ground
+    mujoco.mj_forward(env.model, env.data)
+    _, _, terminated, _, info = env.step(np.zeros(12))
+    assert terminated and info["fell"]

@@ -59,8 +59,8 @@ def test_compiled_kernels_match_their_python_source():
 
         qpos, qvel, ref = np.r_[rng.normal(size=3), _unit_quat(rng)], rng.normal(size=6), float(rng.normal())
         fast, slow = np.empty(MOTION.size), np.empty(MOTION.size)
-        step_math._motion(qpos, qvel, ref, 0.5, fast)
-        step_math._motion.py_func(qpos, qvel, ref, 0.5, slow)
+        step_math._motion(qpos, qvel, ref, 0.5, 0.18, fast)
+        step_math._motion.py_func(qpos, qvel, ref, 0.5, 0.18, slow)
         np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
 
         args = (
