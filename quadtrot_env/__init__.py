@@ -16,7 +16,7 @@ from gymnasium.envs.registration import register, registry
 from quadtrot_env.config import SCENARIOS, DomainRandomization, QuadTrotConfig, RewardScales
 from quadtrot_env.env import QuadTrotEnv
 from quadtrot_env.gait import FootPlanner, TrotGait, quintic_coefficients
-from quadtrot_env.joystick import QuadTrotJoystickEnv
+from quadtrot_env.joystick import QuadTrotJoystickEnv, QuadTrotJoystickVectorEnv
 from quadtrot_env.kinematics import PAPER_LEG, IKResult, RobotKinematics, geometric_ik, mdh_fk, mdh_transform
 from quadtrot_env.model import default_scene_path, load_model, route_mujoco_warnings
 from quadtrot_env.observation import OBSERVATION_STRUCTURE
@@ -42,7 +42,12 @@ if ENV_ID not in registry:
         max_episode_steps=None,
     )
 if JOYSTICK_ENV_ID not in registry:
-    register(id=JOYSTICK_ENV_ID, entry_point="quadtrot_env.joystick:QuadTrotJoystickEnv", max_episode_steps=None)
+    register(
+        id=JOYSTICK_ENV_ID,
+        entry_point="quadtrot_env.joystick:QuadTrotJoystickEnv",
+        vector_entry_point="quadtrot_env.joystick:QuadTrotJoystickVectorEnv",
+        max_episode_steps=None,
+    )
 
 __all__ = [
     "ENV_ID",
@@ -56,6 +61,7 @@ __all__ = [
     "QuadTrotConfig",
     "QuadTrotEnv",
     "QuadTrotJoystickEnv",
+    "QuadTrotJoystickVectorEnv",
     "QuadTrotVectorEnv",
     "RewardScales",
     "RobotKinematics",

@@ -2,6 +2,9 @@
 
 The env is ``QuadTrot-v0`` (same robot, action, observation, scenarios and kwargs) with its
 command resampled, seeded, during the episode; see :class:`QuadTrotJoystickEnv`.
+``gymnasium.make_vec("QuadTrotJoystick-v0", num_envs=N)`` is its native vector env,
+:class:`QuadTrotJoystickVectorEnv`: robot ``i`` after ``reset(seed=s)`` walks the episodes of the
+single env reset with seed ``s + i``, command timeline included (tested bit for bit).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrot_env.config import Bound, checked_number, checked_range
+from quadtrot_env.config import Bound, QuadTrotConfig, checked_number, checked_range
 from quadtrot_env.env import QuadTrotEnv
 from quadtrot_env.gait import (
     FORWARD_SPEED_RANGE,
@@ -23,6 +26,8 @@ from quadtrot_env.gait import (
     command_speed,
     stance_depth_for_period,
 )
+from quadtrot_env.pipeline import StepPipeline
+from quadtrot_env.vector import QuadTrotVectorEnv
 
 JOYSTICK_REWARD_SCALES: dict[str, float] = {
     "forward_velocity": 0.0,
@@ -93,6 +98,61 @@ class CommandSampler:
 
 SAMPLER_KWARGS = tuple(CommandSampler.__dataclass_fields__)
 """Keyword arguments :class:`QuadTrotJoystickEnv` takes on top of ``QuadTrot-v0``'s."""
+SAMPLED_KWARGS = ("forward_speed", "lateral_speed", "yaw_rate", "gait_period", "step_length")
+"""``QuadTrot-v0`` kwargs the joystick sets itself (refused when given)."""
+
+
+def joystick_kwargs(kwargs: dict[str, Any]) -> tuple[CommandSampler, dict[str, Any]]:
+    """Split the joystick's kwargs into its :class:`CommandSampler` and the ``QuadTrot-v0`` kwargs
+    it runs on: one gait period for every command (the fastest one's cadence), no planned step
+    (the commands stride the feet), :data:`JOYSTICK_REWARD_SCALES` under any ``reward_scales``
+    given, 20 s episodes unless told."""
+    kwargs = dict(kwargs)
+    taken = sorted(set(SAMPLED_KWARGS) & set(kwargs))
+    if taken:
+        raise TypeError(f"QuadTrotJoystick-v0 samples the command itself; drop {taken}")
+    sampler = CommandSampler(**{k: kwargs.pop(k) for k in SAMPLER_KWARGS if k in kwargs})
+    period = sampler.period()
+    scales = {**JOYSTICK_REWARD_SCALES, **(kwargs.pop("reward_scales", None) or {})}
+    defaults = {"episode_duration": 20.0, "stance_depth": stance_depth_for_period(period)}
+    return sampler, {**defaults, **kwargs, "gait_period": period, "step_length": 0.0, "reward_scales": scales}
+
+
+class CommandSchedules:
+    """Each robot's commands for its episode (one per ``command_interval`` of trot, drawn at its
+    reset) and the switch to the next: the joystick's timeline, for one env or a batch."""
+
+    def __init__(self, sampler: CommandSampler, config: QuadTrotConfig, pipeline: StepPipeline, dt: float) -> None:
+        self.sampler, self.pipeline, self.dt = sampler, pipeline, dt
+        self.stand = config.stand_duration
+        trot_time = max(config.episode_duration - config.stand_duration, 0.0)
+        self.count = max(1, math.ceil(trot_time / sampler.command_interval - 1e-9))
+        self.commands = np.zeros((pipeline.n, self.count, 3))
+        self.next = np.zeros(pipeline.n, dtype=np.int64)
+
+    def draw(self, ids: np.ndarray, rngs: list[np.random.Generator | None]) -> None:
+        """New episodes for robots ``ids``: their commands from their generators (after the reset's
+        own draws), the first one taken up at once."""
+        for i in ids:
+            rng = rngs[i]
+            assert rng is not None  # set by the reset that called this
+            self.commands[i] = [self.sampler.draw(rng) for _ in range(self.count)]  # within the checked ranges
+            self.pipeline.commands[i] = self.commands[i, 0]
+            self.next[i] = 1
+
+    def advance(self, rows: np.ndarray) -> None:
+        """Before a step of robots ``rows``: those whose step ends at or after their next command's
+        time take it up (the env reports a step by its end time, as the command in ``info``); the
+        heading reference ``heading0 + ωz·(t - stand)`` is kept continuous by moving ``heading0``."""
+        p = self.pipeline
+        t_trot = p.report_time[rows] + self.dt - self.stand
+        k = self.next[rows]
+        due = (k < self.count) & (t_trot + 1e-9 >= k * self.sampler.command_interval)
+        for i, t in zip(rows[due], t_trot[due], strict=True):
+            new = self.commands[i, self.next[i]]
+            p.heading0[i] += (p.commands[i, 2] - new[2]) * t
+            p.commands[i] = new
+            self.next[i] += 1
 
 
 class QuadTrotJoystickEnv(QuadTrotEnv):
@@ -139,8 +199,14 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
     fields: ``forward_range``, ``lateral_range``, ``yaw_range``, ``command_interval``,
     ``zero_fraction``, ``small_fraction``, ``small_speed``, ``small_yaw_rate``.
 
+    ## Vector env
+    ``gymnasium.make_vec("QuadTrotJoystick-v0", num_envs=N, **kwargs)`` is
+    :class:`QuadTrotJoystickVectorEnv`, the native batch of ``QuadTrot-v0`` with this timeline per
+    robot (drawn from each robot's generator at its reset, so robot ``i`` after ``reset(seed=s)`` is
+    this env reset with seed ``s + i``).
+
     ## Version history
-    * v0: initial release.
+    * v0: initial release; the native vector env.
     """
 
     def __init__(
@@ -152,52 +218,56 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
         **kwargs: Any,
     ) -> None:
         given = dict(kwargs)  # copies rebuild from these
-        taken = sorted({"forward_speed", "lateral_speed", "yaw_rate", "gait_period", "step_length"} & set(kwargs))
-        if taken:
-            raise TypeError(f"QuadTrotJoystick-v0 samples the command itself; drop {taken}")
-        self.sampler = CommandSampler(**{k: kwargs.pop(k) for k in SAMPLER_KWARGS if k in kwargs})
-        period = self.sampler.period()
-        scales = {**JOYSTICK_REWARD_SCALES, **(kwargs.pop("reward_scales", None) or {})}
-        defaults = {"episode_duration": 20.0, "stance_depth": stance_depth_for_period(period)}
-        super().__init__(
-            render_mode, width, height, camera_name,
-            gait_period=period, step_length=0.0, reward_scales=scales, **{**defaults, **kwargs},
-        )  # fmt: skip
+        self.sampler, env_kwargs = joystick_kwargs(kwargs)
+        super().__init__(render_mode, width, height, camera_name, **env_kwargs)
         self._ezpickle_kwargs = {**given, **({"xml_file": self.config.xml_file} if given.get("xml_file") else {})}
         self.setup.check_reachable(self.sampler.corners())
-        self._schedule = np.zeros((0, 3))
-        self._next_change = 0
+        self.schedules = CommandSchedules(self.sampler, self.config, self.pipeline, self.dt)
 
     def reset_model(self) -> np.ndarray:
         obs = super().reset_model()
-        cfg, s = self.config, self.sampler
-        trot_time = max(cfg.episode_duration - cfg.stand_duration, 0.0)
-        count = max(1, math.ceil(trot_time / s.command_interval - 1e-9))
-        self._schedule = np.array([s.draw(self.np_random) for _ in range(count)])  # within the checked ranges
-        self.pipeline.commands[0] = self._schedule[0]
-        self._next_change = 1
+        self.schedules.draw(self.pipeline.all_rows, self._rngs)
         return obs
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        self._maybe_change_command()
+        self.schedules.advance(self.pipeline.all_rows)
         return super().step(action)
-
-    def _maybe_change_command(self) -> None:
-        """Take up the next command for the step that ends at or after its time (the env reports a
-        step by its end time, as the command in ``info``); the heading reference ``heading0 +
-        ωz·(t - stand)`` is kept continuous there by moving ``heading0``."""
-        if self._next_change >= len(self._schedule):
-            return
-        cfg, p = self.config, self.pipeline
-        t_trot = self.data.time + self.dt - cfg.stand_duration
-        if t_trot + 1e-9 < self._next_change * self.sampler.command_interval:
-            return
-        new = self._schedule[self._next_change]
-        p.heading0[0] += (p.commands[0, 2] - new[2]) * t_trot
-        p.commands[0] = new
-        self._next_change += 1
 
     @property
     def command_schedule(self) -> np.ndarray:
         """This episode's commands ``(k, 3)``, one per ``command_interval`` of trot."""
-        return self._schedule.copy()
+        return self.schedules.commands[0].copy()
+
+
+VECTOR_ARGS = ("num_threads", "autoreset_mode", "max_episode_steps", "render_mode")
+""":class:`~quadtrot_env.vector.QuadTrotVectorEnv`'s own arguments (the rest are the env's kwargs)."""
+
+
+class QuadTrotJoystickVectorEnv(QuadTrotVectorEnv):
+    """``num_envs`` ``QuadTrotJoystick-v0`` robots stepped together: the native vector env of
+    ``QuadTrot-v0`` (:class:`~quadtrot_env.vector.QuadTrotVectorEnv`, its arguments and vector
+    semantics) with each robot's commands drawn at its reset and switched every
+    ``command_interval`` s, as :class:`QuadTrotJoystickEnv` does for one."""
+
+    def __init__(self, num_envs: int = 1, **kwargs: Any) -> None:
+        vector_args = {k: kwargs.pop(k) for k in VECTOR_ARGS if k in kwargs}
+        self.sampler, env_kwargs = joystick_kwargs(kwargs)
+        super().__init__(num_envs, **vector_args, **env_kwargs)
+        self.kwargs = dict(kwargs)
+        self.setup.check_reachable(self.sampler.corners())
+        self.schedules = CommandSchedules(self.sampler, self.config, self.pipeline, self.dt)
+
+    def set_commands(self, commands: Any, ids: Any = None) -> None:
+        raise TypeError("QuadTrotJoystick-v0 samples its commands itself; set_commands is for QuadTrot-v0")
+
+    def _reset_rows(self, ids: np.ndarray) -> None:
+        super()._reset_rows(ids)
+        self.schedules.draw(ids, self._rngs)
+
+    def _before_step(self, rows: np.ndarray) -> None:
+        self.schedules.advance(rows)
+
+    @property
+    def command_schedules(self) -> np.ndarray:
+        """Each robot's commands for its current episode ``(n, k, 3)``."""
+        return self.schedules.commands.copy()

@@ -182,7 +182,7 @@ class QuadTrotVectorEnv(VectorEnv):
         for i in ids:
             if seeds[i] is not None or self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(seeds[i])
-        self.pipeline.reset(ids, self._rngs)
+        self._reset_rows(ids)
         self._autoreset[ids] = False
         infos = self._reset_infos(mask)
         return self.pipeline.obs.copy(), infos
@@ -194,13 +194,14 @@ class QuadTrotVectorEnv(VectorEnv):
         p = self.pipeline
         resetting = self._autoreset.any()
         if resetting:  # next-step autoreset: those robots start over, the others step
-            reset_ids = np.flatnonzero(self._autoreset)
-            p.reset(reset_ids, self._rngs)
+            self._reset_rows(np.flatnonzero(self._autoreset))
             stepping = np.flatnonzero(~self._autoreset)
             if len(stepping):
+                self._before_step(stepping)
                 p.step(a, stepping)
             stepped = ~self._autoreset
         else:
+            self._before_step(p.all_rows)
             p.step(a)
             stepped = self._all_true
         terminated = p.outcome[:, _TERMINATED].astype(bool)
@@ -229,7 +230,7 @@ class QuadTrotVectorEnv(VectorEnv):
         for i in ids:
             final_obs[i] = p.obs[i].copy()
         final_info = {k: (v & done if k.startswith("_") else v.copy()) for k, v in infos.items()}
-        p.reset(ids, self._rngs)
+        self._reset_rows(ids)
         for key in list(infos):
             if key.startswith("_"):
                 infos[key] = infos[key] & ~done
@@ -239,6 +240,13 @@ class QuadTrotVectorEnv(VectorEnv):
             infos[f"_{key}"] = self._all_true.copy()
         infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
         infos["final_info"], infos["_final_info"] = final_info, done.copy()
+
+    def _reset_rows(self, ids: np.ndarray) -> None:
+        """Start new episodes for robots ``ids`` (every reset path comes here)."""
+        self.pipeline.reset(ids, self._rngs)
+
+    def _before_step(self, rows: np.ndarray) -> None:
+        """Called before robots ``rows`` step (a subclass's hook; nothing here)."""
 
     def _reset_infos(self, mask: np.ndarray) -> dict[str, Any]:
         n = self.num_envs
@@ -282,4 +290,4 @@ class QuadTrotVectorEnv(VectorEnv):
         self.physics.close()
 
     def __repr__(self) -> str:
-        return f"QuadTrotVectorEnv(num_envs={self.num_envs}, num_threads={self.num_threads}, {self.kwargs})"
+        return f"{type(self).__name__}(num_envs={self.num_envs}, num_threads={self.num_threads}, {self.kwargs})"

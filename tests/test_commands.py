@@ -247,6 +247,38 @@ def test_joystick_refuses_command_kwargs_and_bad_ranges():
         gym.make("QuadTrotJoystick-v0", zero_fraction=0.6, small_fraction=0.6)
 
 
+def test_joystick_vector_robots_walk_the_single_env_s_episodes_bit_for_bit():
+    """Robot i of make_vec after reset(seed=s) is the single env reset with seed s + i: command
+    timeline, heading reference and the autoreset into a second episode (same-step autoreset)."""
+    kwargs = {"episode_duration": 2.5, "command_interval": 0.5, "zero_fraction": 0.0}
+    envs = gym.make_vec("QuadTrotJoystick-v0", num_envs=2, autoreset_mode="same_step", **kwargs)
+    assert isinstance(envs.unwrapped, quadtrot_env.QuadTrotJoystickVectorEnv)
+    singles = [gym.make("QuadTrotJoystick-v0", **kwargs) for _ in range(2)]
+    obs, _ = envs.reset(seed=20)
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(env.reset(seed=20 + i)[0], obs[i])
+        np.testing.assert_array_equal(env.unwrapped.command_schedule, envs.unwrapped.command_schedules[i])
+    rng, seen = np.random.default_rng(0), set()
+    for _ in range(300):  # 250 steps per episode: the second episode's commands are drawn at the autoreset
+        actions = rng.uniform(-0.2, 0.2, size=(2, 12))
+        obs, reward, terminated, truncated, infos = envs.step(actions)
+        for i, env in enumerate(singles):
+            o, r, term, trunc, info = env.step(actions[i])
+            assert (term, trunc) == (terminated[i], truncated[i]) and r == reward[i]
+            step_info = infos["final_info"] if (term or trunc) else infos
+            np.testing.assert_array_equal(info["command"], step_info["command"][i])
+            seen.add(tuple(info["command"]))
+            if term or trunc:
+                np.testing.assert_array_equal(o, infos["final_obs"][i])
+                o, _ = env.reset()
+                np.testing.assert_array_equal(env.unwrapped.command_schedule, envs.unwrapped.command_schedules[i])
+            np.testing.assert_array_equal(o, obs[i])
+    assert len(seen) == 1 + 2 * 3  # zero while standing up, then three commands per robot in 1.5 s of trot
+    with pytest.raises(TypeError, match="samples its commands itself"):
+        envs.unwrapped.set_commands((0.5, 0.0, 0.0))
+    envs.close()
+
+
 def test_the_yaw_hold_fades_on_fast_trots():
     """With the paper-trot yaw-hold gains a 1 m/s trot's heading swings by tens of degrees; scaled
     by (T0 / 2 s)² it stays within a few degrees."""
