@@ -20,20 +20,37 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from quadtrot_env import ENV_ID, JOYSTICK_ENV_ID
+from quadtrot_env.joystick import QuadTrotJoystickVectorEnv
 from quadtrot_env.vector import QuadTrotVectorEnv
+
+VECTOR_ENVS: dict[str, type[QuadTrotVectorEnv]] = {
+    ENV_ID: QuadTrotVectorEnv,
+    JOYSTICK_ENV_ID: QuadTrotJoystickVectorEnv,
+}
+"""The native vector env of each registered id."""
 
 
 class BatchVecEnv(VecEnv):
-    """SB3 ``VecEnv`` of ``n_envs`` ``QuadTrot-v0`` robots in one batch (see the module doc).
+    """SB3 ``VecEnv`` of ``n_envs`` robots of ``env_id`` in one batch (see the module doc).
 
     Args:
         n_envs: robots.
-        env_kwargs: ``gymnasium.make("QuadTrot-v0", **env_kwargs)`` arguments.
+        env_kwargs: ``gymnasium.make(env_id, **env_kwargs)`` arguments.
         num_threads: the batch's threads (default: one per CPU, at most ``n_envs``).
+        env_id: ``"QuadTrot-v0"`` (default) or ``"QuadTrotJoystick-v0"``.
     """
 
-    def __init__(self, n_envs: int, env_kwargs: dict[str, Any] | None = None, num_threads: int | None = None):
-        self.venv = QuadTrotVectorEnv(
+    def __init__(
+        self,
+        n_envs: int,
+        env_kwargs: dict[str, Any] | None = None,
+        num_threads: int | None = None,
+        env_id: str = ENV_ID,
+    ):
+        if env_id not in VECTOR_ENVS:
+            raise ValueError(f"env_id must be one of {sorted(VECTOR_ENVS)}; got {env_id!r}")
+        self.venv = VECTOR_ENVS[env_id](
             num_envs=n_envs, num_threads=num_threads, autoreset_mode=AutoresetMode.SAME_STEP, **(env_kwargs or {})
         )
         super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)

@@ -19,19 +19,24 @@ from quadtrot_env.train import main as train_main
 KWARGS = {"episode_duration": 0.4, "scenario": "push", "domain_randomization": True}
 
 
-def _pair(n: int = 3, seed: int = 5):
-    dummy = make_vec_env("quadtrot_env:QuadTrot-v0", n_envs=n, seed=seed, env_kwargs=KWARGS)
-    batch = BatchVecEnv(n, KWARGS)
+def _pair(n: int = 3, seed: int = 5, env_id: str = "QuadTrot-v0", kwargs: dict | None = None):
+    kwargs = KWARGS if kwargs is None else kwargs
+    dummy = make_vec_env(f"quadtrot_env:{env_id}", n_envs=n, seed=seed, env_kwargs=kwargs)
+    batch = BatchVecEnv(n, kwargs, env_id=env_id)
     batch.seed(seed)
     return dummy, batch
 
 
-def test_batch_vec_env_steps_as_dummy_vec_env():
-    dummy, batch = _pair()
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [("QuadTrot-v0", KWARGS), ("QuadTrotJoystick-v0", {**KWARGS, "episode_duration": 1.4, "command_interval": 0.1})],
+)
+def test_batch_vec_env_steps_as_dummy_vec_env(env_id, kwargs):
+    dummy, batch = _pair(env_id=env_id, kwargs=kwargs)
     np.testing.assert_array_equal(batch.reset(), dummy.reset())
     rng = np.random.default_rng(2)
     episodes = 0
-    for _ in range(100):
+    for _ in range(100 if env_id == "QuadTrot-v0" else 300):
         actions = rng.uniform(-1, 1, (3, 12)).astype(np.float32)
         obs_b, rew_b, done_b, info_b = batch.step(actions)
         obs_d, rew_d, done_d, info_d = dummy.step(actions)
