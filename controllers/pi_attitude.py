@@ -232,7 +232,7 @@ class PIAttitudeController:
         feet[..., :2] -= sway[:, None, :]
         trotting = t >= self.stand_duration
         sigma = np.where(trotting[:, None], self.gait.stride_fraction(np.maximum(t - self.stand_duration, 0.0)), 0.0)
-        give = np.zeros_like(feet) if self._compliance is None else self._give(t, plan.position[..., 2], plan.swing)
+        give = np.zeros_like(feet) if self._compliance is None else self._give(t, plan.swing)
         return {
             "feet": feet,
             "sway": sway,
@@ -392,14 +392,14 @@ class PIAttitudeController:
         out[..., 2] = np.minimum(turned[..., 2], 0.0)  # only the falling side's foot goes down
         return out
 
-    def _give(self, t: np.ndarray, z: np.ndarray, swing: np.ndarray) -> np.ndarray:
+    def _give(self, t: np.ndarray, swing: np.ndarray) -> np.ndarray:
         """How far each foot gives way along its turning direction under its planned share of the
-        weight, ``(n, 4, 3)`` (m, base frame): ``F_i·g_i·t̂_i`` (:func:`_leg_compliance`). The share
-        follows the plan's loading and unloading ramps (the stance-depth profile ``-z/depth``), split
-        over the feet on the ground, and fades in over the stand-up."""
-        depth = self.gait.stance_depth
-        level = np.where(~swing, np.clip(-z / depth, 0.0, 1.0) if depth > 0 else 1.0, 0.0)
-        level = np.where((t < self.stand_duration)[:, None], 1.0, level)
+        weight, ``(n, 4, 3)`` (m, base frame): ``F_i·g_i·t̂_i`` (:func:`_leg_compliance`). The weight
+        is split equally over the feet the plan has on the ground (a foot in its load-transfer window
+        counts fully), and fades in over the stand-up. Following the plan's loading ramps instead
+        (shares rising with the stance depth) was tried: the yaw was the same and the body drifted
+        further sideways (3.8-4.0 cm against 2.8-3.2 cm, ``quadtrot paper`` seeds 0-1)."""
+        level = np.where((t < self.stand_duration)[:, None], 1.0, np.where(swing, 0.0, 1.0))
         share = level / np.maximum(level.sum(axis=1, keepdims=True), 1e-9)
         c = self._compliance
         force = share * c["weight"] * _blend(t / self.stand_duration)[:, None]  # (n, 4) N

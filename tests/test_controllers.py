@@ -287,3 +287,14 @@ def test_the_sway_plan_is_the_one_of_the_env_s_own_model_and_gait(reference_xml_
     assert PIAttitudeController(gym.make("QuadTrot-v0", **kwargs)).sway is ours  # cached
     assert not np.allclose(ours.fore_aft, heavier.fore_aft) and not np.allclose(ours.lateral, menagerie.lateral)
     assert faster.period < ours.period
+
+
+def test_compliance_feed_forward_without_a_stance_depth_is_finite():
+    """With ``stance_depth=0`` every stance foot carries its full share from touch-down on."""
+    env = gym.make("QuadTrot-v0", stance_depth=0.0, episode_duration=1.5)
+    pi = PIAttitudeController(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(150):
+        action, _ = pi.predict(obs)
+        assert np.all(np.isfinite(action))
+        obs, *_ = env.step(action)

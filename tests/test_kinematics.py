@@ -475,3 +475,15 @@ def test_solve_rejects_wrong_shapes(robot, nominal_feet):
     q, clamped = kin.solve(p.tolist())  # any array-like
     np.testing.assert_allclose(q, kin.inverse(p).q, atol=1e-12)
     assert not clamped
+
+
+@pytest.mark.parametrize("method", ["foot_positions", "knee_positions", "jacobian", "shank_angular_velocity"])
+def test_non_finite_joint_angles_are_refused_by_name(our_kin, method) -> None:
+    q = np.zeros((4, 3))
+    q[2, 1] = np.nan
+    args = (q, np.zeros((4, 3))) if method == "shank_angular_velocity" else (q,)
+    with pytest.raises(ValueError, match=r"^q must be finite; got nan at index \(2, 1\)$"):
+        getattr(our_kin, method)(*args)
+    if method == "shank_angular_velocity":
+        with pytest.raises(ValueError, match=r"^qd must be finite; got inf at index \(0, 0\)$"):
+            our_kin.shank_angular_velocity(np.zeros((4, 3)), np.full((4, 3), np.inf))
