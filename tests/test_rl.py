@@ -284,7 +284,9 @@ def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
     for name in ("command.txt", "env_kwargs.json", "hyperparams.yml"):  # written before the first step
         assert (run / name).is_file(), name
     assert not (run / "model.zip").exists()
-    killed_at = max(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("model_*_steps.zip"))
+    # the latest whole checkpoint (SB3 writes the VecNormalize statistics last; the kill can land
+    # while a later model zip is half written, and resuming skips that one)
+    killed_at = max(int(p.name.split("_")[2]) for p in (run / "checkpoints").glob("model_vecnormalize_*_steps.pkl"))
 
     with pytest.raises(SystemExit, match=r"refusing .*--env-kwargs \{\"episode_duration\": 2.0\}"):
         train_main(["--resume", str(run), "--env-kwargs", json.dumps({"episode_duration": 2.0})])
