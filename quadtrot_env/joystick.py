@@ -135,7 +135,8 @@ class CommandSchedules:
         own draws), the first one taken up at once."""
         for i in ids:
             rng = rngs[i]
-            assert rng is not None  # set by the reset that called this
+            if rng is None:
+                raise RuntimeError(f"robot {i} has no random generator; reset it with a seed first")
             self.commands[i] = [self.sampler.draw(rng) for _ in range(self.count)]  # within the checked ranges
             self.pipeline.commands[i] = self.commands[i, 0]
             self.next[i] = 1
