@@ -46,12 +46,13 @@ axis (0.08 m), clipped.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
 
 from controllers import terrain
+from controllers.common import check_fields
 from controllers.odometry import heading_frame, stance_velocity
 from controllers.pi_attitude import STATE, STATE_SIZE, PIAttitudeController, PIConfig, _blend
 from quadtrot_env import constants as C
@@ -94,15 +95,7 @@ class FootPlacementConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
             raise TypeError(f"FootPlacementConfig.pi must be a PIConfig; got {type(self.pi).__name__}")
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name == "pi":
-                continue
-            if f.type == "bool":
-                if not isinstance(value, bool):
-                    raise ValueError(f"FootPlacementConfig.{f.name} must be True or False; got {value!r}")
-            elif isinstance(value, bool) or not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"FootPlacementConfig.{f.name} must be a finite number >= 0; got {value!r}")
+        check_fields(self, skip=("pi",))
         for name in ("velocity_filter", "terrain_filter"):
             if getattr(self, name) == 0:
                 raise ValueError(f"FootPlacementConfig.{name} must be > 0 s")

@@ -72,13 +72,13 @@ tilts more). See ``benchmarks/tune_pi.py``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import gymnasium as gym
 import numpy as np
 
 from controllers.balance import SwayPlan, plan_sway
-from controllers.common import as_batch
+from controllers.common import as_batch, check_fields
 from quadtrot_env import constants as C
 from quadtrot_env.gait import turn_directions, turning_stride
 from quadtrot_env.layout import slices
@@ -122,13 +122,7 @@ class PIConfig:
     compliance: bool = True
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type == "bool":
-                if not isinstance(value, bool):
-                    raise ValueError(f"PIConfig.{f.name} must be True or False; got {value!r}")
-            elif isinstance(value, bool) or not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"PIConfig.{f.name} must be a finite number >= 0; got {value!r}")
+        check_fields(self)
 
     @classmethod
     def paper(cls) -> PIConfig:
