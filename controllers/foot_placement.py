@@ -142,7 +142,10 @@ class FootPlacementPI(PIAttitudeController):
         command = obs[:, OBS_SLICES["command"]][:, :2]
         accel_time = np.maximum(np.linalg.norm(command, axis=-1) / max(cfg.max_accel, 1e-9), 1e-9)
         accel = _blend(trot_time / accel_time)[:, None]
-        error = ramp * self._velocity_error(obs, state, t, accel * command, trotting)  # (n, 2), planned - measured
+        legs = self._legs(obs, t)
+        error = ramp * self._velocity_error(
+            obs, state, t, accel * command, trotting, legs
+        )  # (n, 2), planned - measured
         integral = state[:, PLACEMENT["stride_integral"]] + self._stride_ki * error * self.dt
         limit = cfg.max_stride_correction
         integral = np.where(trotting[:, None], np.clip(integral, -limit, limit), 0.0)
@@ -157,19 +160,25 @@ class FootPlacementPI(PIAttitudeController):
         offset[..., :2] = now["sigma"][..., None] * per_leg * self.stance_duration_s  # σ·Δv·(Ts + τ) per leg
         offset[..., :2] += self._placement(state, -error, now["swing"], now["progress"], was_in_air, trotting)
         if cfg.terrain:
-            offset[..., 2] += self._terrain_shear(obs, state, t, now["feet"])
+            offset[..., 2] += self._terrain_shear(state, now["feet"], legs)
         return offset
 
-    def _terrain_shear(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, feet: np.ndarray) -> np.ndarray:
-        """Planned foot heights moved onto the estimated ground plane, ``(n, 4)`` (m); updates the fit."""
-        n = len(obs)
-        q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)
-        tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
-        contact = self._feet_down(obs, t)
+    def _legs(self, obs: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+        """What this step's odometry and slope estimate both read, computed once: joint angles
+        ``q (n, 4, 3)``, the feet by forward kinematics ``(n, 4, 3)`` (m, {B}), the IMU's roll and
+        pitch ``(n, 2)`` and the feet down (:meth:`_feet_down`) ``(n, 4)``."""
+        q = obs[:, OBS_SLICES["joint_pos"]].reshape(len(obs), C.N_LEGS, 3)
+        return {
+            "q": q,
+            "feet": self.kinematics.foot_positions(q),
+            "tilt": gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]]),
+            "contact": self._feet_down(obs, t),
+        }
+
+    def _terrain_shear(self, state: np.ndarray, feet: np.ndarray, legs: dict[str, np.ndarray]) -> np.ndarray:
+        """Planned ``feet`` heights moved onto the estimated ground plane, ``(n, 4)`` (m); updates the fit."""
         alpha = self.dt / self.placement_config.terrain_filter
-        fit = terrain.update_fit(
-            state[:, PLACEMENT["terrain"]], self.kinematics.foot_positions(q), tilt, contact, alpha
-        )
+        fit = terrain.update_fit(state[:, PLACEMENT["terrain"]], legs["feet"], legs["tilt"], legs["contact"], alpha)
         state[:, PLACEMENT["terrain"]] = fit
         slope = terrain.shrink(terrain.gradient(fit), self.placement_config.terrain_deadband)
         return slope[:, None, 0] * feet[..., 0] + slope[:, None, 1] * feet[..., 1]
@@ -193,19 +202,22 @@ class FootPlacementPI(PIAttitudeController):
         return out
 
     def _velocity_error(
-        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, command: np.ndarray, trotting: np.ndarray
+        self,
+        obs: np.ndarray,
+        state: np.ndarray,
+        t: np.ndarray,
+        command: np.ndarray,
+        trotting: np.ndarray,
+        legs: dict[str, np.ndarray],
     ) -> np.ndarray:
         """Planned (``command`` plus the sway's weave) minus measured body velocity along the
         commanded heading ``(n, 2)`` (m/s); 0 while standing up. Updates the filtered estimate."""
-        n = len(obs)
-        q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)
-        qd = obs[:, OBS_SLICES["joint_vel"]].reshape(n, C.N_LEGS, 3)
-        gyro = obs[:, OBS_SLICES["gyro"]]
-        contact = self._feet_down(obs, t)
-        gravity = obs[:, OBS_SLICES["gravity"]]
-        v_body, valid = stance_velocity(self.kinematics, q, qd, gyro, gravity, contact)
-        tilt = gravity_to_roll_pitch(gravity)
-        measured = heading_frame(v_body, tilt, obs[:, OBS_SLICES["heading_error"]][:, 0])
+        qd = obs[:, OBS_SLICES["joint_vel"]].reshape(len(obs), C.N_LEGS, 3)
+        gyro, gravity = obs[:, OBS_SLICES["gyro"]], obs[:, OBS_SLICES["gravity"]]
+        v_body, valid = stance_velocity(
+            self.kinematics, legs["q"], qd, gyro, gravity, legs["contact"], feet=legs["feet"]
+        )
+        measured = heading_frame(v_body, legs["tilt"], obs[:, OBS_SLICES["heading_error"]][:, 0])
         alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
         velocity = state[:, PLACEMENT["velocity"]]
         velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)

@@ -36,6 +36,7 @@ def stance_velocity(
     gravity: np.ndarray,
     contact: np.ndarray,
     rolling: float = ROLLING_FRACTION,
+    feet: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Base velocity in {B} (m/s, ``(n, 3)``) from the feet in contact, and whether any was.
 
@@ -46,10 +47,11 @@ def stance_velocity(
         gravity: unit gravity direction in {B}, ``(n, 3)`` (the observation's).
         contact: ``(n, 4)`` bool, the feet on the ground.
         rolling: the rolling fraction ``ρ``.
+        feet: ``kinematics.foot_positions(q)`` ``(n, 4, 3)`` when the caller has it already.
 
     Rows with no foot in contact get a zero velocity and ``False``.
     """
-    p = kinematics.foot_positions(q)  # (n, 4, 3)
+    p = kinematics.foot_positions(q) if feet is None else feet  # (n, 4, 3)
     foot_v = np.einsum("nlij,nlj->nli", kinematics.jacobian(q), qd)
     spin = gyro[:, None, :] + kinematics.shank_angular_velocity(q, qd)  # (n, 4, 3)
     radius = np.asarray(kinematics.foot_radius, dtype=np.float64)[..., None]  # (4, 1) or scalar

@@ -129,9 +129,10 @@ class QuadTrotVectorEnv(VectorEnv):
         a ValueError for a command out of range or out of the legs' reach."""
         rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
         values = np.broadcast_to(np.asarray(commands, dtype=np.float64), (len(rows), 3))
-        for command in np.unique(values, axis=0):
+        distinct = np.unique(values, axis=0)
+        for command in distinct:
             check_command(*(float(c) for c in command))
-        self.setup.check_reachable(np.unique(values, axis=0))
+        self.setup.check_reachable(distinct)
         self.pipeline.next_commands[rows] = values
 
     def set_yaw_rates(self, yaw_rate: Any, ids: Any = None) -> None:
