@@ -28,6 +28,13 @@ physics needs (each addition is a field, so each can be switched off and measure
   legs lean, and a leaning robot must step into its fall. Beyond ``catch_deadband`` of lean the swing
   feet turn with the stance legs' lean, so the foot on the falling side lands early, as a rigid
   robot's would.
+* **Anti-windup**: the stance legs' lean is clipped at ``max_correction``; once it is, the PI's
+  integral stops where the lean saturates (back-calculation) instead of winding on. Without it a
+  push that tips the body 20° for a few tenths of a second wound the integral up by radians, and
+  the legs went on leaning the same way after the body had come back: the robot rolled from −20° to
+  +40° and fell. Under 600 N × 0.1 s pushes every 2 s (the paper's gait, seeds 5000-5079) the PI
+  fell in 19 episodes of 80 with it, 36 without (FootPlacementPI: 18 against 34); on the
+  undisturbed runs the lean never saturates and nothing changes.
 * **Heading** (not in the paper, which leaves yaw uncontrolled and so drifts): a PI on the IMU heading
   error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
   σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's place in its stride (−½…½).
@@ -54,12 +61,18 @@ physics needs (each addition is a field, so each can be switched off and measure
   gains the heading of a 1 m/s trot (0.45 s, 0.25 s stances) swung by ±20-40°, and the heading
   loop alone keeps it within a few degrees there.
 
-Not solved here: the body still drifts 2-3 cm sideways (cycle-averaged). The drift is the roll
-loop's own output: the stance legs lean by the PI's change during each stance, a landing foot is put
-down level under its hip, so every stance moves the support sideways by the leg length times that
-change and the body's lateral offset from its line is ``h·u_roll`` (to a millimetre). Steering the
-support back (foot placement on that offset or on leg-odometry velocity) was tried: it helps on the
-flat run but tips the robot over with 4 ms of IMU latency.
+**Sway gain** (``sway_gain``): the sideways part of the sway plan is commanded at 0.93 of what the
+inverse dynamics asks for. The body's cycle-averaged lateral position follows the roll loop's
+output (each stance's lean moves the support sideways by the leg length times the PI's change, to a
+few millimetres), and with the full plan it strays 2-3 cm in the first two gait cycles, on every seed
+tried and always to the same side, then partly comes back. With 0.93 the worst drift is 1.5 cm
+(against 3.4 cm, seeds 10-19), roll and pitch are a little lower, the body weaves a little more
+(the roll loop takes up the rest of the balancing), and it walks 0.76 m of the planned 0.8 m
+instead of 0.84 m. At 0.9 and below the forward distance reaches the paper floor's 0.72 m (0.85:
+0.67 m, and the drift grows again). The cost: with 4 ms of IMU latency the max roll is 1.8° against
+0.7° (the drift there is 4.1 cm against 7.2 cm). The number comes
+from a sweep (``benchmarks/tune_sway.py``), not from a model; why a slightly smaller weave keeps the
+body on its line is not understood.
 
 Gains (``kp = 1``, ``ki = 40`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
 within a control step, so the loop is delay-limited; the pitch loop, with its long fore-aft lever
@@ -113,6 +126,7 @@ class PIConfig:
     max_yaw_rate: float = 0.3
     heading_control: bool = True
     sway: bool = True
+    sway_gain: float = 0.93
     per_leg: bool = True
     catch_gain: float = 1.0
     catch_deadband: float = 0.08
@@ -143,6 +157,15 @@ def _nominal_sway(env: object) -> SwayPlan:
         model = env.nominal_model()
         _SWAY_CACHE[key] = plan_sway(model, env.kinematics, env.gait, env.nominal_feet, env.config.base_height)
     return _SWAY_CACHE[key]
+
+
+def _commanded_sway(env: object, config: PIConfig) -> SwayPlan:
+    """The sway the controller commands: the nominal plan with its sideways part scaled by
+    ``sway_gain`` (zero without ``sway``)."""
+    if not config.sway:
+        return SwayPlan.zero(env.gait.period)
+    plan = _nominal_sway(env)
+    return replace(plan, lateral=plan.lateral * config.sway_gain)
 
 
 def _leg_compliance(env: object) -> dict[str, np.ndarray]:
@@ -197,7 +220,7 @@ class PIAttitudeController:
         self.max_offset = float(core.config.max_foot_offset)
         self.stand_duration = float(core.config.stand_duration)
         self._turn_dir = turn_directions(self.nominal)  # ẑ × p_nominal, (4, 3)
-        self.sway = _nominal_sway(core) if self.config.sway else SwayPlan.zero(self.gait.period)
+        self.sway = _commanded_sway(core, self.config)
         self._compliance = _leg_compliance(core) if self.config.compliance else None
         self._yaw_scale = (
             min(1.0, self.gait.period / self.config.yaw_hold_period) ** 2 if self.config.yaw_hold_period > 0 else 1.0
@@ -351,6 +374,7 @@ class PIAttitudeController:
         cfg, n = self.config, len(feet)
         was_in_air = state[:, STATE["in_air"]] > 0.5
         touchdown = state[:, STATE["touchdown"]].reshape(n, C.N_LEGS, 2)
+        u = self._unwound(u, touchdown, ~was_in_air & ~in_air, state)
         liftoff = state[:, STATE["liftoff"]].reshape(n, C.N_LEGS, 3)
         yaw_touchdown = state[:, STATE["yaw_touchdown"]]
         landed = was_in_air & ~in_air
@@ -372,6 +396,19 @@ class PIAttitudeController:
         state[:, STATE["in_air"]] = in_air
         state[:, STATE["yaw_touchdown"]] = yaw_touchdown
         return np.where(in_air[..., None], swing_comp, stance_comp)
+
+    def _unwound(self, u: np.ndarray, touchdown: np.ndarray, stance: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Anti-windup: the PI output ``u (n, 2)`` kept where no stance leg's lean ``u - touchdown``
+        passes ``max_correction`` (the lean is clipped there, so integrating further only winds the
+        integral up), the integral in ``state`` taken back by as much. Rows with no leg on the
+        ground, or whose stance legs' touch-downs lie further apart than twice the limit, are left."""
+        limit = self.config.max_correction
+        legs = stance[..., None]
+        lo = np.where(legs, touchdown, -np.inf).max(axis=1) - limit
+        hi = np.where(legs, touchdown, np.inf).min(axis=1) + limit
+        held = np.where(stance.any(axis=1)[:, None] & (lo <= hi), np.clip(u, lo, hi), u)
+        state[:, STATE["integral"]] -= u - held
+        return held
 
     def _catch(self, feet: np.ndarray, in_air: np.ndarray, lean: np.ndarray) -> np.ndarray:
         """Swing feet turned with the stance legs' mean lean beyond the deadband, ``(n, 4, 3)``."""

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
-from controllers.pi_attitude import STATE, STATE_SIZE
+from controllers.pi_attitude import STATE, STATE_SIZE, _nominal_sway
 from quadtrot_env.evaluation import run_episode, score_episode
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.rotations import turn_back_yaw
@@ -88,6 +88,22 @@ def test_paper_loop_integral_is_clamped(env):
     for _ in range(300):
         _, state = policy.predict(obs, state=state)
     assert state[0, STATE["integral"]][0] == pytest.approx(-policy.config.max_correction)
+
+
+def test_per_leg_integral_does_not_wind_up_past_the_stance_legs_lean(env):
+    """A held tilt saturates the stance legs' lean at ``max_correction``; the integral stops there
+    (back-calculation) instead of growing on, so the loop lets go as soon as the tilt does."""
+    policy = PIAttitudeController(env)
+    obs = _rolled(env.reset(seed=0)[0], 0.3)
+    state = policy.initial_state(1)
+    state[0, STATE["time"]] = env.unwrapped.config.stand_duration + 0.05  # trotting, every foot on the ground
+    cfg = policy.config
+    for _ in range(50):  # 0.5 s: unchecked, the integral would reach -ki·0.3·0.5 = -6 rad
+        _, state = policy.predict(obs, state=state)
+    touchdown = state[0, STATE["touchdown"]].reshape(4, 2)[:, 0]
+    u = cfg.kp * -0.3 + state[0, STATE["integral"]][0]
+    assert state[0, STATE["integral"]][0] > -1.0
+    assert u >= touchdown.max() - cfg.max_correction - 1e-9
 
 
 @pytest.mark.parametrize("heading_error", [0.5, -0.5])
@@ -205,6 +221,21 @@ def test_without_the_sway_the_trot_tips(env, pi_metrics):
     assert m["max_abs_roll_deg"] > 2 * pi_metrics["max_abs_roll_deg"] or m["diagonal_agreement"] < 0.75
 
 
+def test_sway_gain_scales_only_the_sideways_sway(env):
+    full = PIAttitudeController(env, PIConfig(sway_gain=1.0)).sway
+    scaled = PIAttitudeController(env).sway
+    np.testing.assert_allclose(scaled.lateral, PIConfig().sway_gain * full.lateral)
+    np.testing.assert_array_equal(scaled.fore_aft, full.fore_aft)
+
+
+def test_the_sway_gain_keeps_the_body_on_its_line(env, pi_metrics):
+    """The paper's Fig. 21 bound (2 cm of cycle-averaged sideways drift after t = 2 s) holds with the
+    default sway gain; commanding the whole sway plan drifts further."""
+    full = score_episode(env, PIAttitudeController(env, PIConfig(sway_gain=1.0)), seed=0)
+    assert pi_metrics["max_sideways_m"] <= 0.02 < full["max_sideways_m"], (pi_metrics, full["max_sideways_m"])
+    assert 0.72 <= pi_metrics["forward_distance_m"] <= 0.88
+
+
 def test_heading_hold_keeps_the_heading(env, pi_metrics):
     m = score_episode(env, PIAttitudeController(env, PIConfig(heading_control=False)), seed=0)
     assert pi_metrics["heading_drift_deg"] < 0.5 * m["heading_drift_deg"]
@@ -284,7 +315,8 @@ def test_the_sway_plan_is_the_one_of_the_env_s_own_model_and_gait(reference_xml_
     ).sway
     menagerie = PIAttitudeController(gym.make("QuadTrot-v0", xml_file=str(reference_xml_path), **kwargs)).sway
     faster = PIAttitudeController(gym.make("QuadTrot-v0", forward_speed=0.5, **kwargs)).sway
-    assert PIAttitudeController(gym.make("QuadTrot-v0", **kwargs)).sway is ours  # cached
+    env = gym.make("QuadTrot-v0", **kwargs)
+    assert _nominal_sway(env.unwrapped) is _nominal_sway(gym.make("QuadTrot-v0", **kwargs).unwrapped)  # cached
     assert not np.allclose(ours.fore_aft, heavier.fore_aft) and not np.allclose(ours.lateral, menagerie.lateral)
     assert faster.period < ours.period
 

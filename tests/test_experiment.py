@@ -10,9 +10,8 @@ from quadtrot_env.cli import main
 
 pytestmark = pytest.mark.slow  # the whole experiment with its video: about a minute and a half
 
-STRAIGHTNESS = ("pi sideways drift <= 2 cm",)
-"""The paper's Fig. 21 floor, reported but not yet met (README, "The paper's experiment"); the Fig. 20
-yaw floor is met and checked."""
+STRAIGHTNESS = ("pi sideways drift <= 2 cm", "pi yaw change from 1 s <= 0.67 deg")
+"""The paper's Fig. 21 and Fig. 20 floors (issue 12, item 4)."""
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +36,7 @@ def test_paper_floors_hold_and_are_reported_with_their_values(paper_run):
     _, metrics = paper_run
     floors = metrics["floors"]
     assert set(STRAIGHTNESS) <= set(floors) and len(floors) > len(STRAIGHTNESS)
-    unmet = {k: f for k, f in floors.items() if not f["met"] and k not in STRAIGHTNESS}
+    unmet = {k: f for k, f in floors.items() if not f["met"]}
     assert not unmet, unmet
     pi = metrics["summary"]["pi"]
     assert pi["max_abs_roll_deg"]["max"] <= 0.4 and pi["max_abs_pitch_deg"]["max"] <= 1.0

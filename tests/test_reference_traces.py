@@ -6,7 +6,9 @@
 resetting (no seed) on terminated/truncated and appending the reset observation; plus a full 9 s
 PI episode from seed 0. The trot is chaotic, so any change in the arithmetic shows here. The PI
 traces (``pi_base_*``, ``pi_episode_obs``) were re-recorded after the straightness change (the PI's
-compliance feed-forward and yaw hold, issue 12); the other keys are unchanged.
+compliance feed-forward and yaw hold, issue 12) and again after its sway gain went from 1 to 0.93
+(``pi_base_*`` once more after the PI's anti-windup, which the random actions' tilts set off; the
+undisturbed PI episode did not change); the other keys are unchanged.
 """
 
 from __future__ import annotations

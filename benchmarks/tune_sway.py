@@ -1,0 +1,88 @@
+"""Sweep of the PI's ``sway_gain``: how its default was chosen. Prints JSON; writes results.
+
+Usage: python benchmarks/tune_sway.py [--first-seed 10] [--seeds 10] [--workers 2]
+
+The PI reference commands the sideways part of the inverse-dynamics sway plan times ``sway_gain``
+(:mod:`controllers.pi_attitude`). For each gain, the paper's flat experiment and the same with 4 ms
+of IMU latency, on the tuning seeds (10-19 by default; the paper's report uses seeds 0-2). The
+table gives, over the seeds: the worst sideways drift (``max_sideways_m``: how far the gait-cycle
+average of the lateral position strays after t = 2 s; the paper's Fig. 21 floor is 2 cm), the
+forward distance (the paper's protocol plans 0.8 m; the report's floor is ±10 %), the worst max
+|roll| / |pitch| and max yaw change, falls, and the seeds meeting every trot floor. Writes
+``benchmarks/results/tune_sway.{json,md}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import gymnasium as gym
+from common import machine, meets_trot_floors, parallel_map, write_results
+
+import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from controllers import PIAttitudeController, PIConfig
+from quadtrot_env.evaluation import score_episode
+
+GAINS = (0.85, 0.88, 0.9, 0.93, 0.95, 1.0)
+CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}}
+
+
+def run(gain: float, case: str, seeds: list[int]) -> dict[str, float]:
+    env = gym.make("QuadTrot-v0", **CASES[case])
+    policy = PIAttitudeController(env, PIConfig(sway_gain=gain))
+    runs = [score_episode(env, policy, s) for s in seeds]
+    distance = [r["forward_distance_m"] for r in runs]
+    return {
+        "max_sideways_m": max(r["max_sideways_m"] for r in runs),
+        "min_forward_distance_m": min(distance),
+        "max_forward_distance_m": max(distance),
+        "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
+        "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),
+        "max_yaw_change_deg": max(r["max_yaw_change_deg"] for r in runs),
+        "falls": sum(r["fell"] for r in runs),
+        "trots": sum(meets_trot_floors(r, max_slip=0.02) for r in runs),
+    }
+
+
+def _cell(c: dict[str, float], n: int) -> str:
+    return (
+        f"{100 * c['max_sideways_m']:.2f} cm, {c['min_forward_distance_m']:.3f}-{c['max_forward_distance_m']:.3f} m, "
+        f"{c['max_abs_roll_deg']:.2f} / {c['max_abs_pitch_deg']:.2f}°, yaw {c['max_yaw_change_deg']:.2f}°, "
+        f"{int(c['falls'])} falls, {int(c['trots'])}/{n} trot"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--first-seed", type=int, default=10)
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    jobs = [(gain, case, seeds) for gain in GAINS for case in CASES]
+    results = parallel_map(run, jobs, args.workers, "sway gain sweep")
+    rows = [
+        {"sway_gain": gain, **dict(zip(CASES, results[i * len(CASES) : (i + 1) * len(CASES)], strict=True))}
+        for i, gain in enumerate(GAINS)
+    ]
+    default = PIConfig().sway_gain
+    result = {"benchmark": "tune_sway", "machine": machine(), "seeds": seeds, "default": default, "cases": CASES}
+    result["rows"] = rows
+    md = [
+        f"# PI sway gain sweep (seeds {seeds[0]}-{seeds[-1]})",
+        "",
+        "Per cell, over the seeds: worst sideways drift (floor 2 cm), forward distance (plan 0.8 m), worst max "
+        "|roll| / |pitch|, worst max yaw change (floor 0.67°), falls, seeds meeting every trot floor.",
+        "",
+        "| sway_gain | " + " | ".join(CASES) + " |",
+        "|---|" + "---|" * len(CASES),
+    ]
+    for r in rows:
+        mark = " **(default)**" if r["sway_gain"] == default else ""
+        md.append(f"| {r['sway_gain']}{mark} | " + " | ".join(_cell(r[c], len(seeds)) for c in CASES) + " |")
+    md += ["", "Produced by `python benchmarks/tune_sway.py`."]
+    write_results("tune_sway", result, md)
+
+
+if __name__ == "__main__":
+    main()
