@@ -10,7 +10,10 @@ looked up in the model's folder, then in its parents up to the run folder (:func
 * env kwargs: ``env_kwargs.json`` (the exact ``gymnasium.make("QuadTrot-v0", **kwargs)``), or
   the ``env_kwargs`` of rl-zoo3's ``QuadTrot-v0/args.yml``;
 * whether it was trained with normalisation: ``normalize`` in ``hyperparams.yml`` or rl-zoo3's
-  ``QuadTrot-v0/config.yml``.
+  ``QuadTrot-v0/config.yml``;
+* the env id it was trained on: ``env_id.txt`` (written with every agent folder since
+  ``quadtrot train --env-id``), else the one entry of ``hyperparams.yml``, else ``QuadTrot-v0``
+  (older agents and rl-zoo3 runs).
 
 A missing piece is an error naming the files looked for: an agent is never run on inputs it was
 not trained on.
@@ -36,6 +39,7 @@ from quadtrot_env.zoo import load_yaml, normalizes_observations
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 ENV_KWARGS_FILE = "env_kwargs.json"
+ENV_ID_FILE = "env_id.txt"
 HYPERPARAMS_FILE = "hyperparams.yml"
 COMMAND_FILE = "command.txt"
 ZOO_MODEL_FILES = (f"{ENV_ID}.zip", "best_model.zip")
@@ -55,6 +59,7 @@ class Agent:
     clip_obs: float = 10.0
     epsilon: float = 1e-8
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_id: str = ENV_ID
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self.obs_rms is None:
@@ -76,11 +81,12 @@ class Agent:
 @dataclass(frozen=True)
 class AgentFiles:
     """An agent's pieces: its SB3 zip, its VecNormalize statistics (``None``: trained without) and
-    its env kwargs, as found by :func:`find_agent_files`."""
+    its env kwargs and the env id it was trained on, as found by :func:`find_agent_files`."""
 
     model: Path
     vecnormalize: Path | None
     env_kwargs: dict[str, Any]
+    env_id: str = ENV_ID
 
 
 def load_agent(path: str | Path) -> Agent:
@@ -100,7 +106,7 @@ def load_agent(path: str | Path) -> Agent:
             continue
     if model is None:
         raise ValueError(f"{files.model} is not a stable-baselines3 PPO or SAC model")
-    agent = Agent(model, env_kwargs=files.env_kwargs)
+    agent = Agent(model, env_kwargs=files.env_kwargs, env_id=files.env_id)
     if files.vecnormalize is not None:
         vecnorm = read_vecnormalize(files.vecnormalize)
         if vecnorm.norm_obs:
@@ -121,7 +127,7 @@ def read_vecnormalize(path: Path) -> Any:
 
 
 def find_agent_files(path: str | Path) -> AgentFiles:
-    """Find an agent's model, statistics and env kwargs (see the module doc for where)."""
+    """Find an agent's model, statistics, env kwargs and env id (see the module doc for where)."""
     model = _model_file(Path(path))
     folders = search_folders(model.parent)
     where = ", ".join(str(f) for f in folders)
@@ -137,7 +143,7 @@ def find_agent_files(path: str | Path) -> AgentFiles:
         raise FileNotFoundError(
             f"no VecNormalize statistics for {model} ({why}): looked for {', '.join(looked_for)} in {where}"
         )
-    return AgentFiles(model, stats, env_kwargs)
+    return AgentFiles(model, stats, env_kwargs, _env_id(folders))
 
 
 def search_folders(start: Path) -> list[Path]:
@@ -178,11 +184,29 @@ def _env_kwargs(folders: list[Path]) -> dict[str, Any] | None:
     return None
 
 
+def _run_entry(path: Path) -> tuple[str, dict[str, Any]]:
+    """The env id and hyperparameters of a run's ``hyperparams.yml`` (one entry, keyed by the id)."""
+    entries = load_yaml(path)
+    if not isinstance(entries, dict) or len(entries) != 1:
+        raise ValueError(f"{path}: expected one entry keyed by the env id; got {entries!r:.200}")
+    env_id, entry = next(iter(entries.items()))
+    return str(env_id), dict(entry or {})
+
+
+def _env_id(folders: list[Path]) -> str:
+    for folder in folders:
+        if (folder / ENV_ID_FILE).is_file():
+            return (folder / ENV_ID_FILE).read_text().strip()
+        if (folder / HYPERPARAMS_FILE).is_file():
+            return _run_entry(folder / HYPERPARAMS_FILE)[0]
+    return ENV_ID
+
+
 def _trained_normalized(folders: list[Path]) -> bool | None:
     """Whether the run normalised observations, from its hyperparameters; ``None`` if unknown."""
     for folder in folders:
         if (folder / HYPERPARAMS_FILE).is_file():
-            entry = load_yaml(folder / HYPERPARAMS_FILE).get(ENV_ID, {})
+            entry = _run_entry(folder / HYPERPARAMS_FILE)[1]
             return normalizes_observations(entry.get("normalize", False))
         if (folder / ENV_ID / "config.yml").is_file():
             return normalizes_observations(load_yaml(folder / ENV_ID / "config.yml").get("normalize", False))

@@ -33,8 +33,8 @@ def _cmd_paper(args: argparse.Namespace) -> int:
 
 def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
     """``(env, policy)`` for ``pi``, ``open-loop``, ``foot-placement``, or a path to a
-    stable-baselines3 agent (its ``model.zip`` or folder; the env then uses the agent's
-    ``env_kwargs.json`` under ``env_kwargs``).
+    stable-baselines3 agent (its ``model.zip`` or folder; the env is the one it was trained on,
+    with the agent's ``env_kwargs.json`` under ``env_kwargs``).
 
     Loading a zip unpickles Python objects: only load files you trust.
     """
@@ -56,7 +56,7 @@ def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
     own = agent.env_kwargs
     if "scenario" in env_kwargs:  # a new world: keep only the agent's own settings (base policy, rewards)
         own = {k: v for k, v in own.items() if k not in SCENARIO_KNOBS}
-    return gym.make(ENV_ID, **{**own, **env_kwargs}), agent
+    return gym.make(agent.env_id, **{**own, **env_kwargs}), agent
 
 
 def classical_policies() -> dict[str, Any]:
@@ -133,6 +133,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     per_seed = [score_episode(env, policy, s) for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")]
     result = {
         "policy": args.policy,
+        "env_id": env.unwrapped.spec.id if env.unwrapped.spec else None,
         "env_kwargs": {k: v for k, v in vars(cfg).items() if k not in ("reward_scales", "randomization")},
         "seeds": list(seeds),
         "summary": summarize(per_seed),

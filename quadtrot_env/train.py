@@ -1,9 +1,12 @@
-"""``quadtrot train``: stable-baselines3 PPO (default) or SAC on ``QuadTrot-v0``, CleanRL style.
+"""``quadtrot train``: stable-baselines3 PPO (default) or SAC on ``QuadTrot-v0`` or
+``QuadTrotJoystick-v0`` (``--env-id``), CleanRL style.
 
 Reads top to bottom: arguments → hyperparameters (rl-zoo3 YAML) → seeded vector env (``--vec``:
 the native batch of :mod:`quadtrot_env.sb3` by default, or worker processes) (+ VecNormalize)
 → model → run folder → logger (stdout, CSV, tensorboard) → callbacks (checkpoints; an eval that
-scores the agent and the PI reference on the same held-out seeds) → learn → save the agent.
+scores the agent and a classical reference on the same held-out seeds: on ``QuadTrot-v0`` the PI
+on RMS tilt, on ``QuadTrotJoystick-v0`` FootPlacementPI on velocity tracking) → learn → save the
+agent (with ``env_id.txt``, so that loading it makes the env it was trained on).
 Runs are named ``{env}__{algo}__{seed}__{time}``; the run folder holds, as the run goes:
 
 * from its first second: ``command.txt`` (the command), ``env_kwargs.json`` and ``hyperparams.yml``
@@ -24,6 +27,7 @@ Example (a residual on the PI under pushes; the shipped agents' exact commands a
 ``benchmarks/agents/ppo_residual_push/seed_*/command.txt``)::
 
     quadtrot train --algo ppo --seed 1 --n-envs 2 --env-kwargs '{"scenario": "push", "base_policy": "pi"}'
+    quadtrot train --env-id QuadTrotJoystick-v0 --seed 1
 """
 
 from __future__ import annotations
@@ -40,9 +44,10 @@ from typing import Any
 
 import numpy as np
 
-from quadtrot_env import ENV_ID
+from quadtrot_env import ENV_ID, JOYSTICK_ENV_ID
 from quadtrot_env.agents import (
     COMMAND_FILE,
+    ENV_ID_FILE,
     ENV_KWARGS_FILE,
     HYPERPARAMS_FILE,
     MODEL_FILE,
@@ -61,9 +66,11 @@ CHECKPOINTS = "checkpoints"
 CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
 RUN_KEYS = ("n_envs", "n_timesteps", "env_kwargs")
+"""Entries of a hyperparams.yml that describe the run rather than the algorithm's constructor."""
 VEC_BACKENDS = ("auto", "batch", "subproc")
 """``--vec`` choices; ``auto`` is ``batch``, the faster (``benchmarks/bench_training.py``)."""
-"""Entries of a hyperparams.yml that describe the run rather than the algorithm's constructor."""
+ENV_IDS = (ENV_ID, JOYSTICK_ENV_ID)
+"""``--env-id`` choices."""
 
 
 def hyperparams_dir() -> Path:
@@ -98,6 +105,7 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
         return value if defaults else argparse.SUPPRESS
 
     p.add_argument("--algo", choices=("ppo", "sac"), default=d("ppo"))
+    p.add_argument("--env-id", choices=ENV_IDS, default=d(ENV_ID), help="the task (default %(default)s)")
     p.add_argument("--seed", type=int, default=d(0))
     p.add_argument(
         "--n-envs", type=int, default=d(None), help="parallel envs (robots of one batch, or worker processes)"
@@ -147,6 +155,7 @@ class RunPlan:
     eval_freq: int
     eval_episodes: int
     vec: str = "auto"
+    env_id: str = ENV_ID
 
     @property
     def backend(self) -> str:
@@ -155,11 +164,11 @@ class RunPlan:
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> RunPlan:
-        raw = raw_hyperparams(args.algo, path=args.hyperparams)
+        raw = raw_hyperparams(args.algo, args.env_id, path=args.hyperparams)
         n_envs, total = int(args.n_envs or raw.get("n_envs", 1)), int(args.timesteps or raw["n_timesteps"])
         env_kwargs = {**(raw.get("env_kwargs") or {}), **args.env_kwargs}
         hp = {**raw, "n_envs": n_envs, "n_timesteps": total}
-        return cls(args.algo, args.seed, n_envs, total, hp, env_kwargs, *_freqs(args), vec=args.vec)
+        return cls(args.algo, args.seed, n_envs, total, hp, env_kwargs, *_freqs(args), vec=args.vec, env_id=args.env_id)
 
     @classmethod
     def from_run(cls, run_dir: Path) -> RunPlan:
@@ -168,7 +177,7 @@ class RunPlan:
         if missing:
             raise SystemExit(f"--resume {run_dir}: not a quadtrot train run folder (no {', '.join(missing)})")
         original = parse_args(_original_argv(run_dir))
-        hp = raw_hyperparams(original.algo, path=run_dir / HYPERPARAMS_FILE)
+        hp = raw_hyperparams(original.algo, original.env_id, path=run_dir / HYPERPARAMS_FILE)
         env_kwargs = json.loads((run_dir / ENV_KWARGS_FILE).read_text())
         return cls(
             original.algo,
@@ -179,6 +188,7 @@ class RunPlan:
             env_kwargs,
             *_freqs(original),
             vec=original.vec,
+            env_id=original.env_id,
         )
 
     def model_kwargs(self) -> dict[str, Any]:
@@ -215,6 +225,7 @@ def resume_conflicts(argv: list[str], run_dir: Path, run: RunPlan) -> list[str]:
     given = vars(build_parser(defaults=False).parse_args(argv))
     asked = parse_args(argv)
     asked.algo = given.get("algo", run.algo)
+    asked.env_id = given.get("env_id", run.env_id)
     asked.hyperparams = given.get("hyperparams", run_dir / HYPERPARAMS_FILE)  # the run's, unless another is named
     plan = RunPlan.from_args(asked)
     option_field = {"timesteps": "total", "hyperparams": "hyperparams"} | {f.name: f.name for f in fields(RunPlan)}
@@ -247,54 +258,108 @@ def attitude_score(env: Any, policy: Any, seeds: list[int]) -> dict[str, float]:
     }
 
 
-def make_eval_callback(env_kwargs: dict[str, Any], vecnorm: Any, freq: int, seeds: list[int], best_dir: Path) -> Any:
-    """An SB3 callback scoring the agent and the PI reference on the same held-out seeds.
+def tracking_score(env: Any, policy: Any, seeds: list[int]) -> dict[str, float]:
+    """How well ``policy`` follows the commands of ``env`` (``QuadTrotJoystick-v0``) over ``seeds``:
+    the mean over the trot (after the stand-up) of the planar velocity error
+    ``|(v_forward, v_lateral) - (c_x, c_y)|`` (m/s, heading frame) and of the yaw-rate error
+    ``|ω_z - c_ωz|`` (rad/s), each episode weighted by its steps, and the falls."""
+    linear, yaw, falls = [], [], 0.0
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        state, start, done, info = None, True, False, {}
+        stand = float(env.unwrapped.config.stand_duration)
+        while not done:
+            action, state = policy.predict(obs, state, np.array([start]), deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            start, done = False, terminated or truncated
+            if info["time"] >= stand:
+                c = info["command"]
+                linear.append(float(np.hypot(info["forward_velocity"] - c[0], info["lateral_velocity"] - c[1])))
+                yaw.append(abs(float(info["yaw_rate"]) - float(c[2])))
+        falls += float(info.get("fell", False) or info.get("physics_error", False))
+    return {
+        "tracking_error_mps": float(np.mean(linear)) if linear else float("nan"),
+        "yaw_rate_error_radps": float(np.mean(yaw)) if yaw else float("nan"),
+        "falls": falls,
+    }
 
-    The PI runs on the same scenario without the residual (``base_policy="trot"``); its score is
-    computed once. Logged under ``eval/``: ``agent_rms_attitude_deg``, ``pi_rms_attitude_deg``,
-    ``agent_vs_pi`` (ratio), falls and speeds. The agent with the lowest RMS tilt and no falls so
-    far (``best_dir/eval.json`` remembers it across ``--resume``) is saved to ``best_dir``.
+
+@dataclass(frozen=True)
+class EvalTask:
+    """What the in-training eval measures for one env id: the score, the key it ranks agents by
+    (lower is better), and the classical reference it compares with (named in the logs)."""
+
+    score: Any  # (env, policy, seeds) -> dict[str, float]
+    key: str
+    reference: str
+
+    def reference_policy(self, env: Any) -> Any:
+        from controllers import FootPlacementPI, PIAttitudeController
+
+        return {"pi": PIAttitudeController, "foot_placement": FootPlacementPI}[self.reference](env)
+
+
+EVAL_TASKS: dict[str, EvalTask] = {
+    ENV_ID: EvalTask(attitude_score, "rms_attitude_deg", "pi"),
+    JOYSTICK_ENV_ID: EvalTask(tracking_score, "tracking_error_mps", "foot_placement"),
+}
+"""Per env id, the eval of :func:`make_eval_callback`."""
+
+
+def make_eval_callback(
+    env_id: str, env_kwargs: dict[str, Any], vecnorm: Any, freq: int, seeds: list[int], best_dir: Path
+) -> Any:
+    """An SB3 callback scoring the agent and a classical reference on the same held-out seeds.
+
+    The reference (:data:`EVAL_TASKS`: the PI on ``QuadTrot-v0``, scored by RMS tilt;
+    FootPlacementPI on ``QuadTrotJoystick-v0``, scored by velocity tracking error) runs on the same
+    scenario without the residual (``base_policy="trot"``); its score is computed once. Logged
+    under ``eval/``: ``agent_{score}`` and ``{reference}_{score}`` for every score, and
+    ``agent_vs_{reference}`` (ratio of the ranking key). The agent with the lowest key and no falls
+    so far (``best_dir/eval.json`` remembers it across ``--resume``) is saved to ``best_dir``.
     """
     import gymnasium as gym
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from controllers import PIAttitudeController
+    task = EVAL_TASKS[env_id]
 
-    class PIComparisonEval(BaseCallback):
+    class ReferenceEval(BaseCallback):
         def _on_training_start(self) -> None:
-            self.agent_env = gym.make(ENV_ID, **env_kwargs)
-            self.pi_env = gym.make(ENV_ID, **{**env_kwargs, "base_policy": "trot"})
-            self.pi_score = attitude_score(self.pi_env, PIAttitudeController(self.pi_env), seeds)
+            self.agent_env = gym.make(env_id, **env_kwargs)
+            ref_env = gym.make(env_id, **{**env_kwargs, "base_policy": "trot"})
+            self.ref_score = task.score(ref_env, task.reference_policy(ref_env), seeds)
             previous = best_dir / "eval.json"
             self.last = self.num_timesteps
-            self.best = json.loads(previous.read_text())["rms_attitude_deg"] if previous.is_file() else float("inf")
+            self.best = json.loads(previous.read_text())[task.key] if previous.is_file() else float("inf")
 
         def _on_step(self) -> bool:
             if self.num_timesteps - self.last < freq:
                 return True
             self.last = self.num_timesteps
-            agent = Agent(self.model, obs_rms=getattr(vecnorm, "obs_rms", None))
-            score = attitude_score(self.agent_env, agent, seeds)
+            agent = Agent(self.model, obs_rms=getattr(vecnorm, "obs_rms", None), env_id=env_id)
+            score = task.score(self.agent_env, agent, seeds)
             for k, v in score.items():
                 self.logger.record(f"eval/agent_{k}", v)
-                self.logger.record(f"eval/pi_{k}", self.pi_score[k])
-            self.logger.record("eval/agent_vs_pi", score["rms_attitude_deg"] / self.pi_score["rms_attitude_deg"])
-            if score["falls"] == 0 and score["rms_attitude_deg"] < self.best:
-                self.best = score["rms_attitude_deg"]
-                save_agent(best_dir, self.model, vecnorm, env_kwargs)
+                self.logger.record(f"eval/{task.reference}_{k}", self.ref_score[k])
+            self.logger.record(f"eval/agent_vs_{task.reference}", score[task.key] / self.ref_score[task.key])
+            if score["falls"] == 0 and score[task.key] < self.best:
+                self.best = score[task.key]
+                save_agent(best_dir, self.model, vecnorm, env_kwargs, env_id)
                 (best_dir / "eval.json").write_text(json.dumps({"env_steps": self.num_timesteps, **score}) + "\n")
             return True
 
-    return PIComparisonEval()
+    return ReferenceEval()
 
 
-def save_agent(folder: Path, model: Any, vecnorm: Any, env_kwargs: dict[str, Any]) -> None:
-    """Write an agent folder: ``model.zip``, ``vecnormalize.pkl`` (if normalised), ``env_kwargs.json``."""
+def save_agent(folder: Path, model: Any, vecnorm: Any, env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> None:
+    """Write an agent folder: ``model.zip``, ``vecnormalize.pkl`` (if normalised), ``env_kwargs.json``
+    and ``env_id.txt``."""
     folder.mkdir(parents=True, exist_ok=True)
     model.save(folder / MODEL_FILE)
     if vecnorm is not None:
         vecnorm.save(str(folder / VECNORMALIZE_FILE))
     (folder / ENV_KWARGS_FILE).write_text(json.dumps(env_kwargs, indent=2) + "\n")
+    (folder / ENV_ID_FILE).write_text(env_id + "\n")
 
 
 def plot_training_curve(progress_csvs: Path | list[Path], out: Path) -> None:
@@ -382,8 +447,8 @@ def main(argv: list[str] | None = None) -> Path:
             return run_dir
     else:
         plan = RunPlan.from_args(args)
-        _check_env_kwargs(plan.env_kwargs)  # a clear error now, not one from a worker process
-        run_dir = args.out / f"{ENV_ID}__{plan.algo}__{plan.seed}__{int(time.time())}"
+        _check_env_kwargs(plan.env_id, plan.env_kwargs)  # a clear error now, not one from a worker process
+        run_dir = args.out / f"{plan.env_id}__{plan.algo}__{plan.seed}__{int(time.time())}"
 
     set_random_seed(plan.seed)
     venv = _make_venv(plan)
@@ -393,14 +458,14 @@ def main(argv: list[str] | None = None) -> Path:
         run_dir.mkdir(parents=True, exist_ok=False)
         (run_dir / COMMAND_FILE).write_text(_command_line(argv) + "\n")
         (run_dir / ENV_KWARGS_FILE).write_text(json.dumps(plan.env_kwargs, indent=2) + "\n")
-        (run_dir / HYPERPARAMS_FILE).write_text(yaml.safe_dump({ENV_ID: plan.hyperparams}, sort_keys=False))
+        (run_dir / HYPERPARAMS_FILE).write_text(yaml.safe_dump({plan.env_id: plan.hyperparams}, sort_keys=False))
     else:
         with (run_dir / COMMAND_FILE).open("a") as f:
             f.write(f"# resumed at {resumed_at or 0} steps: {_command_line(argv)}\n")
     print(f"run {run_dir.name} -> {run_dir}" + (f" (resumed at {resumed_at or 0} steps)" if args.resume else ""))
     elapsed = _learn(plan, model, venv, run_dir, log_dir, args.no_progress)
 
-    save_agent(run_dir, model, _vecnorm(venv), plan.env_kwargs)
+    save_agent(run_dir, model, _vecnorm(venv), plan.env_kwargs, plan.env_id)
     stats = {"env_steps": int(model.num_timesteps), "wall_s": elapsed}
     stats["env_steps_per_s"] = (model.num_timesteps - (resumed_at or 0)) / max(elapsed, 1e-9)
     if args.resume:
@@ -421,10 +486,10 @@ def _command_line(argv: list[str]) -> str:
     return "quadtrot train " + " ".join(shlex.quote(a) for a in argv)
 
 
-def _check_env_kwargs(env_kwargs: dict[str, Any]) -> None:
+def _check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
     import gymnasium as gym
 
-    gym.make(ENV_ID, **env_kwargs).close()
+    gym.make(env_id, **env_kwargs).close()
 
 
 def _make_venv(plan: RunPlan) -> Any:
@@ -436,12 +501,16 @@ def _make_venv(plan: RunPlan) -> Any:
     if plan.backend == "batch":
         from quadtrot_env.sb3 import BatchVecEnv
 
-        venv = VecMonitor(BatchVecEnv(plan.n_envs, plan.env_kwargs))
+        venv = VecMonitor(BatchVecEnv(plan.n_envs, plan.env_kwargs, env_id=plan.env_id))
         venv.seed(plan.seed)
         return venv
     vec_cls = SubprocVecEnv if plan.n_envs > 1 else DummyVecEnv
     return make_vec_env(
-        f"quadtrot_env:{ENV_ID}", n_envs=plan.n_envs, seed=plan.seed, vec_env_cls=vec_cls, env_kwargs=plan.env_kwargs
+        f"quadtrot_env:{plan.env_id}",
+        n_envs=plan.n_envs,
+        seed=plan.seed,
+        vec_env_cls=vec_cls,
+        env_kwargs=plan.env_kwargs,
     )
 
 
@@ -513,7 +582,8 @@ def _learn(plan: RunPlan, model: Any, venv: Any, run_dir: Path, log_dir: Path, n
     callbacks = [checkpoints]
     if plan.eval_freq > 0:
         seeds = list(EVAL_SEEDS[: plan.eval_episodes])
-        callbacks.append(make_eval_callback(plan.env_kwargs, vecnorm, plan.eval_freq, seeds, run_dir / "best"))
+        best = run_dir / "best"
+        callbacks.append(make_eval_callback(plan.env_id, plan.env_kwargs, vecnorm, plan.eval_freq, seeds, best))
     remaining = plan.total - model.num_timesteps
     start = time.perf_counter()
     if remaining > 0:

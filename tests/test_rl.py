@@ -117,6 +117,36 @@ def test_short_ppo_run_trains_saves_loads_and_evaluates(ppo_run):
     assert np.isfinite(m["rms_attitude_deg"])
 
 
+@pytest.mark.slow
+def test_a_joystick_run_trains_evaluates_on_tracking_and_loads_into_its_own_env(tmp_path, capsys):
+    """``--env-id QuadTrotJoystick-v0``: the run is named for it, the in-training eval scores
+    velocity tracking against FootPlacementPI, and the saved agent loads into the joystick env."""
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO.replace("QuadTrot-v0:", "QuadTrotJoystick-v0:"))
+    args = ["--env-id", "QuadTrotJoystick-v0", "--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress"]
+    args += ["--eval-freq", "128", "--eval-episodes", "1", "--checkpoint-freq", "128"]
+    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 2.0})])
+    assert run.name.startswith("QuadTrotJoystick-v0__ppo__0__")
+    assert (run / "env_id.txt").read_text().strip() == "QuadTrotJoystick-v0"
+    log = (run / "progress.csv").read_text()
+    assert "eval/agent_tracking_error_mps" in log and "eval/foot_placement_tracking_error_mps" in log
+    for folder in (run, run / "checkpoints" / "model_128_steps.zip"):
+        assert load_agent(folder).env_id == "QuadTrotJoystick-v0"
+    capsys.readouterr()
+    assert main(["evaluate", "--policy", str(run), "--episodes", "1", "--env-kwargs", '{"episode_duration": 2.0}']) == 0
+    assert '"env_id": "QuadTrotJoystick-v0"' in capsys.readouterr().out
+
+
+def test_tracking_score_reads_the_commands_of_the_episode():
+    from controllers import FootPlacementPI, OpenLoopTrot
+    from quadtrot_env.train import tracking_score
+
+    env = gym.make("QuadTrotJoystick-v0", episode_duration=4.0)
+    tracked = tracking_score(env, FootPlacementPI(env), [3])
+    loose = tracking_score(env, OpenLoopTrot(env), [3])
+    assert tracked["falls"] == 0 and 0 < tracked["tracking_error_mps"] < loose["tracking_error_mps"]
+
+
 def test_init_from_starts_a_new_run_from_an_agent(ppo_run, tmp_path):
     from stable_baselines3 import PPO
 
