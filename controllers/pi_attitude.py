@@ -64,8 +64,8 @@ physics needs (each addition is a field, so each can be switched off and measure
 **Sway gain** (``sway_gain``): the sideways part of the sway plan is commanded at 0.93 of what the
 inverse dynamics asks for. The body's cycle-averaged lateral position follows the roll loop's
 output (each stance's lean moves the support sideways by the leg length times the PI's change, to a
-few millimetres), and with the full plan it strays 2-3 cm in the first two gait cycles, on every seed
-tried and always to the same side, then partly comes back. With 0.93 the worst drift is 1.5 cm
+few millimetres), and with the full plan it strays 2-3 cm in the first two gait cycles (to the
+same side on each of seeds 0-7, which were looked at one by one), then partly comes back. With 0.93 the worst drift is 1.5 cm
 (against 3.4 cm, seeds 10-19), roll and pitch are a little lower, the body weaves a little more
 (the roll loop takes up the rest of the balancing), and it walks 0.76 m of the planned 0.8 m
 instead of 0.84 m. At 0.9 and below the forward distance reaches the paper floor's 0.72 m (0.85:
