@@ -65,14 +65,15 @@ physics needs (each addition is a field, so each can be switched off and measure
 inverse dynamics asks for. The body's cycle-averaged lateral position follows the roll loop's
 output (each stance's lean moves the support sideways by the leg length times the PI's change, to a
 few millimetres), and with the full plan it strays 2-3 cm in the first two gait cycles (to the
-same side on each of seeds 0-7, which were looked at one by one), then partly comes back. With 0.93 the worst drift is 1.5 cm
-(against 3.4 cm, seeds 10-19), roll and pitch are a little lower, the body weaves a little more
-(the roll loop takes up the rest of the balancing), and it walks 0.76 m of the planned 0.8 m
-instead of 0.84 m. At 0.9 and below the forward distance reaches the paper floor's 0.72 m (0.85:
-0.67 m, and the drift grows again). The cost: with 4 ms of IMU latency the max roll is 1.8° against
-0.7° (the drift there is 4.1 cm against 7.2 cm). The number comes
-from a sweep (``benchmarks/tune_sway.py``), not from a model; why a slightly smaller weave keeps the
-body on its line is not understood.
+same side on each of seeds 0-7, which were looked at one by one), then partly comes back. With
+0.93 the worst drift is 1.5 cm (against 3.4 cm, seeds 10-19), roll and pitch are a little lower,
+the body weaves a little more (the roll loop takes up the rest of the balancing), and it walks
+0.76 m of the planned 0.8 m instead of 0.84 m. At 0.9 and below the forward distance reaches the
+paper floor's 0.72 m (0.85: 0.67 m, and the drift grows again). The cost: with 4 ms of IMU latency
+the max roll is 1.8° against 0.7° (the drift there is 4.1 cm against 7.2 cm), and on the Menagerie
+model the paper's trot meets its floors on fewer seeds (``benchmarks/bench_gait.py``). The number
+comes from a sweep (``benchmarks/tune_sway.py``), not from a model; why a slightly smaller weave
+keeps the body on its line is not understood.
 
 Gains (``kp = 1``, ``ki = 40`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
 within a control step, so the loop is delay-limited; the pitch loop, with its long fore-aft lever

@@ -264,10 +264,10 @@ def tracking_score(env: Any, policy: Any, seeds: list[int]) -> dict[str, float]:
     ``|(v_forward, v_lateral) - (c_x, c_y)|`` (m/s, heading frame) and of the yaw-rate error
     ``|ω_z - c_ωz|`` (rad/s), each episode weighted by its steps, and the falls."""
     linear, yaw, falls = [], [], 0.0
+    stand = float(env.unwrapped.config.stand_duration)
     for seed in seeds:
         obs, _ = env.reset(seed=seed)
         state, start, done, info = None, True, False, {}
-        stand = float(env.unwrapped.config.stand_duration)
         while not done:
             action, state = policy.predict(obs, state, np.array([start]), deterministic=True)
             obs, _, terminated, truncated, info = env.step(action)
