@@ -1,7 +1,7 @@
 """Foot placement on top of the PI reference: the third step of the classical ladder.
 
 :class:`FootPlacementPI` is :class:`~controllers.pi_attitude.PIAttitudeController` (attitude loop,
-sway, catch, heading loop, all unchanged) plus velocity feedback through the feet and a slope
+sway, catch, heading loop; only the stance legs' lean limit is lower, 5) plus velocity feedback through the feet and a slope
 estimate, using only what a real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
 command in the observation. It never reads the simulator's base state.
 
@@ -39,6 +39,33 @@ command in the observation. It never reads the simulator's base state.
    body stays level with its feet under its hips, uphill and down: without it a 10° slope
    saturates the foot offsets (the leg-vector method levels the body by turning the legs about
    the base, leaving the support 8.7 cm uphill of the centre of mass) and every policy falls.
+5. **Push recovery** (slow trots, the paper's 2 s one; ``benchmarks/tune_push.py``). Under the
+   ladder's 600 N × 0.1 s pushes the falls come mostly from pushes in the hand-over or the early
+   swing, towards the side of a foot that is lifting: the body tips about the support diagonal onto
+   a leg that is rising away from the ground. Two changes:
+
+   * **Brace** (``brace_drop``): a foot in the first ``brace_progress`` of its airborne time whose
+     corner of the body has sunk by more than ``brace_drop`` (from the IMU: ``pitch·x - roll·y``
+     at the nominal foot; 1.2 cm is 2-3° of tilt, four times the undisturbed trot's) is kept on the
+     ground, loaded like a stance foot, moving back as one, and compensated as a stance leg by the
+     PI (:meth:`~controllers.pi_attitude.PIAttitudeController._kept_down`), so that it pushes its
+     corner back up instead of leaving. It lets go once the sink is below ``brace_release`` of the
+     threshold or at ``brace_until`` of the airborne time, and then swings the rest of the way (the
+     offset's step at the release fades out over the remaining swing). Only on trots of period
+     ``brace_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
+     in probe runs bracing there broke the 1 m/s trot's speed tracking.
+   * **Lean limit**: the PI underneath clips the stance legs' lean at ``LEAN_LIMIT`` (0.13 rad)
+     instead of the reference's 0.17. The larger lean, saturating the 8 cm offsets, rocked the
+     robot in the seconds after a push until it fell. 0.10 rad halves the falls again but costs the
+     undisturbed 0.1 m/s trot its 2° RMS tilt floor (the lean is also how the roll loop moves the
+     body over its support).
+
+   Falls of 160 robots, tuning seeds 5000-5159 / unseen seeds 6000-6159 (and the worst RMS tilt
+   of the undisturbed 0.1 m/s command): lean 0.17 without the brace (the settings before) 42 / 37
+   (0.79°); 0.17 with it 32 / 39; 0.13 without 26 / 24; **0.13 with it 17 / 21 (0.98°)**; 0.10
+   with it 13 / 14 but 2.63°. Not 0: about 70-90 % of the falls that are left still come from
+   pushes within 0.35 s of a switch of the pairs (35 % of the time), which only a step that
+   changes the gait's timing, with more reach than the 8 cm offsets, would catch.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -67,8 +94,16 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "placement": 2 * C.N_LEGS,  # per leg: the placement offset of the last step (m, x y)
     "hold": 2 * C.N_LEGS,  # per leg: the placement it landed with, held in stance (m)
     "terrain": terrain.STATE_SIZE,  # running plane fit of the stance feet (m²)
+    "brace": C.N_LEGS,  # per leg: 1 while a lifting foot is kept on the ground
+    "brace_feet": 3 * C.N_LEGS,  # per leg: where it is kept (m, {B}, planned feet less the sway)
+    "release": 3 * C.N_LEGS,  # per leg: the offset's step at its release, faded out over the swing (m)
+    "release_progress": C.N_LEGS,  # per leg: airborne progress at its release (1: not braced this swing)
+    "offset": 3 * C.N_LEGS,  # per leg: the last step's offset (m)
 }
 """Columns this controller appends to the PI's state, by name."""
+LEAN_LIMIT = 0.13
+"""The stance legs' lean limit (rad) of the PI underneath (the reference's ``max_correction`` is
+0.17): see the module doc, 5."""
 PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s in slices(PLACEMENT_FIELDS).items()}
 
 
@@ -76,9 +111,12 @@ PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s 
 class FootPlacementConfig:
     """Gains of :class:`FootPlacementPI` (velocities in m/s, times in s, lengths in m).
 
-    ``pi`` is the attitude controller underneath: the reference's defaults."""
+    ``pi`` is the attitude controller underneath: the reference's defaults with the stance legs'
+    lean limited to :data:`LEAN_LIMIT` (module doc, 5). ``brace_drop`` (m; 0 switches the brace
+    off), ``brace_release`` (fraction of it), ``brace_progress`` and ``brace_until`` (fractions of
+    the airborne time), ``brace_min_period`` (s): the brace (module doc, 5)."""
 
-    pi: PIConfig = field(default_factory=PIConfig)
+    pi: PIConfig = field(default_factory=lambda: PIConfig(max_correction=LEAN_LIMIT))
     velocity_filter: float = 0.15
     stride_kp: float = 0.2
     stride_ki: float = 1.0
@@ -91,6 +129,11 @@ class FootPlacementConfig:
     terrain: bool = True
     terrain_filter: float = 0.5
     terrain_deadband: float = 0.02
+    brace_drop: float = 0.012
+    brace_release: float = 0.5
+    brace_progress: float = 0.3
+    brace_until: float = 0.5
+    brace_min_period: float = 1.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
@@ -99,6 +142,9 @@ class FootPlacementConfig:
         for name in ("velocity_filter", "terrain_filter"):
             if getattr(self, name) == 0:
                 raise ValueError(f"FootPlacementConfig.{name} must be > 0 s")
+        for name in ("brace_release", "brace_progress", "brace_until"):
+            if getattr(self, name) > 1:
+                raise ValueError(f"FootPlacementConfig.{name} must be in [0, 1]; got {getattr(self, name)!r}")
 
 
 class FootPlacementPI(PIAttitudeController):
@@ -124,12 +170,61 @@ class FootPlacementPI(PIAttitudeController):
         cfg = self.placement_config
         scale = min(1.0, cfg.gain_period / self.gait.period) ** 2
         self._stride_kp, self._stride_ki = cfg.stride_kp * scale, cfg.stride_ki * scale
+        self._bracing = cfg.brace_drop > 0 and self.gait.period >= cfg.brace_min_period
 
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
         was_in_air = state[:, STATE["in_air"]] > 0.5
         extra = self._placement_offsets(obs, state, t, was_in_air)
-        return super()._offsets(obs, state) + extra
+        was_braced = state[:, PLACEMENT["brace"]] > 0.5
+        offset = super()._offsets(obs, state)  # calls _kept_down, which updates the brace
+        braced = state[:, PLACEMENT["brace"]] > 0.5
+        extra[..., :2] = np.where(braced[..., None], 0.0, extra[..., :2])  # a braced foot stays where it is
+        return self._fade_release(state, offset + extra, was_braced & ~braced, t)
+
+    def _kept_down(
+        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, now: dict[str, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The brace (module doc, 5): lifting feet ``(n, 4)`` kept on the ground where the body
+        falls towards them, and where ``(n, 4, 3)``; updates ``state``."""
+        cfg, n = self.placement_config, len(obs)
+        if not self._bracing:
+            return None
+        in_air, progress = now["swing"], now["progress"]
+        tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
+        sunk = tilt[:, 1:2] * self.nominal[:, 0] - tilt[:, 0:1] * self.nominal[:, 1]  # (n, 4) m, each foot's corner
+        was = state[:, PLACEMENT["brace"]] > 0.5
+        unbraced = state[:, PLACEMENT["release_progress"]] >= 1.0  # not yet braced in this swing
+        keep = was & in_air & (progress < cfg.brace_until) & (sunk > cfg.brace_release * cfg.brace_drop)
+        start = in_air & ~was & unbraced & (progress < cfg.brace_progress) & (sunk > cfg.brace_drop)
+        ground = now["feet"].copy()
+        ground[..., 2] = self.nominal[:, 2] - self.gait.stance_depth  # loaded, like a stance foot
+        feet = state[:, PLACEMENT["brace_feet"]].reshape(n, C.N_LEGS, 3)
+        feet = np.where(start[..., None], ground, feet)
+        feet[..., :2] -= obs[:, None, OBS_SLICES["command"]][..., :2] * self.dt  # moving back as a stance foot does
+        down = keep | start
+        state[:, PLACEMENT["brace"]] = down
+        state[:, PLACEMENT["brace_feet"]] = np.where(down[..., None], feet, 0.0).reshape(n, -1)
+        return down, feet
+
+    def _fade_release(self, state: np.ndarray, offset: np.ndarray, released: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """``offset (n, 4, 3)`` plus, for feet ``released`` from a brace this step or earlier in
+        this swing, the step between their last braced offset and the swing's, faded out (quintic)
+        over the rest of the swing; updates ``state``."""
+        n = len(offset)
+        now = self._at(t)
+        progress, in_air = now["progress"], now["swing"]
+        last = state[:, PLACEMENT["offset"]].reshape(n, C.N_LEGS, 3)
+        step = np.where(released[..., None], last - offset, state[:, PLACEMENT["release"]].reshape(n, C.N_LEGS, 3))
+        start = np.where(released, progress, state[:, PLACEMENT["release_progress"]])
+        start = np.where(in_air, start, 1.0)
+        step = np.where(in_air[..., None], step, 0.0)
+        fade = 1.0 - _blend((progress - start) / np.maximum(1.0 - start, 1e-9))
+        offset = offset + np.where((start < 1.0)[..., None], step * fade[..., None], 0.0)
+        state[:, PLACEMENT["release"]] = step.reshape(n, -1)
+        state[:, PLACEMENT["release_progress"]] = start
+        state[:, PLACEMENT["offset"]] = offset.reshape(n, -1)
+        return offset
 
     def _placement_offsets(
         self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, was_in_air: np.ndarray

@@ -33,7 +33,7 @@ physics needs (each addition is a field, so each can be switched off and measure
   push that tips the body 20° for a few tenths of a second wound the integral up by radians, and
   the legs went on leaning the same way after the body had come back: the robot rolled from −20° to
   +40° and fell. Under 600 N × 0.1 s pushes every 2 s (the paper's gait, seeds 5000-5079) the PI
-  fell in 19 episodes of 80 with it, 36 without (FootPlacementPI: 18 against 34); on the
+  fell in 19 episodes of 80 with it, 36 without (FootPlacementPI as it was then: 18 against 34); on the
   undisturbed runs the lean never saturates and nothing changes.
 * **Heading** (not in the paper, which leaves yaw uncontrolled and so drifts): a PI on the IMU heading
   error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
@@ -323,18 +323,32 @@ class PIAttitudeController:
         u = self._attitude_pi(tilt, standing, state)
 
         now = self._at(t)
-        feet = now["feet"]  # (n, 4, 3) planned feet minus the sway, base frame
+        feet, in_air = now["feet"], now["swing"]  # (n, 4, 3) planned feet minus the sway, base frame
+        kept = self._kept_down(obs, state, t, now)
+        if kept is not None:  # legs the plan has in the air, kept on the ground at ``kept[1]``
+            down, at = kept
+            feet = np.where(down[..., None], at, feet)
+            in_air = in_air & ~down
         if cfg.per_leg:
             yaw = self._yaw_hold(obs)
-            comp = self._per_leg_compensation(feet, now["swing"], now["progress"], u, tilt, yaw, state)
+            comp = self._per_leg_compensation(feet, in_air, now["progress"], u, tilt, yaw, state)
         else:
             comp = turn_back(u[:, None, 0], u[:, None, 1], feet) - feet  # the paper's R_c^T p - p
-        offset = comp - now["give"]
+        offset = comp - now["give"] + (feet - now["feet"])
         offset[..., :2] -= now["sway"][:, None, :]
         if cfg.heading_control:
             offset += self._turning_stride(obs, now["sigma"], standing, state)
         state[:, STATE["time"]] = t[:, None]
         return offset
+
+    def _kept_down(
+        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, now: dict[str, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Legs ``(n, 4)`` that the plan has in the air but that stay on the ground this step, and
+        where ``(n, 4, 3)`` (m, base frame, planned feet less the sway); they are compensated as
+        stance legs. The reference keeps none (``None``); :class:`~controllers.FootPlacementPI`
+        keeps a lifting foot down when the body falls towards it."""
+        return None
 
     def _attitude_pi(self, tilt: np.ndarray, standing: np.ndarray, state: np.ndarray) -> np.ndarray:
         """The PI output ``u = (roll, pitch)`` (rad); updates the integral in ``state``."""

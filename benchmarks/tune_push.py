@@ -1,0 +1,151 @@
+"""FootPlacementPI under the ladder's pushes: how its lean limit and brace were chosen. Prints JSON; writes results.
+
+Usage: python benchmarks/tune_push.py [--seeds 160] [--tune-seed 5000] [--check-seed 6000]
+
+The paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal direction (the
+ladder's push case, 9 s episodes), one native vector env of ``--seeds`` robots per variant, on
+the tuning seeds (5000 on) and on seeds never tuned on (6000 on). Variants: the stance legs' lean
+limit of the PI underneath (``PIConfig.max_correction``; the reference's is 0.17 rad) with and
+without the brace (``FootPlacementConfig.brace_drop = 0`` switches it off). For every fall it
+also records when, in the gait, the last push before it came: the time since the last switch of
+the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1 s after its switch).
+Writes ``benchmarks/results/tune_push.{json,md}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import numpy as np
+from common import machine, write_results
+
+from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
+from quadtrot_env.vector import QuadTrotVectorEnv
+
+PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
+LEAN_LIMITS = (0.17, 0.13, 0.10)
+EARLY_PUSH = 0.35
+"""A push this soon (s) after a switch of the pairs lands in the hand-over or the early swing."""
+SLOW = {"forward_speed": 0.1, "lateral_speed": 0.0, "yaw_rate": 0.0, "episode_duration": 10.0}
+"""The ladder's slowest command, undisturbed: the lean limit must not cost its RMS tilt floor (2°)."""
+SLOW_SEEDS = 10
+SETTLE = 2.0
+"""Seconds of trot left out of the RMS tilt (as in ``bench_ladder.py``)."""
+
+
+def _config(lean_limit: float, brace: bool) -> FootPlacementConfig:
+    brace_drop = FootPlacementConfig().brace_drop if brace else 0.0
+    return FootPlacementConfig(pi=PIConfig(max_correction=lean_limit), brace_drop=brace_drop)
+
+
+def slow_tilt(lean_limit: float, brace: bool, first_seed: int) -> float:
+    """Worst RMS roll or pitch (deg) over :data:`SLOW_SEEDS` undisturbed 0.1 m/s runs."""
+    env = QuadTrotVectorEnv(num_envs=SLOW_SEEDS, **SLOW)
+    policy = FootPlacementPI(env, _config(lean_limit, brace))
+    obs, _ = env.reset(seed=first_seed)
+    state, start, tilts = None, np.ones(SLOW_SEEDS, dtype=bool), []
+    for _ in range(env.max_episode_steps):
+        action, state = policy.predict(obs, state=state, episode_start=start)
+        start = np.zeros(SLOW_SEEDS, dtype=bool)
+        obs, _, terminated, truncated, info = env.step(action)
+        if info["time"][0] >= env.config.stand_duration + SETTLE:
+            tilts.append((info["roll_deg"], info["pitch_deg"]))
+        if (terminated | truncated).any():
+            break
+    env.close()
+    rms = np.sqrt(np.mean(np.square(np.array(tilts)), axis=0))  # (2, n)
+    return float(rms.max())
+
+
+def run(lean_limit: float, brace: bool, first_seed: int, seeds: int) -> dict[str, Any]:
+    """Falls of ``seeds`` robots, and per fall the push's time since the last switch (s)."""
+    env = QuadTrotVectorEnv(num_envs=seeds, **PUSH)
+    policy = FootPlacementPI(env, _config(lean_limit, brace))
+    obs, _ = env.reset(seed=first_seed)
+    p = env.pipeline  # the push schedule, read before a fallen robot's auto-reset draws a new one
+    starts, counts = p.push_starts.copy(), p.push_counts.copy()
+    state, start = None, np.ones(seeds, dtype=bool)
+    alive, fell_at = np.ones(seeds, dtype=bool), np.full(seeds, np.nan)
+    for _ in range(env.max_episode_steps):
+        action, state = policy.predict(obs, state=state, episode_start=start)
+        start = np.zeros(seeds, dtype=bool)
+        obs, _, terminated, truncated, info = env.step(action)
+        fell_at = np.where(alive & terminated, info["time"], fell_at)
+        alive &= ~(terminated | truncated)
+        if not alive.any():
+            break
+    half, stand = env.gait.swing_duration, env.config.stand_duration
+    env.close()
+    fell = np.flatnonzero(np.isfinite(fell_at))
+    since_switch = []
+    for i in fell:
+        s = starts[i, : counts[i]]
+        last = s[max(int(np.searchsorted(s, fell_at[i])) - 1, 0)]
+        since_switch.append(float((last - stand) % half))
+    return {
+        "falls": len(fell),
+        "seeds_fallen": [first_seed + int(i) for i in fell],
+        "push_since_switch_s": since_switch,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=160)
+    parser.add_argument("--tune-seed", type=int, default=5000)
+    parser.add_argument("--check-seed", type=int, default=6000)
+    args = parser.parse_args()
+    sets = {"tuning": args.tune_seed, "unseen": args.check_seed}
+    rows = []
+    for lean in LEAN_LIMITS:
+        for brace in (False, True):
+            began = time.perf_counter()
+            row: dict[str, Any] = {"lean_limit": lean, "brace": brace}
+            for name, first in sets.items():
+                row[name] = run(lean, brace, first, args.seeds)
+            row["slow_max_rms_tilt_deg"] = slow_tilt(lean, brace, args.tune_seed)
+            row["seconds"] = round(time.perf_counter() - began, 1)
+            falls = ", ".join(f"{k} {row[k]['falls']}" for k in sets)
+            print(f"lean {lean} brace {brace}: falls {falls}; slow tilt {row['slow_max_rms_tilt_deg']:.2f}", flush=True)
+            rows.append(row)
+    default = FootPlacementConfig()
+    result = {
+        "benchmark": "tune_push",
+        "machine": machine(),
+        "push": PUSH,
+        "seeds": {k: [v, v + args.seeds - 1] for k, v in sets.items()},
+        "default": {"lean_limit": default.pi.max_correction, "brace_drop": default.brace_drop},
+        "early_push_s": EARLY_PUSH,
+        "rows": rows,
+    }
+    n = args.seeds
+    md = [
+        "# FootPlacementPI under 600 N × 0.1 s pushes every 2 s (paper's gait)",
+        "",
+        f"Falls of {n} robots per cell, tuning seeds {args.tune_seed}-{args.tune_seed + n - 1} and unseen seeds "
+        f"{args.check_seed}-{args.check_seed + n - 1}; in brackets, the share of the falls whose last push came "
+        f"within {EARLY_PUSH} s of a switch of the diagonal pairs (the hand-over and the early swing; "
+        f"{EARLY_PUSH / 1.0:.0%} of the half period). Defaults: lean limit {default.pi.max_correction} rad, "
+        f"brace on ({default.brace_drop} m).",
+        "",
+        f"The last column: the worst RMS roll or pitch of the undisturbed {SLOW['forward_speed']} m/s command "
+        f"(seeds {args.tune_seed}-{args.tune_seed + SLOW_SEEDS - 1}; the ladder's floor is 2°).",
+        "",
+        "| lean limit (rad) | brace | falls, tuning | falls, unseen | 0.1 m/s worst RMS tilt |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        cells = []
+        for k in sets:
+            since = r[k]["push_since_switch_s"]
+            early = sum(s < EARLY_PUSH for s in since)
+            cells.append(f"{r[k]['falls']}/{n} ({early / max(len(since), 1):.0%})")
+        cells.append(f"{r['slow_max_rms_tilt_deg']:.2f}°")
+        md.append(f"| {r['lean_limit']:g} | {'on' if r['brace'] else 'off'} | " + " | ".join(cells) + " |")
+    write_results("tune_push", result, md)
+
+
+if __name__ == "__main__":
+    main()
