@@ -1,9 +1,10 @@
 """Foot placement on top of the PI reference: the third step of the classical ladder.
 
 :class:`FootPlacementPI` is :class:`~controllers.pi_attitude.PIAttitudeController` (attitude loop,
-sway, catch, heading loop; only the stance legs' lean limit is lower, 5) plus velocity feedback through the feet and a slope
-estimate, using only what a real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
-command in the observation. It never reads the simulator's base state.
+sway, catch, heading loop; only the stance legs' lean limit is lower, 5) plus velocity feedback
+through the feet, a slope estimate and a brace against pushes, using only what a real robot
+measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the command in the
+observation. It never reads the simulator's base state.
 
 1. **Leg odometry** (:mod:`controllers.odometry`): the base velocity from the stance legs,
    ``v = -mean(J(q)·q̇ + ω × p)``, levelled by the IMU and turned onto the commanded heading,
@@ -46,10 +47,10 @@ command in the observation. It never reads the simulator's base state.
 
    * **Brace** (``brace_drop``): a foot in the first ``brace_progress`` of its airborne time whose
      corner of the body has sunk by more than ``brace_drop`` (from the IMU: ``pitch·x - roll·y``
-     at the nominal foot; 1.2 cm is 2-3° of tilt, four times the undisturbed trot's) is kept on the
-     ground, loaded like a stance foot, moving back as one, and compensated as a stance leg by the
-     PI (:meth:`~controllers.pi_attitude.PIAttitudeController._kept_down`), so that it pushes its
-     corner back up instead of leaving. It lets go once the sink is below ``brace_release`` of the
+     at the nominal foot; 1.2 cm is 2-3° of tilt, which the undisturbed trot does not reach) is
+     kept on the ground, loaded like a stance foot, moving back as one, and compensated as a stance
+     leg by the PI (:meth:`~controllers.pi_attitude.PIAttitudeController._kept_down`), so that it
+     pushes its corner back up instead of leaving. It lets go once the sink is below ``brace_release`` of the
      threshold or at ``brace_until`` of the airborne time, and then swings the rest of the way (the
      offset's step at the release fades out over the remaining swing). Only on trots of period
      ``brace_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and

@@ -324,17 +324,19 @@ class PIAttitudeController:
 
         now = self._at(t)
         feet, in_air = now["feet"], now["swing"]  # (n, 4, 3) planned feet minus the sway, base frame
+        moved: np.ndarray | float = 0.0  # how far kept legs stand from their plan
         kept = self._kept_down(obs, state, t, now)
         if kept is not None:  # legs the plan has in the air, kept on the ground at ``kept[1]``
             down, at = kept
             feet = np.where(down[..., None], at, feet)
             in_air = in_air & ~down
+            moved = feet - now["feet"]
         if cfg.per_leg:
             yaw = self._yaw_hold(obs)
             comp = self._per_leg_compensation(feet, in_air, now["progress"], u, tilt, yaw, state)
         else:
             comp = turn_back(u[:, None, 0], u[:, None, 1], feet) - feet  # the paper's R_c^T p - p
-        offset = comp - now["give"] + (feet - now["feet"])
+        offset = comp - now["give"] + moved
         offset[..., :2] -= now["sway"][:, None, :]
         if cfg.heading_control:
             offset += self._turning_stride(obs, now["sigma"], standing, state)
