@@ -176,15 +176,16 @@ class FootPlacementPI(PIAttitudeController):
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
         was_in_air = state[:, STATE["in_air"]] > 0.5
-        extra = self._placement_offsets(obs, state, t, was_in_air)
+        now = self._at(t)
+        extra = self._placement_offsets(obs, state, t, was_in_air, now)
         was_braced = state[:, PLACEMENT["brace"]] > 0.5
         offset = super()._offsets(obs, state)  # calls _kept_down, which updates the brace
         braced = state[:, PLACEMENT["brace"]] > 0.5
         extra[..., :2] = np.where(braced[..., None], 0.0, extra[..., :2])  # a braced foot stays where it is
-        return self._fade_release(state, offset + extra, was_braced & ~braced, t)
+        return self._fade_release(state, offset + extra, was_braced & ~braced, now)
 
     def _kept_down(
-        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, now: dict[str, np.ndarray]
+        self, obs: np.ndarray, state: np.ndarray, now: dict[str, np.ndarray], tilt: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """The brace (module doc, 5): lifting feet ``(n, 4)`` kept on the ground where the body
         falls towards them, and where ``(n, 4, 3)``; updates ``state``."""
@@ -192,7 +193,6 @@ class FootPlacementPI(PIAttitudeController):
         if not self._bracing:
             return None
         in_air, progress = now["swing"], now["progress"]
-        tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
         sunk = tilt[:, 1:2] * self.nominal[:, 0] - tilt[:, 0:1] * self.nominal[:, 1]  # (n, 4) m, each foot's corner
         was = state[:, PLACEMENT["brace"]] > 0.5
         unbraced = state[:, PLACEMENT["release_progress"]] >= 1.0  # not yet braced in this swing
@@ -208,12 +208,13 @@ class FootPlacementPI(PIAttitudeController):
         state[:, PLACEMENT["brace_feet"]] = np.where(down[..., None], feet, 0.0).reshape(n, -1)
         return down, feet
 
-    def _fade_release(self, state: np.ndarray, offset: np.ndarray, released: np.ndarray, t: np.ndarray) -> np.ndarray:
+    def _fade_release(
+        self, state: np.ndarray, offset: np.ndarray, released: np.ndarray, now: dict[str, np.ndarray]
+    ) -> np.ndarray:
         """``offset (n, 4, 3)`` plus, for feet ``released`` from a brace this step or earlier in
         this swing, the step between their last braced offset and the swing's, faded out (quintic)
         over the rest of the swing; updates ``state``."""
         n = len(offset)
-        now = self._at(t)
         progress, in_air = now["progress"], now["swing"]
         last = state[:, PLACEMENT["offset"]].reshape(n, C.N_LEGS, 3)
         step = np.where(released[..., None], last - offset, state[:, PLACEMENT["release"]].reshape(n, C.N_LEGS, 3))
@@ -228,9 +229,10 @@ class FootPlacementPI(PIAttitudeController):
         return offset
 
     def _placement_offsets(
-        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, was_in_air: np.ndarray
+        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, was_in_air: np.ndarray, now: dict[str, np.ndarray]
     ) -> np.ndarray:
-        """Stride correction plus Raibert placement, ``(n, 4, 3)``; updates ``state``."""
+        """Stride correction plus Raibert placement, ``(n, 4, 3)``, with ``now`` this step's time-only
+        terms (:meth:`_at`); updates ``state``."""
         cfg = self.placement_config
         trot_time = t - self.dt - self.stand_duration
         trotting = trot_time >= 0
@@ -247,7 +249,6 @@ class FootPlacementPI(PIAttitudeController):
         integral = np.where(trotting[:, None], np.clip(integral, -limit, limit), 0.0)
         state[:, PLACEMENT["stride_integral"]] = integral
         correction = np.clip(self._stride_kp * error + integral, -limit, limit)
-        now = self._at(t)
         per_leg = (
             self._latched(state, correction, now["swing"], now["progress"], was_in_air)
             - (1.0 - accel)[..., None] * command[:, None, :]

@@ -325,7 +325,7 @@ class PIAttitudeController:
         now = self._at(t)
         feet, in_air = now["feet"], now["swing"]  # (n, 4, 3) planned feet minus the sway, base frame
         moved: np.ndarray | float = 0.0  # how far kept legs stand from their plan
-        kept = self._kept_down(obs, state, t, now)
+        kept = self._kept_down(obs, state, now, tilt)
         if kept is not None:  # legs the plan has in the air, kept on the ground at ``kept[1]``
             down, at = kept
             feet = np.where(down[..., None], at, feet)
@@ -344,11 +344,12 @@ class PIAttitudeController:
         return offset
 
     def _kept_down(
-        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, now: dict[str, np.ndarray]
+        self, obs: np.ndarray, state: np.ndarray, now: dict[str, np.ndarray], tilt: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray] | None:
         """Legs ``(n, 4)`` that the plan has in the air but that stay on the ground this step, and
         where ``(n, 4, 3)`` (m, base frame, planned feet less the sway); they are compensated as
-        stance legs. The reference keeps none (``None``); :class:`~controllers.FootPlacementPI`
+        stance legs. ``now``: this step's time-only terms (:meth:`_at`); ``tilt``: the IMU's roll
+        and pitch ``(n, 2)`` (rad). The reference keeps none (``None``); :class:`~controllers.FootPlacementPI`
         keeps a lifting foot down when the body falls towards it."""
         return None
 

@@ -37,12 +37,16 @@ def _walk_to(env: gym.Env, policy: FootPlacementPI, t_end: float) -> tuple[np.nd
     return obs, state, braced
 
 
+def _after_lift_off(env: gym.Env, seconds: float) -> float:
+    """Run time (s) ``seconds`` after the second pair (RF, LH) first lifts off."""
+    gait = env.unwrapped.gait
+    return env.unwrapped.config.stand_duration + gait.swing_duration + gait.handover + seconds
+
+
 def test_a_lifting_foot_is_kept_down_when_the_body_falls_towards_it():
     env = gym.make("QuadTrot-v0")
     policy = FootPlacementPI(env)
-    gait, stand = env.unwrapped.gait, env.unwrapped.config.stand_duration
-    lift_off = stand + gait.swing_duration + gait.handover  # RF and LH leave the ground
-    obs, state, braced = _walk_to(env, policy, lift_off + 0.05)
+    obs, state, braced = _walk_to(env, policy, _after_lift_off(env, 0.05))
     assert braced == 0, "the brace acted on the undisturbed trot"
     off = FootPlacementPI(env, FootPlacementConfig(brace_drop=0.0))
     falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))  # towards RF: right side and nose down
@@ -64,8 +68,7 @@ def test_a_lifting_foot_is_kept_down_when_the_body_falls_towards_it():
 def test_a_released_foot_rejoins_its_swing_without_a_jump():
     env = gym.make("QuadTrot-v0")
     policy = FootPlacementPI(env)
-    gait, stand = env.unwrapped.gait, env.unwrapped.config.stand_duration
-    obs, state, _ = _walk_to(env, policy, stand + gait.swing_duration + gait.handover + 0.05)
+    obs, state, _ = _walk_to(env, policy, _after_lift_off(env, 0.05))
     falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))
     actions = []
     for k in range(20):  # braced for 10 steps, then the body is level again and RF lets go
@@ -77,8 +80,8 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
     steps = np.abs(np.diff(np.array(actions[9:]), axis=0)).max()
     assert steps < 0.004, f"RF's offset jumped by {steps:.4f} m in a step after the release"
     unfaded = FootPlacementPI(env)
-    unfaded._fade_release = lambda state, offset, released, t: offset  # the step the fade removes
-    _, state2, _ = _walk_to(env, unfaded, stand + gait.swing_duration + gait.handover + 0.05)
+    unfaded._fade_release = lambda state, offset, released, now: offset  # the step the fade removes
+    _, state2, _ = _walk_to(env, unfaded, _after_lift_off(env, 0.05))
     jumps = []
     for k in range(12):
         a, state2 = unfaded.predict(falling if k < 10 else obs, state=state2)
@@ -89,9 +92,8 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
 def test_the_brace_stays_off_on_fast_trots():
     env = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
     policy = FootPlacementPI(env)
-    gait, stand = env.unwrapped.gait, env.unwrapped.config.stand_duration
-    assert gait.period < policy.placement_config.brace_min_period
-    obs, state, _ = _walk_to(env, policy, stand + gait.swing_duration + gait.handover + 0.02)
+    assert env.unwrapped.gait.period < policy.placement_config.brace_min_period
+    obs, state, _ = _walk_to(env, policy, _after_lift_off(env, 0.02))
     _, state = policy.predict(_tilted(obs, math.radians(5.0), math.radians(5.0)), state=state)
     assert not state[0, PLACEMENT["brace"]].any()
 
