@@ -1,10 +1,10 @@
 """Foot placement on top of the PI reference: the third step of the classical ladder.
 
 :class:`FootPlacementPI` is :class:`~controllers.pi_attitude.PIAttitudeController` (attitude loop,
-sway, catch, heading loop; only the stance legs' lean limit is lower, 5) plus velocity feedback
-through the feet, a slope estimate and a brace against pushes, using only what a real robot
-measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the command in the
-observation. It never reads the simulator's base state.
+sway, catch, heading loop; only the stance legs' lean limit is lower just after a push, 5) plus
+velocity feedback through the feet, a slope estimate and a brace against pushes, using only what a
+real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
+command in the observation. It never reads the simulator's base state.
 
 1. **Leg odometry** (:mod:`controllers.odometry`): the base velocity from the stance legs,
    ``v = -mean(J(q)·q̇ + ω × p)``, levelled by the IMU and turned onto the commanded heading,
@@ -55,18 +55,23 @@ observation. It never reads the simulator's base state.
      offset's step at the release fades out over the remaining swing). Only on trots of period
      ``brace_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
      in probe runs bracing there broke the 1 m/s trot's speed tracking.
-   * **Lean limit**: the PI underneath clips the stance legs' lean at ``LEAN_LIMIT`` (0.13 rad)
-     instead of the reference's 0.17. The larger lean, saturating the 8 cm offsets, rocked the
-     robot in the seconds after a push until it fell. 0.10 rad halves the falls again but costs the
-     undisturbed 0.1 m/s trot its 2° RMS tilt floor (the lean is also how the roll loop moves the
-     body over its support).
+   * **Lean limit after a push**: for ``push_hold`` (0.6 s) after the IMU tilt last passed
+     ``push_tilt`` (0.07 rad, 4°, which the undisturbed trots do not reach), the PI underneath clips
+     the stance legs' lean at ``pushed_lean_limit`` (:data:`PUSHED_LEAN_LIMIT`, 0.10 rad) instead of
+     its own 0.17 (:meth:`~controllers.pi_attitude.PIAttitudeController._lean_limit`). The full
+     lean, saturating the 8 cm offsets, rocked the robot in the seconds after a push until it fell.
+     A lower limit held all the time sheds fewer falls and costs the undisturbed trots their
+     attitude, because the lean is also how the roll loop moves the body over its support (0.10 rad
+     throughout: 13 / 14 falls, and the 0.1 m/s command's RMS tilt 2.6° against its 2° floor).
 
-   Falls of 160 robots, tuning seeds 5000-5159 / unseen seeds 6000-6159 (and the worst RMS tilt
-   of the undisturbed 0.1 m/s command): lean 0.17 without the brace (the settings before) 42 / 37
-   (0.79°); 0.17 with it 32 / 39; 0.13 without 26 / 24; **0.13 with it 17 / 21 (0.98°)**; 0.10
-   with it 13 / 14 but 2.63°. Not 0: about 70-90 % of the falls that are left still come from
-   pushes within 0.35 s of a switch of the pairs (35 % of the time), which only a step that
-   changes the gait's timing, with more reach than the 8 cm offsets, would catch.
+   Falls of 160 robots, tuning seeds 5000-5159 / unseen seeds 6000-6159, and the worst RMS tilt of
+   the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which also has the
+   variants not listed here): the PI's own limits without the brace, 42 / 37 (0.79°); a lean limit
+   of 0.13 all the time with the brace (the settings before), 17 / 21 (0.98°); **0.17, and 0.10
+   after a push, with the brace, 5 / 10 (0.76°)**; the same without the brace, 22 / 19. Not 0:
+   most of the falls that are left still come from pushes within 0.35 s of a switch of the pairs,
+   which only a step that changes the gait's timing, with more reach than the 8 cm offsets, would
+   catch.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -100,11 +105,12 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "release": 3 * C.N_LEGS,  # per leg: the offset's step at its release, faded out over the swing (m)
     "release_progress": C.N_LEGS,  # per leg: airborne progress at its release (1: not braced this swing)
     "offset": 3 * C.N_LEGS,  # per leg: the last step's offset (m)
+    "pushed": 1,  # time left (s) on the lower lean limit after the IMU tilt last passed ``push_tilt``
 }
 """Columns this controller appends to the PI's state, by name."""
-LEAN_LIMIT = 0.13
-"""The stance legs' lean limit (rad) of the PI underneath (the reference's ``max_correction`` is
-0.17): see the module doc, 5."""
+PUSHED_LEAN_LIMIT = 0.10
+"""The stance legs' lean limit (rad) just after a push (the PI's own ``max_correction`` is 0.17):
+see the module doc, 5."""
 PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s in slices(PLACEMENT_FIELDS).items()}
 
 
@@ -112,12 +118,13 @@ PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s 
 class FootPlacementConfig:
     """Gains of :class:`FootPlacementPI` (velocities in m/s, times in s, lengths in m).
 
-    ``pi`` is the attitude controller underneath: the reference's defaults with the stance legs'
-    lean limited to :data:`LEAN_LIMIT` (module doc, 5). ``brace_drop`` (m; 0 switches the brace
-    off), ``brace_release`` (fraction of it), ``brace_progress`` and ``brace_until`` (fractions of
-    the airborne time), ``brace_min_period`` (s): the brace (module doc, 5)."""
+    ``pi`` is the attitude controller underneath (the reference's defaults). ``brace_drop`` (m; 0
+    switches the brace off), ``brace_release`` (fraction of it), ``brace_progress`` and
+    ``brace_until`` (fractions of the airborne time), ``brace_min_period`` (s): the brace;
+    ``pushed_lean_limit`` (rad, at most ``pi.max_correction``, which switches it off),
+    ``push_tilt`` (rad), ``push_hold`` (s): the lean limit after a push (module doc, 5)."""
 
-    pi: PIConfig = field(default_factory=lambda: PIConfig(max_correction=LEAN_LIMIT))
+    pi: PIConfig = field(default_factory=PIConfig)
     velocity_filter: float = 0.15
     stride_kp: float = 0.2
     stride_ki: float = 1.0
@@ -135,6 +142,9 @@ class FootPlacementConfig:
     brace_progress: float = 0.3
     brace_until: float = 0.5
     brace_min_period: float = 1.0
+    pushed_lean_limit: float = PUSHED_LEAN_LIMIT
+    push_tilt: float = 0.07
+    push_hold: float = 0.6
 
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
@@ -146,6 +156,11 @@ class FootPlacementConfig:
         for name in ("brace_release", "brace_progress", "brace_until"):
             if getattr(self, name) > 1:
                 raise ValueError(f"FootPlacementConfig.{name} must be in [0, 1]; got {getattr(self, name)!r}")
+        if self.pushed_lean_limit > self.pi.max_correction:
+            raise ValueError(
+                f"FootPlacementConfig.pushed_lean_limit must be in [0, pi.max_correction = "
+                f"{self.pi.max_correction}]; got {self.pushed_lean_limit!r}"
+            )
 
 
 class FootPlacementPI(PIAttitudeController):
@@ -183,6 +198,17 @@ class FootPlacementPI(PIAttitudeController):
         braced = state[:, PLACEMENT["brace"]] > 0.5
         extra[..., :2] = np.where(braced[..., None], 0.0, extra[..., :2])  # a braced foot stays where it is
         return self._fade_release(state, offset + extra, was_braced & ~braced, now)
+
+    def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+        """The stance legs' lean limit ``(n,)`` (rad): ``pushed_lean_limit`` for ``push_hold`` s after
+        the IMU tilt ``(n, 2)`` last passed ``push_tilt`` (module doc, 5), else the PI's own;
+        updates ``state``."""
+        cfg = self.placement_config
+        pushed = np.abs(tilt).max(axis=1) > cfg.push_tilt
+        left = np.maximum(state[:, PLACEMENT["pushed"]][:, 0] - self.dt, 0.0)
+        left = np.where(pushed, cfg.push_hold, left)
+        state[:, PLACEMENT["pushed"]] = left[:, None]
+        return np.where(left > 0, cfg.pushed_lean_limit, cfg.pi.max_correction)
 
     def _kept_down(
         self, obs: np.ndarray, state: np.ndarray, now: dict[str, np.ndarray], tilt: np.ndarray

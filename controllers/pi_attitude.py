@@ -333,7 +333,8 @@ class PIAttitudeController:
             moved = feet - now["feet"]
         if cfg.per_leg:
             yaw = self._yaw_hold(obs)
-            comp = self._per_leg_compensation(feet, in_air, now["progress"], u, tilt, yaw, state)
+            limit = self._lean_limit(state, tilt)
+            comp = self._per_leg_compensation(feet, in_air, now["progress"], u, tilt, yaw, limit, state)
         else:
             comp = turn_back(u[:, None, 0], u[:, None, 1], feet) - feet  # the paper's R_c^T p - p
         offset = comp - now["give"] + moved
@@ -352,6 +353,11 @@ class PIAttitudeController:
         and pitch ``(n, 2)`` (rad). The reference keeps none (``None``); :class:`~controllers.FootPlacementPI`
         keeps a lifting foot down when the body falls towards it."""
         return None
+
+    def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+        """The stance legs' lean limit per robot ``(n,)`` (rad): ``max_correction`` in the reference;
+        :class:`~controllers.FootPlacementPI` lowers it for a while after a push."""
+        return np.full(len(state), self.config.max_correction)
 
     def _attitude_pi(self, tilt: np.ndarray, standing: np.ndarray, state: np.ndarray) -> np.ndarray:
         """The PI output ``u = (roll, pitch)`` (rad); updates the integral in ``state``."""
@@ -384,6 +390,7 @@ class PIAttitudeController:
         u: np.ndarray,
         tilt: np.ndarray,
         yaw: np.ndarray,
+        limit: np.ndarray,
         state: np.ndarray,
     ) -> np.ndarray:
         """Compensation ``(n, 4, 3)``: stance legs turn by the PI's change since their touch-down (and
@@ -392,14 +399,15 @@ class PIAttitudeController:
         cfg, n = self.config, len(feet)
         was_in_air = state[:, STATE["in_air"]] > 0.5
         touchdown = state[:, STATE["touchdown"]].reshape(n, C.N_LEGS, 2)
-        u = self._unwound(u, touchdown, ~was_in_air & ~in_air, state)
+        u = self._unwound(u, touchdown, ~was_in_air & ~in_air, limit, state)
         liftoff = state[:, STATE["liftoff"]].reshape(n, C.N_LEGS, 3)
         yaw_touchdown = state[:, STATE["yaw_touchdown"]]
         landed = was_in_air & ~in_air
         touchdown[landed] = np.broadcast_to((u - tilt)[:, None, :], (n, C.N_LEGS, 2))[landed]
         yaw_touchdown[landed] = np.broadcast_to(yaw[:, None], (n, C.N_LEGS))[landed]
-        lean = np.clip(u[:, None, :] - touchdown, -cfg.max_correction, cfg.max_correction)  # (n, 4, 2)
-        turn = np.clip(yaw[:, None] - yaw_touchdown, -cfg.max_correction, cfg.max_correction)  # (n, 4)
+        lim = limit[:, None]
+        lean = np.clip(u[:, None, :] - touchdown, -lim[..., None], lim[..., None])  # (n, 4, 2)
+        turn = np.clip(yaw[:, None] - yaw_touchdown, -lim, lim)  # (n, 4)
         stance_comp = turn_back(lean[..., 0], lean[..., 1], turn_back_yaw(turn, feet)) - feet
         lifted = ~was_in_air & in_air
         liftoff[lifted] = stance_comp[lifted]
@@ -415,12 +423,14 @@ class PIAttitudeController:
         state[:, STATE["yaw_touchdown"]] = yaw_touchdown
         return np.where(in_air[..., None], swing_comp, stance_comp)
 
-    def _unwound(self, u: np.ndarray, touchdown: np.ndarray, stance: np.ndarray, state: np.ndarray) -> np.ndarray:
+    def _unwound(
+        self, u: np.ndarray, touchdown: np.ndarray, stance: np.ndarray, limit: np.ndarray, state: np.ndarray
+    ) -> np.ndarray:
         """Anti-windup: the PI output ``u (n, 2)`` kept where no stance leg's lean ``u - touchdown``
-        passes ``max_correction`` (the lean is clipped there, so integrating further only winds the
-        integral up), the integral in ``state`` taken back by as much. Rows with no leg on the
-        ground, or whose stance legs' touch-downs lie further apart than twice the limit, are left."""
-        limit = self.config.max_correction
+        passes its ``limit (n,)`` (:meth:`_lean_limit`; the lean is clipped there, so integrating further
+        only winds the integral up), the integral in ``state`` taken back by as much. Rows with no leg
+        on the ground, or whose stance legs' touch-downs lie further apart than twice the limit, are left."""
+        limit = limit[:, None]
         legs = stance[..., None]
         lo = np.where(legs, touchdown, -np.inf).max(axis=1) - limit
         hi = np.where(legs, touchdown, np.inf).min(axis=1) + limit

@@ -1,4 +1,5 @@
-"""FootPlacementPI's brace: a lifting foot stays on the ground while the body falls towards it."""
+"""FootPlacementPI's push recovery: a lifting foot stays on the ground while the body falls towards
+it (the brace), and the stance legs lean less for a while after a push."""
 
 from __future__ import annotations
 
@@ -11,8 +12,10 @@ import pytest
 import quadtrot_env  # noqa: F401
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
 from controllers.foot_placement import PLACEMENT
+from controllers.pi_attitude import STATE
 from quadtrot_env import constants as C
 from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.vector import QuadTrotVectorEnv
 
 RF, LH = C.LEG_NAMES.index("RF"), C.LEG_NAMES.index("LH")
 
@@ -26,15 +29,15 @@ def _tilted(obs: np.ndarray, roll: float, pitch: float) -> np.ndarray:
 
 def _walk_to(env: gym.Env, policy: FootPlacementPI, t_end: float) -> tuple[np.ndarray, np.ndarray, int]:
     """The undisturbed trot up to ``t_end`` (s): the last observation, the controller state and how
-    many steps had a brace on."""
+    many steps had a brace on or the lower lean limit of a push."""
     obs, _ = env.reset(seed=3)
-    state, start, braced = None, np.ones(1, dtype=bool), 0
+    state, start, acted = None, np.ones(1, dtype=bool), 0
     while env.unwrapped.time < t_end - 1e-9:
         action, state = policy.predict(obs, state=state, episode_start=start)
         start = np.zeros(1, dtype=bool)
-        braced += int(state[0, PLACEMENT["brace"]].any())
+        acted += int(state[0, PLACEMENT["brace"]].any() or state[0, PLACEMENT["pushed"]][0] > 0)
         obs, *_ = env.step(action)
-    return obs, state, braced
+    return obs, state, acted
 
 
 def _after_lift_off(env: gym.Env, seconds: float) -> float:
@@ -47,7 +50,7 @@ def test_a_lifting_foot_is_kept_down_when_the_body_falls_towards_it():
     env = gym.make("QuadTrot-v0")
     policy = FootPlacementPI(env)
     obs, state, braced = _walk_to(env, policy, _after_lift_off(env, 0.05))
-    assert braced == 0, "the brace acted on the undisturbed trot"
+    assert braced == 0, "the push recovery acted on the undisturbed trot"
     off = FootPlacementPI(env, FootPlacementConfig(brace_drop=0.0))
     falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))  # towards RF: right side and nose down
     kept_state, swung_state = state.copy(), state.copy()
@@ -98,9 +101,69 @@ def test_the_brace_stays_off_on_fast_trots():
     assert not state[0, PLACEMENT["brace"]].any()
 
 
+def test_the_stance_legs_lean_less_for_a_while_after_a_push():
+    """A tilt past ``push_tilt`` holds the stance legs' lean (the PI's change since touch-down) within
+    ``pushed_lean_limit`` instead of the PI's own limit, for ``push_hold`` s after the tilt is gone."""
+    env = gym.make("QuadTrot-v0")
+    policy = FootPlacementPI(env)
+    cfg, dt = policy.placement_config, env.unwrapped.dt
+    obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
+    assert acted == 0
+    pushed = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    unlimited = FootPlacementPI(env, FootPlacementConfig(pushed_lean_limit=cfg.pi.max_correction))
+    leans = {}
+    for name, controller in (("pushed", policy), ("unlimited", unlimited)):
+        s = state.copy()
+        for _ in range(20):  # 0.2 s: unchecked, the PI's roll output would run to -ki·0.1·0.2 = -0.8 rad
+            _, s = controller.predict(pushed, state=s)
+        stance = s[0, STATE["in_air"]] < 0.5
+        u = cfg.pi.kp * -(cfg.push_tilt + 0.03) + s[0, STATE["integral"]][0]
+        leans[name] = u - s[0, STATE["touchdown"]].reshape(C.N_LEGS, 2)[stance, 0].max()
+        if name == "pushed":
+            state = s
+    assert leans["pushed"] == pytest.approx(-cfg.pushed_lean_limit, abs=1e-9)
+    assert leans["unlimited"] == pytest.approx(-cfg.pi.max_correction, abs=1e-9)
+    left = []
+    for _ in range(round(cfg.push_hold / dt) + 2):  # level again: the lower limit runs out
+        _, state = policy.predict(obs, state=state)
+        left.append(state[0, PLACEMENT["pushed"]][0])
+    expected = np.maximum(cfg.push_hold - dt * np.arange(1, len(left) + 1), 0.0)
+    np.testing.assert_allclose(left, expected, atol=1e-9)
+    assert left[0] > 0.0 and left[-1] == 0.0
+
+
 def test_brace_settings_are_checked():
     with pytest.raises(ValueError, match=r"FootPlacementConfig.brace_drop must be a finite number >= 0; got -0.01"):
         FootPlacementConfig(brace_drop=-0.01)
     with pytest.raises(ValueError, match=r"FootPlacementConfig.brace_until must be in \[0, 1\]; got 1.5"):
         FootPlacementConfig(brace_until=1.5)
-    assert FootPlacementConfig().pi.max_correction < PIConfig().max_correction  # the lower lean limit
+    with pytest.raises(ValueError, match=r"pushed_lean_limit must be in \[0, pi.max_correction = 0.17\]; got 0.2"):
+        FootPlacementConfig(pushed_lean_limit=0.2)
+    assert FootPlacementConfig().pi == PIConfig()  # the PI's own lean limit until a push
+    assert FootPlacementConfig().pushed_lean_limit < PIConfig().max_correction
+
+
+def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
+    """Which of ``n`` robots (seeds ``first_seed`` on) fall in the ladder's push case: the paper's
+    gait, 600 N × 0.1 s pushes every 2 s, 9 s."""
+    env = QuadTrotVectorEnv(num_envs=n, push_force=600.0, push_duration=0.1, push_interval=2.0)
+    policy = FootPlacementPI(env, config)
+    obs, _ = env.reset(seed=first_seed)
+    state, start = None, np.ones(n, dtype=bool)
+    alive, fell = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
+    for _ in range(env.max_episode_steps):
+        action, state = policy.predict(obs, state=state, episode_start=start)
+        start[:] = False
+        obs, _, terminated, truncated, _ = env.step(action)
+        fell |= alive & terminated
+        alive &= ~(terminated | truncated)
+    env.close()
+    return fell
+
+
+def test_push_recovery_keeps_up_robots_that_fall_without_it():
+    """Seeds 5002-5010 (``tune_push.py``'s tuning set): with the brace and the lower lean limit after
+    a push none of the nine falls; without both (the PI's own lean limit) four do."""
+    without = FootPlacementConfig(brace_drop=0.0, pushed_lean_limit=PIConfig().max_correction)
+    assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
+    assert not _falls(FootPlacementConfig(), 5002, 9).any()
