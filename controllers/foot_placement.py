@@ -56,7 +56,8 @@ command in the observation. It never reads the simulator's base state.
      ``brace_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
      in probe runs bracing there broke the 1 m/s trot's speed tracking.
    * **Lean limit after a push**: for ``push_hold`` (0.6 s) after the IMU tilt last passed
-     ``push_tilt`` (0.07 rad, 4°, which the undisturbed trots do not reach), the PI underneath clips
+     ``push_tilt`` (0.07 rad, 4°; of the undisturbed trots only the 1 m/s one gets there, in its
+     first second while it speeds up from standing), the PI underneath clips
      the stance legs' lean at ``pushed_lean_limit`` (:data:`PUSHED_LEAN_LIMIT`, 0.10 rad) instead of
      its own 0.17 (:meth:`~controllers.pi_attitude.PIAttitudeController._lean_limit`). The full
      lean, saturating the 8 cm offsets, rocked the robot in the seconds after a push until it fell.

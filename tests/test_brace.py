@@ -143,6 +143,31 @@ def test_brace_settings_are_checked():
     assert FootPlacementConfig().pushed_lean_limit < PIConfig().max_correction
 
 
+def test_the_lower_lean_limit_stays_off_on_the_undisturbed_fast_trot():
+    """The 1 m/s trot tilts past ``push_tilt`` only while it speeds up from standing (its first
+    second of trot); after that the PI's own lean limit holds."""
+    env = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0, episode_duration=5.0)
+    policy = FootPlacementPI(env)
+    obs, _ = env.reset(seed=4)
+    settled = env.unwrapped.config.stand_duration + 1.0
+    state, start, before, after, steps = None, np.ones(1, dtype=bool), 0, 0, 0
+    for _ in range(env.unwrapped.max_episode_steps):
+        action, state = policy.predict(obs, state=state, episode_start=start)
+        start = np.zeros(1, dtype=bool)
+        lowered = int(state[0, PLACEMENT["pushed"]][0] > 0)
+        if env.unwrapped.time >= settled + policy.placement_config.push_hold:
+            after += lowered
+            steps += 1
+        else:
+            before += lowered
+        obs, _, terminated, truncated, _ = env.step(action)
+        assert not terminated
+        if truncated:
+            break
+    assert before > 0, "the speed-up no longer tilts past push_tilt: update this test and the docs"
+    assert steps > 200 and after == 0
+
+
 def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
     """Which of ``n`` robots (seeds ``first_seed`` on) fall in the ladder's push case: the paper's
     gait, 600 N × 0.1 s pushes every 2 s, 9 s."""
