@@ -41,6 +41,9 @@ VARIANTS: tuple[dict[str, Any], ...] = (
 the default."""
 EARLY_PUSH = 0.35
 """A push this soon (s) after a switch of the pairs lands in the hand-over or the early swing."""
+CLOSE_PUSHES = 0.5
+"""Two pushes this close (s) act as one of up to twice the impulse: the schedule draws one push at a
+random time in each ``push_interval``, so two can come back to back."""
 SLOW = {"forward_speed": 0.1, "lateral_speed": 0.0, "yaw_rate": 0.0, "episode_duration": 10.0}
 """The ladder's slowest command, undisturbed: the lean limit must not cost its RMS tilt floor (2°)."""
 SLOW_SEEDS = 10
@@ -78,7 +81,8 @@ def slow_tilt(config: FootPlacementConfig, first_seed: int) -> float:
 
 
 def run(config: FootPlacementConfig, first_seed: int, seeds: int) -> dict[str, Any]:
-    """Falls of ``seeds`` robots, and per fall the push's time since the last switch (s)."""
+    """Falls of ``seeds`` robots, and per fall the last push's time since the last switch (s) and
+    since the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`."""
     env = QuadTrotVectorEnv(num_envs=seeds, **PUSH)
     policy = FootPlacementPI(env, config)
     obs, _ = env.reset(seed=first_seed)
@@ -97,15 +101,19 @@ def run(config: FootPlacementConfig, first_seed: int, seeds: int) -> dict[str, A
     half, stand = env.gait.swing_duration, env.config.stand_duration
     env.close()
     fell = np.flatnonzero(np.isfinite(fell_at))
-    since_switch = []
+    since_switch, since_push = [], []
     for i in fell:
         s = starts[i, : counts[i]]
-        last = s[max(int(np.searchsorted(s, fell_at[i])) - 1, 0)]
-        since_switch.append(float((last - stand) % half))
+        j = max(int(np.searchsorted(s, fell_at[i])) - 1, 0)
+        since_switch.append(float((s[j] - stand) % half))
+        since_push.append(float(s[j] - s[j - 1]) if j > 0 else None)
+    close = sum(bool(np.any(np.diff(starts[i, : counts[i]]) < CLOSE_PUSHES)) for i in range(seeds))
     return {
         "falls": len(fell),
         "seeds_fallen": [first_seed + int(i) for i in fell],
         "push_since_switch_s": since_switch,
+        "push_since_previous_push_s": since_push,
+        "robots_with_close_pushes": close,
     }
 
 
@@ -145,13 +153,16 @@ def main() -> None:
         "rows": rows,
     }
     n = args.seeds
+    close_text = " and ".join(f"{rows[0][k]['robots_with_close_pushes']} of the {k} robots" for k in sets)
     md = [
         "# FootPlacementPI under 600 N × 0.1 s pushes every 2 s (paper's gait)",
         "",
         f"Falls of {n} robots per cell, tuning seeds {args.tune_seed}-{args.tune_seed + n - 1} and unseen seeds "
         f"{args.check_seed}-{args.check_seed + n - 1}; in brackets, the share of the falls whose last push came "
         f"within {EARLY_PUSH} s of a switch of the diagonal pairs (the hand-over and the early swing; "
-        f"{EARLY_PUSH / 1.0:.0%} of the half period). Defaults: lean limit {default.pi.max_correction} rad, "
+        f"{EARLY_PUSH / 1.0:.0%} of the half period), and how many of them came less than {CLOSE_PUSHES} s after "
+        f"the push before (two pushes back to back, up to twice the impulse: the schedule draws one push at a "
+        f"random time in each 2 s, and {close_text} have two pushes that close). Defaults: lean limit {default.pi.max_correction} rad, "
         f"{default.pushed_lean_limit} rad for {default.push_hold} s after the IMU tilt passes "
         f"{default.push_tilt} rad, brace on ({default.brace_drop} m).",
         "",
@@ -167,7 +178,8 @@ def main() -> None:
         for k in sets:
             since = r[k]["push_since_switch_s"]
             early = sum(s < EARLY_PUSH for s in since)
-            cells.append(f"{r[k]['falls']}/{n} ({early / max(len(since), 1):.0%})")
+            close = sum(g is not None and g < CLOSE_PUSHES for g in r[k]["push_since_previous_push_s"])
+            cells.append(f"{r[k]['falls']}/{n} ({early / max(len(since), 1):.0%}; {close} back to back)")
         cells.append(f"{r['slow_max_rms_tilt_deg']:.2f}°")
         hold = f"{r['push_hold']:g}" if r["pushed_lean_limit"] < r["lean_limit"] else "-"
         head = f"| {r['lean_limit']:g} | {r['pushed_lean_limit']:g} | {hold} | {'on' if r['brace'] else 'off'} | "
