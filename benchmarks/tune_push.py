@@ -24,6 +24,7 @@ import numpy as np
 from common import machine, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
+from quadtrot_env.evaluation import fall_times
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
@@ -88,16 +89,7 @@ def run(config: FootPlacementConfig, first_seed: int, seeds: int) -> dict[str, A
     obs, _ = env.reset(seed=first_seed)
     p = env.pipeline  # the push schedule, read before a fallen robot's auto-reset draws a new one
     starts, counts = p.push_starts.copy(), p.push_counts.copy()
-    state, start = None, np.ones(seeds, dtype=bool)
-    alive, fell_at = np.ones(seeds, dtype=bool), np.full(seeds, np.nan)
-    for _ in range(env.max_episode_steps):
-        action, state = policy.predict(obs, state=state, episode_start=start)
-        start = np.zeros(seeds, dtype=bool)
-        obs, _, terminated, truncated, info = env.step(action)
-        fell_at = np.where(alive & terminated, info["time"], fell_at)
-        alive &= ~(terminated | truncated)
-        if not alive.any():
-            break
+    fell_at = fall_times(env, policy, obs)
     half, stand = env.gait.swing_duration, env.config.stand_duration
     env.close()
     fell = np.flatnonzero(np.isfinite(fell_at))
@@ -114,6 +106,7 @@ def run(config: FootPlacementConfig, first_seed: int, seeds: int) -> dict[str, A
         "push_since_switch_s": since_switch,
         "push_since_previous_push_s": since_push,
         "robots_with_close_pushes": close,
+        "half_period_s": half,
     }
 
 
@@ -153,6 +146,7 @@ def main() -> None:
         "rows": rows,
     }
     n = args.seeds
+    half = rows[0]["tuning"]["half_period_s"]
     close_text = " and ".join(f"{rows[0][k]['robots_with_close_pushes']} of the {k} robots" for k in sets)
     md = [
         "# FootPlacementPI under 600 N × 0.1 s pushes every 2 s (paper's gait)",
@@ -160,9 +154,10 @@ def main() -> None:
         f"Falls of {n} robots per cell, tuning seeds {args.tune_seed}-{args.tune_seed + n - 1} and unseen seeds "
         f"{args.check_seed}-{args.check_seed + n - 1}; in brackets, the share of the falls whose last push came "
         f"within {EARLY_PUSH} s of a switch of the diagonal pairs (the hand-over and the early swing; "
-        f"{EARLY_PUSH / 1.0:.0%} of the half period), and how many of them came less than {CLOSE_PUSHES} s after "
+        f"{EARLY_PUSH / half:.0%} of the half period), and how many of them came less than {CLOSE_PUSHES} s after "
         f"the push before (two pushes back to back, up to twice the impulse: the schedule draws one push at a "
-        f"random time in each 2 s, and {close_text} have two pushes that close). Defaults: lean limit {default.pi.max_correction} rad, "
+        f"random time in each {PUSH['push_interval']:g} s, and {close_text} have two pushes that close). "
+        f"Defaults: lean limit {default.pi.max_correction} rad, "
         f"{default.pushed_lean_limit} rad for {default.push_hold} s after the IMU tilt passes "
         f"{default.push_tilt} rad, brace on ({default.brace_drop} m).",
         "",

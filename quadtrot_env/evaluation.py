@@ -99,6 +99,24 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
     )
 
 
+def fall_times(env: Any, policy: Policy, obs: np.ndarray) -> np.ndarray:
+    """One episode per robot of a native vector env just reset (``obs`` from its ``reset``): the
+    run time (s) at which each robot fell, NaN where it did not. A robot's episode after its
+    auto-reset is not counted."""
+    n = len(obs)
+    state, start = None, np.ones(n, dtype=bool)
+    alive, fell_at = np.ones(n, dtype=bool), np.full(n, np.nan)
+    for _ in range(env.max_episode_steps):
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(n, dtype=bool)
+        obs, _, terminated, truncated, info = env.step(action)
+        fell_at = np.where(alive & terminated, info["time"], fell_at)
+        alive &= ~(terminated | truncated)
+        if not alive.any():
+            break
+    return fell_at
+
+
 def score_episode(env: gym.Env, policy: Policy, seed: int) -> dict[str, float]:
     """:func:`episode_metrics` of one :func:`run_episode`."""
     return episode_metrics(run_episode(env, policy, seed))

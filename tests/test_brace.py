@@ -14,6 +14,7 @@ from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
 from controllers.foot_placement import PLACEMENT
 from controllers.pi_attitude import STATE
 from quadtrot_env import constants as C
+from quadtrot_env.evaluation import fall_times
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.vector import QuadTrotVectorEnv
 
@@ -174,14 +175,7 @@ def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
     env = QuadTrotVectorEnv(num_envs=n, push_force=600.0, push_duration=0.1, push_interval=2.0)
     policy = FootPlacementPI(env, config)
     obs, _ = env.reset(seed=first_seed)
-    state, start = None, np.ones(n, dtype=bool)
-    alive, fell = np.ones(n, dtype=bool), np.zeros(n, dtype=bool)
-    for _ in range(env.max_episode_steps):
-        action, state = policy.predict(obs, state=state, episode_start=start)
-        start[:] = False
-        obs, _, terminated, truncated, _ = env.step(action)
-        fell |= alive & terminated
-        alive &= ~(terminated | truncated)
+    fell = np.isfinite(fall_times(env, policy, obs))
     env.close()
     return fell
 
