@@ -1,16 +1,21 @@
 """FootPlacementPI under the ladder's pushes: how its lean limits and brace were chosen. Prints JSON; writes results.
 
-Usage: python benchmarks/tune_push.py [--seeds 160] [--tune-seed 5000] [--check-seed 6000]
+Usage: python benchmarks/tune_push.py [--seeds 160] [--tune-seed 5000] [--tune-seed-2 6000] [--check-seed 7000]
+[--fresh-seed 12000] [--fresh-seeds 480]
 
 The paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal direction (the
 ladder's push case, 9 s episodes), one native vector env of ``--seeds`` robots per variant, on
-the tuning seeds (5000 on) and on seeds never tuned on (6000 on). Variants (:data:`VARIANTS`):
-the stance legs' lean limit of the PI underneath (``PIConfig.max_correction``, the reference's
-0.17 rad), the lower limit after a push (``FootPlacementConfig.pushed_lean_limit``, held
-``push_hold`` s after the IMU tilt passes ``push_tilt``; equal to the first, no change), with and
-without the brace (``brace_drop = 0`` switches it off). For every fall it also records when, in
-the gait, the last push before it came: the time since the last switch of the diagonal pairs (0
-to 1 s at the paper's 2 s period; a pair lifts off 0.1 s after its switch).
+two tuning sets (5000 on, and 6000 on, the unseen set until the stance widening was chosen on
+it) and on seeds never tuned on (7000 on). Variants (:data:`VARIANTS`): the stance legs' lean
+limit of the PI underneath (``PIConfig.max_correction``, the reference's 0.17 rad), the lower
+limit after a push (``FootPlacementConfig.pushed_lean_limit``, held ``push_hold`` s after the
+IMU tilt passes ``push_tilt``; equal to the first, no change), with and without the brace
+(``brace_drop = 0`` switches it off) and the stance widening (``stance_widening_x``, ``_y``).
+For every fall it also records when, in the gait, the last push before it came: the time since
+the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1
+s after its switch). It also gives the centre of mass's lift over the support's side and front
+edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
+runs the defaults before and now (:data:`FRESH`) on ``--fresh-seeds`` more robots (12000 on).
 Writes ``benchmarks/results/tune_push.{json,md}``.
 """
 
@@ -24,22 +29,24 @@ import numpy as np
 from common import machine, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
+from controllers.foot_placement import STANCE_WIDENING, tip_over_lift
 from quadtrot_env.evaluation import fall_times
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
 VARIANTS: tuple[dict[str, Any], ...] = (
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False},  # the PI's own limits
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": True},
-    {"lean_limit": 0.13, "pushed_lean_limit": 0.13, "brace": True},  # the defaults before
-    {"lean_limit": 0.10, "pushed_lean_limit": 0.10, "brace": True},
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": False},
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True},  # the defaults
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "push_hold": 0.3},
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "push_hold": 1.0},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": False},  # the PI's own limits
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": True},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": True, "widening": True},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": False, "widening": True},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": False},  # the defaults before
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": True},  # the defaults
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": (0.03, 0.05)},
 )
-"""Rows of the table: lean limit, lean limit after a push, brace, and ``push_hold`` (s) where not
-the default."""
+"""Rows of the table: lean limit, lean limit after a push, brace, stance widening (``True``: the
+default's, ``False``: none, or ``(x, y)`` m) and ``push_hold`` (s) where not the default."""
+FRESH = {"the defaults before": VARIANTS[4], "the defaults": VARIANTS[5]}
+"""The two settings also run on ``--fresh-seeds`` robots never used for anything else."""
 EARLY_PUSH = 0.35
 """A push this soon (s) after a switch of the pairs lands in the hand-over or the early swing."""
 CLOSE_PUSHES = 0.5
@@ -52,9 +59,19 @@ SETTLE = 2.0
 """Seconds of trot left out of the RMS tilt (as in ``bench_ladder.py``)."""
 
 
+def _widening(variant: dict[str, Any]) -> tuple[float, float]:
+    widening = variant["widening"]
+    if widening is True:
+        return STANCE_WIDENING
+    return (0.0, 0.0) if widening is False else widening
+
+
 def _config(variant: dict[str, Any]) -> FootPlacementConfig:
     default = FootPlacementConfig()
+    x, y = _widening(variant)
     return FootPlacementConfig(
+        stance_widening_x=x,
+        stance_widening_y=y,
         pi=PIConfig(max_correction=variant["lean_limit"]),
         pushed_lean_limit=variant["pushed_lean_limit"],
         push_hold=variant.get("push_hold", default.push_hold),
@@ -79,6 +96,24 @@ def slow_tilt(config: FootPlacementConfig, first_seed: int) -> float:
     env.close()
     rms = np.sqrt(np.mean(np.square(np.array(tilts)), axis=0))  # (2, n)
     return float(rms.max())
+
+
+def tip_over_lifts() -> dict[str, dict[str, float]]:
+    """The centre of mass's lift (m) over the side and the front edge of the support, the plan's
+    nominal stance against the widened one (:func:`~controllers.foot_placement.tip_over_lift`)."""
+    env = QuadTrotVectorEnv(num_envs=1)
+    edge, height = np.abs(env.nominal_feet[0, :2]), -float(env.nominal_feet[0, 2])
+    env.close()
+    out = {}
+    for name, axis in (("side", 1), ("front", 0)):
+        plain, wide = edge[axis], edge[axis] + STANCE_WIDENING[axis]
+        out[name] = {
+            "edge_m": float(plain),
+            "lift_m": tip_over_lift(plain, height),
+            "widened_edge_m": float(wide),
+            "widened_lift_m": tip_over_lift(wide, height),
+        }
+    return out
 
 
 def run(config: FootPlacementConfig, first_seed: int, seeds: int) -> dict[str, Any]:
@@ -114,15 +149,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=160)
     parser.add_argument("--tune-seed", type=int, default=5000)
-    parser.add_argument("--check-seed", type=int, default=6000)
+    parser.add_argument("--tune-seed-2", type=int, default=6000)
+    parser.add_argument("--check-seed", type=int, default=7000)
+    parser.add_argument("--fresh-seed", type=int, default=12000)
+    parser.add_argument("--fresh-seeds", type=int, default=480)
     args = parser.parse_args()
-    sets = {"tuning": args.tune_seed, "unseen": args.check_seed}
+    sets = {"tuning": args.tune_seed, "tuning 2": args.tune_seed_2, "unseen": args.check_seed}
     rows = []
     default = FootPlacementConfig()
     for variant in VARIANTS:
         began = time.perf_counter()
         config = _config(variant)
-        row: dict[str, Any] = {**variant, "push_hold": config.push_hold}
+        row: dict[str, Any] = {**variant, "widening": _widening(variant), "push_hold": config.push_hold}
         for name, first in sets.items():
             row[name] = run(config, first, args.seeds)
         row["slow_max_rms_tilt_deg"] = slow_tilt(config, args.tune_seed)
@@ -130,6 +168,10 @@ def main() -> None:
         falls = ", ".join(f"{k} {row[k]['falls']}" for k in sets)
         print(f"{variant}: falls {falls}; slow tilt {row['slow_max_rms_tilt_deg']:.2f}", flush=True)
         rows.append(row)
+    fresh = {}
+    for name, variant in FRESH.items():
+        fresh[name] = run(_config(variant), args.fresh_seed, args.fresh_seeds)
+        print(f"fresh seeds, {name}: {fresh[name]['falls']} falls of {args.fresh_seeds}", flush=True)
     result = {
         "benchmark": "tune_push",
         "machine": machine(),
@@ -141,9 +183,12 @@ def main() -> None:
             "push_tilt": default.push_tilt,
             "push_hold": default.push_hold,
             "brace_drop": default.brace_drop,
+            "stance_widening": STANCE_WIDENING,
         },
+        "tip_over_lift_m": tip_over_lifts(),
         "early_push_s": EARLY_PUSH,
         "rows": rows,
+        "fresh": {"seeds": [args.fresh_seed, args.fresh_seed + args.fresh_seeds - 1], **fresh},
     }
     n = args.seeds
     half = rows[0]["tuning"]["half_period_s"]
@@ -151,22 +196,34 @@ def main() -> None:
     md = [
         "# FootPlacementPI under 600 N × 0.1 s pushes every 2 s (paper's gait)",
         "",
-        f"Falls of {n} robots per cell, tuning seeds {args.tune_seed}-{args.tune_seed + n - 1} and unseen seeds "
-        f"{args.check_seed}-{args.check_seed + n - 1}; in brackets, the share of the falls whose last push came "
+        f"Falls of {n} robots per cell, tuning seeds {args.tune_seed}-{args.tune_seed + n - 1} and "
+        f"{args.tune_seed_2}-{args.tune_seed_2 + n - 1} (unseen until the stance widening was chosen on them) "
+        f"and unseen seeds {args.check_seed}-{args.check_seed + n - 1}; in brackets, the share of the falls whose last push came "
         f"within {EARLY_PUSH} s of a switch of the diagonal pairs (the hand-over and the early swing; "
         f"{EARLY_PUSH / half:.0%} of the half period), and how many of them came less than {CLOSE_PUSHES} s after "
         f"the push before (two pushes back to back, up to twice the impulse: the schedule draws one push at a "
         f"random time in each {PUSH['push_interval']:g} s, and {close_text} have two pushes that close). "
         f"Defaults: lean limit {default.pi.max_correction} rad, "
         f"{default.pushed_lean_limit} rad for {default.push_hold} s after the IMU tilt passes "
-        f"{default.push_tilt} rad, brace on ({default.brace_drop} m).",
+        f"{default.push_tilt} rad, brace on ({default.brace_drop} m), feet {STANCE_WIDENING[0]} m further "
+        f"ahead / behind and {STANCE_WIDENING[1]} m further out than the plan's stance.",
+        "",
+        "The centre of mass's lift over the edge of the support, the energy per unit weight a push must "
+        "bring to tip the robot over it: "
+        + "; ".join(
+            f"{k} edge {v['edge_m']:.2f} m out: {100 * v['lift_m']:.1f} cm, widened to {v['widened_edge_m']:.2f} m: "
+            f"{100 * v['widened_lift_m']:.1f} cm"
+            for k, v in result["tip_over_lift_m"].items()
+        )
+        + ".",
         "",
         f"The last column: the worst RMS roll or pitch of the undisturbed {SLOW['forward_speed']} m/s command "
         f"(seeds {args.tune_seed}-{args.tune_seed + SLOW_SEEDS - 1}; the ladder's floor is 2°).",
         "",
-        "| lean limit (rad) | after a push (rad) | hold (s) | brace | falls, tuning | falls, unseen "
-        "| 0.1 m/s worst RMS tilt |",
-        "|---|---|---|---|---|---|---|",
+        "| lean limit (rad) | after a push (rad) | hold (s) | brace | widening x, y (m) | "
+        + " | ".join(f"falls, {k}" for k in sets)
+        + " | 0.1 m/s worst RMS tilt |",
+        "|---|---|---|---|---|" + "---|" * len(sets) + "---|",
     ]
     for r in rows:
         cells = []
@@ -177,8 +234,19 @@ def main() -> None:
             cells.append(f"{r[k]['falls']}/{n} ({early / max(len(since), 1):.0%}; {close} back to back)")
         cells.append(f"{r['slow_max_rms_tilt_deg']:.2f}°")
         hold = f"{r['push_hold']:g}" if r["pushed_lean_limit"] < r["lean_limit"] else "-"
-        head = f"| {r['lean_limit']:g} | {r['pushed_lean_limit']:g} | {hold} | {'on' if r['brace'] else 'off'} | "
+        widening = "{:g}, {:g}".format(*r["widening"]) if any(r["widening"]) else "-"
+        head = (
+            f"| {r['lean_limit']:g} | {r['pushed_lean_limit']:g} | {hold} | {'on' if r['brace'] else 'off'} "
+            f"| {widening} | "
+        )
         md.append(head + " | ".join(cells) + " |")
+    last = args.fresh_seed + args.fresh_seeds - 1
+    md += [
+        "",
+        f"Fresh seeds {args.fresh_seed}-{last}, never run before this table was made: "
+        + "; ".join(f"{name}, {r['falls']}/{args.fresh_seeds} falls" for name, r in fresh.items())
+        + ".",
+    ]
     write_results("tune_push", result, md)
 
 

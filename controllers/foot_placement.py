@@ -26,8 +26,8 @@ command in the observation. It never reads the simulator's base state.
    body 1° RMS, five times the PI's own.
 3. **Raibert placement** (balance): Raibert's landing point is ``(Ts + τ)/2·v + k·(v̂ - v_cmd)``.
    The plan already lands each foot at stance time × command / 2 (its stride); the controller
-   moves that landing by ``k·(v̂ - v_plan)`` (``raibert_gain``), clipped to ``max_placement``,
-   blended in over the swing and held through the stance (a foot on the ground stays where it
+   moves that landing by ``k·(v̂ - v_plan)`` (``raibert_gain``), clipped to ``max_placement``
+   (and, on slow trots, by the stance widening of 5), blended in over the swing and held through the stance (a foot on the ground stays where it
    landed). A push that speeds the body up makes the next feet land further out and catch it,
    sideways too. (Using the measured velocity in the stance-time term as well, a gain of
    ``(Ts + τ)/2 + k``, tipped the 1 m/s trot over in probe runs: on a position-controlled trot the
@@ -43,7 +43,7 @@ command in the observation. It never reads the simulator's base state.
 5. **Push recovery** (slow trots, the paper's 2 s one; ``benchmarks/tune_push.py``). Under the
    ladder's 600 N × 0.1 s pushes the falls come mostly from pushes in the hand-over or the early
    swing, towards the side of a foot that is lifting: the body tips about the support diagonal onto
-   a leg that is rising away from the ground. Two changes:
+   a leg that is rising away from the ground. Three changes:
 
    * **Brace** (``brace_drop``): a foot in the first ``brace_progress`` of its airborne time whose
      corner of the body has sunk by more than ``brace_drop`` (from the IMU: ``pitch·x - roll·y``
@@ -53,7 +53,7 @@ command in the observation. It never reads the simulator's base state.
      pushes its corner back up instead of leaving. It lets go once the sink is below ``brace_release`` of the
      threshold or at ``brace_until`` of the airborne time, and then swings the rest of the way (the
      offset's step at the release fades out over the remaining swing). Only on trots of period
-     ``brace_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
+     ``recovery_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
      in probe runs bracing there broke the 1 m/s trot's speed tracking.
    * **Lean limit after a push**: for ``push_hold`` (0.6 s) after the IMU tilt last passed
      ``push_tilt`` (0.07 rad, 4°; of the undisturbed trots only the 1 m/s one gets there, in its
@@ -64,15 +64,31 @@ command in the observation. It never reads the simulator's base state.
      A lower limit held all the time sheds fewer falls and costs the undisturbed trots their
      attitude, because the lean is also how the roll loop moves the body over its support (0.10 rad
      throughout: 13 / 14 falls, and the 0.1 m/s command's RMS tilt 2.6° against its 2° floor).
+   * **Stance widening** (``stance_widening_x``, ``stance_widening_y``; :data:`STANCE_WIDENING`):
+     for ``widen_hold`` (4 s) after the IMU tilt last passed ``push_tilt``, every foot lands 5 cm
+     further ahead of (front) or behind (hind) and 7 cm further out to the side than the plan's
+     stance, through the placement (item 3: blended in over its next swing, held through its
+     stances, and back the same way when the hold runs out), on the same slow trots as the brace.
+     A pushed robot that has both feet of one side, or both front feet, on the ground tips over
+     that edge once the push's kinetic energy outweighs the lift of its centre of mass over the
+     edge, ``m·g·(√(d² + h²) − h)`` for an edge ``d`` out at height ``h`` (:func:`tip_over_lift`):
+     most of the falls the first two changes left were such slow roll-overs, 0.4-0.9 s after the
+     push, the body rising as it turned over the edge. Not all the time: always on, the splayed
+     feet dragged through the start of their swings and the undisturbed trot lost its trot floors
+     (contact duty up to 0.79, diagonal pairs together 73-79 %; probe runs), and on fast trots it
+     cost the commands their tracking (0.6 m/s with a 0.6 rad/s turn drifted 6 cm/s sideways, the
+     10° climb fell to 69 % of its progress). The widening takes its share of the ±8 cm offsets: a
+     foot 7 cm out has 1 cm left outwards (and 15 inwards) for the lean and the placement.
 
-   Falls of 160 robots, tuning seeds 5000-5159 / unseen seeds 6000-6159, and the worst RMS tilt of
-   the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which also has the
-   variants not listed here): the PI's own limits without the brace, 42 / 37 (0.79°); a lean limit
-   of 0.13 all the time with the brace (the settings before), 17 / 21 (0.98°); **0.17, and 0.10
-   after a push, with the brace, 5 / 10 (0.76°)**; the same without the brace, 22 / 19. Not 0:
-   most of the falls that are left still come from pushes within 0.35 s of a switch of the pairs,
-   which only a step that changes the gait's timing, with more reach than the 8 cm offsets, would
-   catch.
+   Falls of 160 robots on tuning seeds 5000-5159 / 6000-6159 / unseen seeds 7000-7159, and the
+   worst RMS tilt of the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which
+   also has the variants not listed here and a run on 480 fresh robots): the PI's own limits
+   without the brace or the widening, 42 / 37 / 36 (0.79°); the brace and the lower limit after a
+   push (the settings before), 5 / 10 / 3 (0.76°); the widening alone, 19 / 17 / 9; **all three,
+   1 / 0 / 2 (0.82°)**. Not 0: in probe runs the falls that are left were the same roll-overs,
+   sideways over both feet of one side or forwards over the front feet, 0.3-1 s after a push, now
+   at any phase of the gait. Catching them takes a step that changes the gait's timing, landing a
+   foot further out than the 8 cm offsets reach before the body turns over.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -80,6 +96,7 @@ axis (0.08 m), clipped.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -107,11 +124,14 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "release_progress": C.N_LEGS,  # per leg: airborne progress at its release (1: not braced this swing)
     "offset": 3 * C.N_LEGS,  # per leg: the last step's offset (m)
     "pushed": 1,  # time left (s) on the lower lean limit after the IMU tilt last passed ``push_tilt``
+    "widened": 1,  # time left (s) on the wider stance after the IMU tilt last passed ``push_tilt``
 }
 """Columns this controller appends to the PI's state, by name."""
 PUSHED_LEAN_LIMIT = 0.10
 """The stance legs' lean limit (rad) just after a push (the PI's own ``max_correction`` is 0.17):
 see the module doc, 5."""
+STANCE_WIDENING = (0.05, 0.07)
+"""How far (m) every foot lands outside the plan's stance, along x and y: see the module doc, 5."""
 PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s in slices(PLACEMENT_FIELDS).items()}
 
 
@@ -121,7 +141,9 @@ class FootPlacementConfig:
 
     ``pi`` is the attitude controller underneath (the reference's defaults). ``brace_drop`` (m; 0
     switches the brace off), ``brace_release`` (fraction of it), ``brace_progress`` and
-    ``brace_until`` (fractions of the airborne time), ``brace_min_period`` (s): the brace;
+    ``brace_until`` (fractions of the airborne time): the brace; ``stance_widening_x``,
+    ``stance_widening_y`` (m, outward), ``widen_hold`` (s): the stance widening after a push;
+    ``recovery_min_period`` (s): the shortest gait period that gets the brace and the widening;
     ``pushed_lean_limit`` (rad, at most ``pi.max_correction``, which switches it off),
     ``push_tilt`` (rad), ``push_hold`` (s): the lean limit after a push (module doc, 5)."""
 
@@ -138,14 +160,17 @@ class FootPlacementConfig:
     terrain: bool = True
     terrain_filter: float = 0.5
     terrain_deadband: float = 0.02
+    stance_widening_x: float = STANCE_WIDENING[0]
+    stance_widening_y: float = STANCE_WIDENING[1]
     brace_drop: float = 0.012
     brace_release: float = 0.5
     brace_progress: float = 0.3
     brace_until: float = 0.5
-    brace_min_period: float = 1.0
+    recovery_min_period: float = 1.0
     pushed_lean_limit: float = PUSHED_LEAN_LIMIT
     push_tilt: float = 0.07
     push_hold: float = 0.6
+    widen_hold: float = 4.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
@@ -162,6 +187,12 @@ class FootPlacementConfig:
                 f"FootPlacementConfig.pushed_lean_limit must be in [0, pi.max_correction = "
                 f"{self.pi.max_correction}]; got {self.pushed_lean_limit!r}"
             )
+
+
+def tip_over_lift(edge: float, height: float) -> float:
+    """How far (m) the centre of mass rises as the body turns over a support edge ``edge`` m out
+    from under it at ``height`` m: the energy a push must bring to tip it, per unit weight."""
+    return math.hypot(edge, height) - height
 
 
 class FootPlacementPI(PIAttitudeController):
@@ -187,7 +218,16 @@ class FootPlacementPI(PIAttitudeController):
         cfg = self.placement_config
         scale = min(1.0, cfg.gain_period / self.gait.period) ** 2
         self._stride_kp, self._stride_ki = cfg.stride_kp * scale, cfg.stride_ki * scale
-        self._bracing = cfg.brace_drop > 0 and self.gait.period >= cfg.brace_min_period
+        slow = self.gait.period >= cfg.recovery_min_period  # push recovery: module doc, 5
+        self._bracing = cfg.brace_drop > 0 and slow
+        for name in ("stance_widening_x", "stance_widening_y"):
+            if getattr(cfg, name) > self.max_offset:
+                raise ValueError(
+                    f"FootPlacementConfig.{name} must be in [0, max_foot_offset = {self.max_offset}] m; "
+                    f"got {getattr(cfg, name)!r}"
+                )
+        outward = np.sign(self.nominal[:, :2])  # (4, 2): +1 where a foot stands ahead of / left of the base
+        self._widening = outward * np.array([cfg.stance_widening_x, cfg.stance_widening_y]) * slow
 
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
@@ -209,6 +249,8 @@ class FootPlacementPI(PIAttitudeController):
         left = np.maximum(state[:, PLACEMENT["pushed"]][:, 0] - self.dt, 0.0)
         left = np.where(pushed, cfg.push_hold, left)
         state[:, PLACEMENT["pushed"]] = left[:, None]
+        widened = np.maximum(state[:, PLACEMENT["widened"]][:, 0] - self.dt, 0.0)
+        state[:, PLACEMENT["widened"]] = np.where(pushed, cfg.widen_hold, widened)[:, None]
         return np.where(left > 0, cfg.pushed_lean_limit, cfg.pi.max_correction)
 
     def _kept_down(
@@ -375,13 +417,15 @@ class FootPlacementPI(PIAttitudeController):
         was_in_air: np.ndarray,
         trotting: np.ndarray,
     ) -> np.ndarray:
-        """Raibert offsets ``(n, 4, 2)`` (m) for a body moving ``excess`` (m/s) faster than planned."""
+        """Raibert offsets ``(n, 4, 2)`` (m) for a body moving ``excess`` (m/s) faster than planned,
+        plus the stance widening (module doc, 5)."""
         cfg, n = self.placement_config, len(state)
         gain = cfg.raibert_gain
         target = np.clip(gain * excess, -cfg.max_placement, cfg.max_placement)  # (n, 2)
         hold = state[:, PLACEMENT["hold"]].reshape(n, C.N_LEGS, 2)
         last = state[:, PLACEMENT["placement"]].reshape(n, C.N_LEGS, 2)
-        targets = np.broadcast_to(target[:, None, :], hold.shape)
+        widened = state[:, PLACEMENT["widened"]] > 0  # (n, 1): a push came within ``widen_hold`` s
+        targets = target[:, None, :] + np.where(widened[..., None], self._widening, 0.0)  # (n, 4, 2)
         out = _held_through_stance(hold, was_in_air & ~in_air, last, targets, in_air, progress)
         out = np.where(trotting[:, None, None], out, 0.0)
         state[:, PLACEMENT["hold"]] = np.where(trotting[:, None, None], hold, 0.0).reshape(n, -1)

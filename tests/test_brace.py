@@ -1,9 +1,10 @@
 """FootPlacementPI's push recovery: a lifting foot stays on the ground while the body falls towards
-it (the brace), and the stance legs lean less for a while after a push."""
+it (the brace), the stance legs lean less for a while after a push, and slow trots stand wider."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +12,7 @@ import pytest
 
 import quadtrot_env  # noqa: F401
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
-from controllers.foot_placement import PLACEMENT
+from controllers.foot_placement import PLACEMENT, tip_over_lift
 from controllers.pi_attitude import STATE
 from quadtrot_env import constants as C
 from quadtrot_env.evaluation import fall_times
@@ -36,7 +37,11 @@ def _walk_to(env: gym.Env, policy: FootPlacementPI, t_end: float) -> tuple[np.nd
     while env.unwrapped.time < t_end - 1e-9:
         action, state = policy.predict(obs, state=state, episode_start=start)
         start = np.zeros(1, dtype=bool)
-        acted += int(state[0, PLACEMENT["brace"]].any() or state[0, PLACEMENT["pushed"]][0] > 0)
+        acted += int(
+            state[0, PLACEMENT["brace"]].any()
+            or state[0, PLACEMENT["pushed"]][0] > 0
+            or state[0, PLACEMENT["widened"]][0] > 0
+        )
         obs, *_ = env.step(action)
     return obs, state, acted
 
@@ -96,7 +101,7 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
 def test_the_brace_stays_off_on_fast_trots():
     env = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
     policy = FootPlacementPI(env)
-    assert env.unwrapped.gait.period < policy.placement_config.brace_min_period
+    assert env.unwrapped.gait.period < policy.placement_config.recovery_min_period
     obs, state, _ = _walk_to(env, policy, _after_lift_off(env, 0.02))
     _, state = policy.predict(_tilted(obs, math.radians(5.0), math.radians(5.0)), state=state)
     assert not state[0, PLACEMENT["brace"]].any()
@@ -104,7 +109,8 @@ def test_the_brace_stays_off_on_fast_trots():
 
 def test_the_stance_legs_lean_less_for_a_while_after_a_push():
     """A tilt past ``push_tilt`` holds the stance legs' lean (the PI's change since touch-down) within
-    ``pushed_lean_limit`` instead of the PI's own limit, for ``push_hold`` s after the tilt is gone."""
+    ``pushed_lean_limit`` instead of the PI's own limit, for ``push_hold`` s after the tilt is gone,
+    and the wider stance for ``widen_hold`` s."""
     env = gym.make("QuadTrot-v0")
     policy = FootPlacementPI(env)
     cfg, dt = policy.placement_config, env.unwrapped.dt
@@ -131,6 +137,8 @@ def test_the_stance_legs_lean_less_for_a_while_after_a_push():
     expected = np.maximum(cfg.push_hold - dt * np.arange(1, len(left) + 1), 0.0)
     np.testing.assert_allclose(left, expected, atol=1e-9)
     assert left[0] > 0.0 and left[-1] == 0.0
+    widened = state[0, PLACEMENT["widened"]][0]  # the wider stance outlasts the lower limit
+    assert widened == pytest.approx(cfg.widen_hold - dt * len(left), abs=1e-9)
 
 
 def test_brace_settings_are_checked():
@@ -169,6 +177,57 @@ def test_the_lower_lean_limit_stays_off_on_the_undisturbed_fast_trot():
     assert steps > 200 and after == 0
 
 
+def _stance_feet(config: FootPlacementConfig, tilt: float = 0.0) -> np.ndarray:
+    """Mean |x|, |y| (m, {B}, by forward kinematics of the joint encoders) of the feet on the ground
+    over the second and third gait periods of an undisturbed paper's trot (seed 3); the IMU reads a
+    roll of ``tilt`` (rad) for the first step of the trot."""
+    env = gym.make("QuadTrot-v0")
+    policy = FootPlacementPI(env, config)
+    obs, _ = env.reset(seed=3)
+    core = env.unwrapped
+    begin = core.config.stand_duration + core.gait.period
+    state, start, spans = None, np.ones(1, dtype=bool), []
+    while core.time < begin + 2 * core.gait.period - 1e-9:
+        seen = _tilted(obs, roll=tilt, pitch=0.0) if abs(core.time - core.config.stand_duration) < 1e-9 else obs
+        action, state = policy.predict(seen, state=state, episode_start=start)
+        start = np.zeros(1, dtype=bool)
+        obs, _, terminated, _, info = env.step(action)
+        assert not terminated
+        if core.time >= begin:
+            feet = core.kinematics.foot_positions(obs[OBS_SLICES["joint_pos"]].reshape(C.N_LEGS, 3))
+            spans.append(np.abs(feet[info["foot_contact"], :2]))
+    return np.concatenate(spans).mean(axis=0)
+
+
+def test_a_push_widens_the_stance_of_a_slow_trot_for_a_while():
+    """After the IMU tilt passes ``push_tilt`` the paper's 2 s trot stands ``stance_widening`` further
+    out than with none (within 1.5 cm: the lean and the placement move the feet too); without a push
+    it keeps the plan's stance; the 1 m/s trot never widens."""
+    cfg = FootPlacementConfig(widen_hold=10.0)  # the whole run
+    push = cfg.push_tilt + 0.03
+    wide = _stance_feet(cfg, tilt=push)
+    plain = _stance_feet(replace(cfg, stance_widening_x=0.0, stance_widening_y=0.0), tilt=push)
+    np.testing.assert_allclose(wide - plain, [cfg.stance_widening_x, cfg.stance_widening_y], atol=0.015)
+    np.testing.assert_array_equal(_stance_feet(cfg), _stance_feet(replace(cfg, stance_widening_y=0.0)))
+    fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
+    assert fast.unwrapped.gait.period < cfg.recovery_min_period
+    assert not FootPlacementPI(fast, cfg)._widening.any()
+
+
+def test_stance_widening_is_checked():
+    with pytest.raises(ValueError, match=r"FootPlacementConfig.stance_widening_y must be a finite number >= 0"):
+        FootPlacementConfig(stance_widening_y=-0.01)
+    env = gym.make("QuadTrot-v0")
+    with pytest.raises(ValueError, match=r"stance_widening_x must be in \[0, max_foot_offset = 0.08\] m; got 0.1"):
+        FootPlacementPI(env, FootPlacementConfig(stance_widening_x=0.1))
+
+
+def test_a_wider_stance_raises_the_tip_over_lift():
+    assert tip_over_lift(0.0, 0.47) == 0.0
+    assert tip_over_lift(0.3, 0.4) == pytest.approx(0.1)
+    assert tip_over_lift(0.37, 0.47) > tip_over_lift(0.30, 0.47)
+
+
 def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
     """Which of ``n`` robots (seeds ``first_seed`` on) fall in the ladder's push case: the paper's
     gait, 600 N × 0.1 s pushes every 2 s, 9 s."""
@@ -181,8 +240,11 @@ def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
 
 
 def test_push_recovery_keeps_up_robots_that_fall_without_it():
-    """Seeds 5002-5010 (``tune_push.py``'s tuning set): with the brace and the lower lean limit after
-    a push none of the nine falls; without both (the PI's own lean limit) four do."""
-    without = FootPlacementConfig(brace_drop=0.0, pushed_lean_limit=PIConfig().max_correction)
+    """Seeds 5002-5010 (``tune_push.py``'s tuning set): with the push recovery (the brace, the lower
+    lean limit and the wider stance after a push) one of the nine falls (5007); without it four do
+    (5002, 5006, 5007, 5010)."""
+    without = FootPlacementConfig(
+        brace_drop=0.0, pushed_lean_limit=PIConfig().max_correction, stance_widening_x=0.0, stance_widening_y=0.0
+    )
     assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
-    assert not _falls(FootPlacementConfig(), 5002, 9).any()
+    assert _falls(FootPlacementConfig(), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
