@@ -82,10 +82,11 @@ command in the observation. It never reads the simulator's base state.
 
    Falls of 160 robots on tuning seeds 5000-5159 / 6000-6159 / unseen seeds 7000-7159, and the
    worst RMS tilt of the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which
-   also has the variants not listed here and a run on 480 fresh robots): the PI's own limits
-   without the brace or the widening, 42 / 37 / 36 (0.79°); the brace and the lower limit after a
-   push (the settings before), 5 / 10 / 3 (0.76°); the widening alone, 19 / 17 / 9; **all three,
-   1 / 0 / 2 (0.82°)**. Not 0: in probe runs the falls that are left were the same roll-overs,
+   also has the variants not listed here): the PI's own limits without the brace or the
+   widening, 42 / 37 / 36 (0.79°); the brace and the lower limit after a push (the settings
+   before), 5 / 10 / 3 (0.76°); the widening alone, 22 / 21 / 26; **all three, 2 / 2 / 0
+   (0.76°)**; on 480 fresh robots (seeds 12000-12479) 7 falls against the settings before's 27.
+   Not 0: in probe runs the falls that are left were the same roll-overs,
    sideways over both feet of one side or forwards over the front feet, 0.3-1 s after a push, now
    at any phase of the gait. Catching them takes a step that changes the gait's timing, landing a
    foot further out than the 8 cm offsets reach before the body turns over.
