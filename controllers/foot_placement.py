@@ -243,16 +243,21 @@ class FootPlacementPI(PIAttitudeController):
 
     def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
         """The stance legs' lean limit ``(n,)`` (rad): ``pushed_lean_limit`` for ``push_hold`` s after
-        the IMU tilt ``(n, 2)`` last passed ``push_tilt`` (module doc, 5), else the PI's own;
-        updates ``state``."""
+        the IMU tilt ``(n, 2)`` last passed ``push_tilt`` (module doc, 5), else the PI's own. This is
+        the step's one look at that trigger, so it also restarts the stance widening's ``widen_hold``
+        (read by :meth:`_placement` next step); updates ``state``."""
         cfg = self.placement_config
         pushed = np.abs(tilt).max(axis=1) > cfg.push_tilt
-        left = np.maximum(state[:, PLACEMENT["pushed"]][:, 0] - self.dt, 0.0)
-        left = np.where(pushed, cfg.push_hold, left)
-        state[:, PLACEMENT["pushed"]] = left[:, None]
-        widened = np.maximum(state[:, PLACEMENT["widened"]][:, 0] - self.dt, 0.0)
-        state[:, PLACEMENT["widened"]] = np.where(pushed, cfg.widen_hold, widened)[:, None]
+        self._hold_after_push(state, "widened", pushed, cfg.widen_hold)
+        left = self._hold_after_push(state, "pushed", pushed, cfg.push_hold)
         return np.where(left > 0, cfg.pushed_lean_limit, cfg.pi.max_correction)
+
+    def _hold_after_push(self, state: np.ndarray, column: str, pushed: np.ndarray, hold: float) -> np.ndarray:
+        """Time left ``(n,)`` (s) in the :data:`PLACEMENT` ``column``: ``hold`` where ``pushed (n,)``,
+        else one step less than before, down to 0; written back to ``state``."""
+        left = np.where(pushed, hold, np.maximum(state[:, PLACEMENT[column]][:, 0] - self.dt, 0.0))
+        state[:, PLACEMENT[column]] = left[:, None]
+        return left
 
     def _kept_down(
         self, obs: np.ndarray, state: np.ndarray, now: dict[str, np.ndarray], tilt: np.ndarray
