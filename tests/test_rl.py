@@ -53,6 +53,17 @@ def test_zoo_hyperparams_parse_for_both_algorithms():
     assert shipped["normalize"] == {"norm_obs": True, "norm_reward": True, "gamma": 0.99}
 
 
+def test_the_batch_recipe_is_the_default_on_64_robots():
+    """``hyperparams/ppo_batch.yml`` (the shipped agents' recipe) changes only how the 4,096 samples
+    of an update are collected: 64 robots × 64 steps instead of 2 envs × 2,048."""
+    default, batch = load_hyperparams("ppo"), load_hyperparams("ppo", path=ROOT / "hyperparams" / "ppo_batch.yml")
+    assert batch["n_envs"] == 64
+    assert batch["n_envs"] * batch["n_steps"] == default["n_envs"] * default["n_steps"]
+    same = ("n_envs", "n_steps")
+    assert {k: v for k, v in batch.items() if k not in same} == {k: v for k, v in default.items() if k not in same}
+    assert (SHIPPED / "hyperparams.yml").read_text().count("n_envs: 64") == 1
+
+
 @pytest.mark.parametrize(
     "text",
     [

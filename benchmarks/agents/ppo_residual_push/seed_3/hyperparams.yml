@@ -1,9 +1,9 @@
 QuadTrot-v0:
-  n_envs: 2
+  n_envs: 64
   n_timesteps: 600000
   policy: MlpPolicy
   normalize: dict(norm_obs=True, norm_reward=True, gamma=0.99)
-  n_steps: 2048
+  n_steps: 64
   batch_size: 512
   n_epochs: 10
   gamma: 0.99
