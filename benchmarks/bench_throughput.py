@@ -188,6 +188,8 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             p.last_action,
             ph.actuator_force,
             p.actuators,
+            p.contact,
+            p.planned_swing().astype(np.float64),
             setup.reward_scales,
             p.outcome,
             rows,

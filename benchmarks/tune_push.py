@@ -34,18 +34,22 @@ from quadtrot_env.evaluation import fall_times
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
+DEFAULTS_BEFORE: dict[str, Any] = {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": False}
+"""The settings before the stance widening."""
+DEFAULTS: dict[str, Any] = {**DEFAULTS_BEFORE, "widening": True}
+""":class:`~controllers.FootPlacementConfig`'s defaults."""
 VARIANTS: tuple[dict[str, Any], ...] = (
     {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": False},  # the PI's own limits
     {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": True},
     {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": True, "widening": True},
     {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": False, "widening": True},
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": False},  # the defaults before
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": True},  # the defaults
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": (0.03, 0.05)},
+    DEFAULTS_BEFORE,
+    DEFAULTS,
+    {**DEFAULTS, "widening": (0.03, 0.05)},
 )
 """Rows of the table: lean limit, lean limit after a push, brace, stance widening (``True``: the
 default's, ``False``: none, or ``(x, y)`` m) and ``push_hold`` (s) where not the default."""
-FRESH = {"the defaults before": VARIANTS[4], "the defaults": VARIANTS[5]}
+FRESH = {"the defaults before": DEFAULTS_BEFORE, "the defaults": DEFAULTS}
 """The two settings also run on ``--fresh-seeds`` robots never used for anything else."""
 EARLY_PUSH = 0.35
 """A push this soon (s) after a switch of the pairs lands in the hand-over or the early swing."""

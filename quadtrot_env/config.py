@@ -112,6 +112,7 @@ class RewardScales:
     torque: float = 2e-5
     linear_tracking: float = 0.0
     yaw_tracking: float = 0.0
+    gait: float = 0.0
 
     def __post_init__(self) -> None:
         _check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})

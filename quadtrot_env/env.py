@@ -109,6 +109,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     * linear_tracking: ``exp(-|v_xy - c_xy|² / σ²)``, ``σ = 0.5·max(|c_xy|, 0.1 m/s)`` (velocity along
       the commanded heading against the command; weight 0 here, the joystick task's main term)
     * yaw_tracking: ``exp(-(ω_z - ω_cmd)² / σ²)``, ``σ = 0.5·max(|ω_cmd|, 0.2 rad/s)`` (weight 0 here)
+    * gait: ``(1/4)·Σ_i [c_i = ¬s_i]``, the share of the feet on the ground where the plan has them in
+      stance and off it where in swing (``c``: ``info["foot_contact"]``, ``s``: ``info["planned_swing"]``;
+      weight 0 here: a residual policy can be paid for keeping the planned trot)
 
     Each scaled term is in ``info["reward_<name>"]``.
 
@@ -189,7 +192,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       compensation need it); ``info["yaw_deg"]`` became ``info["heading_error_deg"]`` (it always was
       the heading error), and foot contacts are read through ground-contact sensors added to the
       model (same values); the height term and the height termination are measured above the slope
-      plane (they used the world height, so a robot walking down a 10° slope "fell" after 1.4 m).
+      plane (they used the world height, so a robot walking down a 10° slope "fell" after 1.4 m);
+      the reward gained the ``gait`` term (weight 0 by default, so the default reward is unchanged).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

@@ -435,6 +435,8 @@ class StepPipeline:
             self.last_action,
             ph.actuator_force,
             self.actuators,
+            self.contact,
+            self.planned_swing().astype(np.float64),
             setup.reward_scales,
             self.outcome,
             r,

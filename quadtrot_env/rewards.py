@@ -43,6 +43,7 @@ _R_ALIVE, _R_ATTITUDE, _R_FORWARD = (REWARD_TERMS.index(k) for k in ("alive", "a
 _R_LATERAL, _R_HEADING, _R_HEIGHT = (REWARD_TERMS.index(k) for k in ("lateral_drift", "heading", "height"))
 _R_ACTION, _R_ACTION_RATE, _R_TORQUE = (REWARD_TERMS.index(k) for k in ("action", "action_rate", "torque"))
 _R_LINEAR, _R_YAW = REWARD_TERMS.index("linear_tracking"), REWARD_TERMS.index("yaw_tracking")
+_R_GAIT = REWARD_TERMS.index("gait")
 _M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
 _M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
 _M_YAW_RATE = MOTION.index("yaw_rate")
@@ -128,6 +129,16 @@ def action_rate(a: np.ndarray, last_action: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def gait(contact: np.ndarray, swing: np.ndarray) -> float:
+    """Share of the feet whose contact is the plan's: on the ground where the plan has the foot in
+    stance, off it where in swing (``contact``, ``swing``: ``(4,)``, 1/0), in [0, 1]."""
+    agree = 0
+    for i in range(contact.shape[0]):
+        agree += (contact[i] > 0.5) == (swing[i] < 0.5)
+    return agree / contact.shape[0]
+
+
+@njit(cache=True)
 def torque(force: np.ndarray) -> float:
     """``-Σ τ²`` of the actuator forces (N·m)."""
     return -_squared_norm(force)
@@ -140,6 +151,8 @@ def scaled_terms(
     a: np.ndarray,
     last_action: np.ndarray,
     force: np.ndarray,
+    contact: np.ndarray,
+    swing: np.ndarray,
     scales: np.ndarray,
     out: np.ndarray,
 ) -> float:
@@ -147,7 +160,8 @@ def scaled_terms(
 
     ``motion`` is the base motion (:data:`~quadtrot_env.tables.MOTION`: roll, pitch, heading error
     in rad, forward and lateral velocity in m/s, height error in m, yaw rate in rad/s); ``command`` the command being
-    tracked (:data:`~quadtrot_env.tables.COMMAND`; 0 while standing up); ``scales`` is
+    tracked (:data:`~quadtrot_env.tables.COMMAND`; 0 while standing up); ``contact`` the feet on the
+    ground and ``swing`` the feet the plan has in the air (``(4,)``, 1/0); ``scales`` is
     :func:`scale_vector` of the scales.
     """
     out[_R_ALIVE] = alive()
@@ -163,6 +177,7 @@ def scaled_terms(
         motion[_M_FORWARD], motion[_M_LATERAL], command[_CMD_FORWARD], command[_CMD_LATERAL]
     )
     out[_R_YAW] = yaw_tracking(motion[_M_YAW_RATE], command[_CMD_YAW])
+    out[_R_GAIT] = gait(contact, swing)
     total = 0.0
     for k in range(out.shape[0]):
         out[k] *= scales[k]
@@ -178,6 +193,8 @@ def reward_terms(
     last_action: np.ndarray,
     actuator_force: np.ndarray,
     actuators: np.ndarray,
+    contact: np.ndarray,
+    swing: np.ndarray,
     scales: np.ndarray,
     outcome: np.ndarray,
     rows: np.ndarray,
@@ -185,13 +202,15 @@ def reward_terms(
     reward: np.ndarray,
 ) -> None:
     """:func:`scaled_terms` for each listed robot (arrays ``(n, ...)``, ``v_command (n, 3)``; ``actuator_force (n, nu)``
-    read at ``actuators``), into ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a
+    read at ``actuators``; ``contact``, ``swing (n, 4)``), into ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a
     physics divergence."""
     force = np.empty(actuators.shape[0])
     for r in rows:
         for j in range(actuators.shape[0]):
             force[j] = actuator_force[r, actuators[j]]
-        total = scaled_terms(motion[r], v_command[r], a[r], last_action[r], force, scales, terms[r])
+        total = scaled_terms(
+            motion[r], v_command[r], a[r], last_action[r], force, contact[r], swing[r], scales, terms[r]
+        )
         if outcome[r, _O_ERROR]:
             total = 0.0
             for k in range(terms.shape[1]):

@@ -9,6 +9,7 @@ from dataclasses import replace
 import gymnasium as gym
 import numpy as np
 import pytest
+from benchmark_loader import load_benchmark
 
 import quadtrot_env  # noqa: F401
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
@@ -248,3 +249,12 @@ def test_push_recovery_keeps_up_robots_that_fall_without_it():
     )
     assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
     assert _falls(FootPlacementConfig(), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
+
+
+def test_tune_push_names_the_controllers_defaults():
+    """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, and
+    its ``DEFAULTS_BEFORE`` row differs from them only by the stance widening."""
+    module = load_benchmark("tune_push")
+    assert module._config(module.DEFAULTS) == FootPlacementConfig()
+    before = module._config(module.DEFAULTS_BEFORE)
+    assert before == replace(FootPlacementConfig(), stance_widening_x=0.0, stance_widening_y=0.0)

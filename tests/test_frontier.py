@@ -3,32 +3,15 @@ measure on hand-made numbers (no simulation)."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from benchmark_loader import load_benchmark
 
 from quadtrot_env.config import QuadTrotConfig
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _load_bench_frontier():
-    sys.path.insert(0, str(BENCH))  # for its ``common`` import
-    try:
-        spec = importlib.util.spec_from_file_location("bench_frontier", BENCH / "bench_frontier.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module  # dataclasses look their module up while it executes
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.remove(str(BENCH))
-
-
-bf = _load_bench_frontier()
+bf = load_benchmark("bench_frontier")
 
 
 @pytest.mark.parametrize("edge", [0.05, 0.3, 0.5, 0.71, 0.999])

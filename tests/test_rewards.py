@@ -26,7 +26,9 @@ from quadtrot_env.tables import MOTION, REWARD_TERMS
 SIGMA = 0.1  # the documented width (m/s) of the velocity-tracking kernel
 
 
-def _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, a_prev, tau) -> dict[str, float]:
+def _documented_terms(
+    roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, a_prev, tau, contact, swing
+) -> dict[str, float]:
     c_fwd, c_lat, c_yaw = cmd
     sigma_v = 0.5 * max(math.hypot(c_fwd, c_lat), 0.1)
     sigma_w = 0.5 * max(abs(c_yaw), 0.2)
@@ -42,6 +44,7 @@ def _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, 
         "torque": -float(np.sum(np.square(tau))),
         "linear_tracking": math.exp(-((v_fwd - c_fwd) ** 2 + (v_lat - c_lat) ** 2) / sigma_v**2),
         "yaw_tracking": math.exp(-((yaw_rate - c_yaw) ** 2) / sigma_w**2),
+        "gait": float(np.mean((np.asarray(contact) > 0.5) == (np.asarray(swing) < 0.5))),
     }
 
 
@@ -69,10 +72,12 @@ def test_each_term_is_its_formula_on_hand_made_states(roll, pitch, heading, v_fw
         strict=True,
     ):
         motion[MOTION[name]] = value
+    contact, swing = (rng.uniform(size=4) > 0.5).astype(float), (rng.uniform(size=4) > 0.5).astype(float)
     scales = RewardScales(*(1.0 + k for k in range(len(REWARD_TERMS.names))))  # distinct per term
     out = np.empty(len(REWARD_TERMS.names))
-    total = rewards.scaled_terms(motion, np.array(cmd), a, a_prev, tau, rewards.scale_vector(scales), out)
-    expected = _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, a_prev, tau)
+    args = (a, a_prev, tau, contact, swing)
+    total = rewards.scaled_terms(motion, np.array(cmd), *args, rewards.scale_vector(scales), out)
+    expected = _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, *args)
     for name in REWARD_TERMS.names:
         assert out[REWARD_TERMS.index(name)] == pytest.approx(getattr(scales, name) * expected[name], rel=1e-12), name
     assert total == pytest.approx(sum(getattr(scales, k) * v for k, v in expected.items()), rel=1e-12)
@@ -132,6 +137,8 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
             a,
             a_prev,
             tau,
+            info["foot_contact"],  # the gait term reads the env's own contact sensors and plan
+            info["planned_swing"],
         )
         np.testing.assert_array_equal(info["command"], cmd)
         for name, value in expected.items():
@@ -142,3 +149,15 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
         assert reward == pytest.approx(sum(info[key] for key in rewards.INFO_KEYS), rel=1e-12)
         a_prev = a
         assert not (terminated or truncated)
+
+
+def test_the_gait_term_is_the_share_of_feet_doing_what_the_plan_says():
+    stance, lf_rh_swing = np.zeros(4), np.array([1.0, 0.0, 0.0, 1.0])
+    assert rewards.gait(np.ones(4), stance) == 1.0  # standing, all four down
+    assert rewards.gait(np.array([0.0, 1.0, 1.0, 0.0]), lf_rh_swing) == 1.0  # a clean trot step
+    assert rewards.gait(np.ones(4), lf_rh_swing) == 0.5  # the swing pair drags on the floor
+    assert rewards.gait(np.array([1.0, 0.0, 0.0, 1.0]), lf_rh_swing) == 0.0  # the wrong pair in the air
+    env = gym.make("QuadTrot-v0")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(12))
+    assert info["reward_gait"] == 0.0  # weight 0 in QuadTrot-v0's defaults: its reward is unchanged

@@ -69,6 +69,8 @@ def test_compiled_kernels_match_their_python_source():
             rng.uniform(-1, 1, 12),
             rng.uniform(-1, 1, 12),
             rng.normal(size=12) * 40,
+            (rng.uniform(size=4) > 0.5).astype(float),
+            (rng.uniform(size=4) > 0.5).astype(float),
         )
         scales = rewards.scale_vector(RewardScales())
         n_terms = len(rewards.TERM_NAMES)
@@ -115,6 +117,7 @@ def test_reward_terms_come_out_in_named_order():
         motion[MOTION[name]] = rng.normal() * 0.2
     m = {name: float(motion[MOTION[name]][0]) for name in MOTION}
     a, a_prev, tau = rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 30
+    contact, swing = np.array([1.0, 0.0, 1.0, 1.0]), np.array([0.0, 1.0, 1.0, 0.0])
     expected = {
         "alive": rewards.alive(),
         "attitude": rewards.attitude(m["roll"], m["pitch"]),
@@ -127,11 +130,12 @@ def test_reward_terms_come_out_in_named_order():
         "torque": rewards.torque(tau),
         "linear_tracking": rewards.linear_tracking(m["forward_velocity"], m["lateral_velocity"], 0.1, 0.05),
         "yaw_tracking": rewards.yaw_tracking(m["yaw_rate"], -0.3),
+        "gait": rewards.gait(contact, swing),
     }
     assert set(expected) == set(rewards.TERM_NAMES) == set(REWARD_TERMS)
     scales = np.arange(1.0, 1.0 + len(rewards.TERM_NAMES))
     out = np.empty(len(rewards.TERM_NAMES))
-    total = rewards.scaled_terms(motion, np.array([0.1, 0.05, -0.3]), a, a_prev, tau, scales, out)
+    total = rewards.scaled_terms(motion, np.array([0.1, 0.05, -0.3]), a, a_prev, tau, contact, swing, scales, out)
     for k, name in enumerate(rewards.TERM_NAMES):
         assert out[REWARD_TERMS.index(name)] == out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
     assert total == pytest.approx(out.sum(), rel=1e-12)
