@@ -34,21 +34,27 @@ from quadtrot_env.evaluation import fall_times
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
-DEFAULTS_BEFORE: dict[str, Any] = {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": True, "widening": False}
+NO_WIDENING = (0.0, 0.0)
+DEFAULTS_BEFORE: dict[str, Any] = {
+    "lean_limit": 0.17,
+    "pushed_lean_limit": 0.10,
+    "brace": True,
+    "widening": NO_WIDENING,
+}
 """The settings before the stance widening."""
-DEFAULTS: dict[str, Any] = {**DEFAULTS_BEFORE, "widening": True}
+DEFAULTS: dict[str, Any] = {**DEFAULTS_BEFORE, "widening": STANCE_WIDENING}
 """:class:`~controllers.FootPlacementConfig`'s defaults."""
 VARIANTS: tuple[dict[str, Any], ...] = (
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": False},  # the PI's own limits
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": True},
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": True, "widening": True},
-    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": False, "widening": True},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": NO_WIDENING},  # the PI's own limits
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": False, "widening": STANCE_WIDENING},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.17, "brace": True, "widening": STANCE_WIDENING},
+    {"lean_limit": 0.17, "pushed_lean_limit": 0.10, "brace": False, "widening": STANCE_WIDENING},
     DEFAULTS_BEFORE,
     DEFAULTS,
     {**DEFAULTS, "widening": (0.03, 0.05)},
 )
-"""Rows of the table: lean limit, lean limit after a push, brace, stance widening (``True``: the
-default's, ``False``: none, or ``(x, y)`` m) and ``push_hold`` (s) where not the default."""
+"""Rows of the table: lean limit, lean limit after a push, brace, stance widening (x, y) (m) and
+``push_hold`` (s) where not the default."""
 FRESH = {"the defaults before": DEFAULTS_BEFORE, "the defaults": DEFAULTS}
 """The two settings also run on ``--fresh-seeds`` robots never used for anything else."""
 EARLY_PUSH = 0.35
@@ -63,16 +69,9 @@ SETTLE = 2.0
 """Seconds of trot left out of the RMS tilt (as in ``bench_ladder.py``)."""
 
 
-def _widening(variant: dict[str, Any]) -> tuple[float, float]:
-    widening = variant["widening"]
-    if widening is True:
-        return STANCE_WIDENING
-    return (0.0, 0.0) if widening is False else widening
-
-
 def _config(variant: dict[str, Any]) -> FootPlacementConfig:
     default = FootPlacementConfig()
-    x, y = _widening(variant)
+    x, y = variant["widening"]
     return FootPlacementConfig(
         stance_widening_x=x,
         stance_widening_y=y,
@@ -164,7 +163,7 @@ def main() -> None:
     for variant in VARIANTS:
         began = time.perf_counter()
         config = _config(variant)
-        row: dict[str, Any] = {**variant, "widening": _widening(variant), "push_hold": config.push_hold}
+        row: dict[str, Any] = {**variant, "push_hold": config.push_hold}
         for name, first in sets.items():
             row[name] = run(config, first, args.seeds)
         row["slow_max_rms_tilt_deg"] = slow_tilt(config, args.tune_seed)

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -11,6 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
+from benchmark_loader import load_benchmark
 
 pytest.importorskip("stable_baselines3")
 
@@ -253,16 +253,9 @@ def test_evaluate_cli_runs_the_shipped_agent(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_rl_vs_pi_runs_on_one_seed(tmp_path):
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    try:
-        spec = importlib.util.spec_from_file_location("rl_vs_pi", ROOT / "benchmarks" / "rl_vs_pi.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        result = module.main(
-            ["--agents", str(SHIPPED), "--seeds", "1", "--cases", "push", "--workers", "1", "--out", str(tmp_path)]
-        )
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
+    result = load_benchmark("rl_vs_pi").main(
+        ["--agents", str(SHIPPED), "--seeds", "1", "--cases", "push", "--workers", "1", "--out", str(tmp_path)]
+    )
     row = result["results"]["push"]
     assert set(row) == {"open_loop", "pi", "per_agent", "agents"} and row["per_agent"][0]["episodes"] == 1
     assert row["agents"]["training_seeds"] == 1
