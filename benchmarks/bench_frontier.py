@@ -75,7 +75,7 @@ from tqdm import tqdm
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import FIELD_BOUNDS, SCENARIO_KNOBS
-from quadtrot_env.evaluation import Policy
+from quadtrot_env.evaluation import Policy, vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 # --- what passes -------------------------------------------------------------------------------
@@ -373,22 +373,14 @@ def run_batch(
     try:
         policy = spec.build(env)
         obs, _ = env.reset(seed=first_seed)
-        state, start = None, np.ones(seeds, dtype=bool)
-        alive = np.ones(seeds, dtype=bool)
         survived = np.ones(seeds, dtype=bool)
         stopped: float | None = None
         rows: list[tuple[np.ndarray, ...]] = []
-        for _ in range(env.max_episode_steps):
-            action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-            start = np.zeros(seeds, dtype=bool)
-            obs, _, terminated, truncated, info = env.step(action)
-            rows.append((alive.copy(), info["time"], info["forward_velocity"], info["heading_error_deg"]))
+        for alive, info, terminated, truncated in vector_episode(env, policy, obs):
+            rows.append((alive, info["time"], info["forward_velocity"], info["heading_error_deg"]))
             survived &= ~(alive & terminated)
-            alive &= ~(terminated | truncated)
-            if max_falls is not None and (~survived).sum() > max_falls and alive.any():
+            if max_falls is not None and (~survived).sum() > max_falls and (alive & ~(terminated | truncated)).any():
                 stopped = float(np.max(info["time"]))
-                break
-            if not alive.any():
                 break
         cfg = env.config
         speed, yaw = _trot_means(rows, cfg.stand_duration, cfg.yaw_rate, cfg.slope_deg)

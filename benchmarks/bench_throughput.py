@@ -189,7 +189,7 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             ph.actuator_force,
             p.actuators,
             p.contact,
-            p.planned_swing().astype(np.float64),
+            p.swing.astype(np.float64),
             setup.reward_scales,
             p.outcome,
             rows,

@@ -30,7 +30,7 @@ from common import machine, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
 from controllers.foot_placement import STANCE_WIDENING, tip_over_lift
-from quadtrot_env.evaluation import fall_times
+from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
@@ -87,11 +87,8 @@ def slow_tilt(config: FootPlacementConfig, first_seed: int) -> float:
     env = QuadTrotVectorEnv(num_envs=SLOW_SEEDS, **SLOW)
     policy = FootPlacementPI(env, config)
     obs, _ = env.reset(seed=first_seed)
-    state, start, tilts = None, np.ones(SLOW_SEEDS, dtype=bool), []
-    for _ in range(env.max_episode_steps):
-        action, state = policy.predict(obs, state=state, episode_start=start)
-        start = np.zeros(SLOW_SEEDS, dtype=bool)
-        obs, _, terminated, truncated, info = env.step(action)
+    tilts = []
+    for _, info, terminated, truncated in vector_episode(env, policy, obs):
         if info["time"][0] >= env.config.stand_duration + SETTLE:
             tilts.append((info["roll_deg"], info["pitch_deg"]))
         if (terminated | truncated).any():

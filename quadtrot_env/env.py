@@ -41,7 +41,7 @@ DEFAULT_CAMERA_CONFIG = {
 _ROLL, _PITCH, _HEADING = MOTION.index("roll"), MOTION.index("pitch"), MOTION.index("heading_error")
 _FORWARD, _LATERAL = MOTION.index("forward_velocity"), MOTION.index("lateral_velocity")
 _YAW_RATE = MOTION.index("yaw_rate")
-_STEP, _DELAY, _SPLIT = COUNTERS.index("step"), COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
+_DELAY, _SPLIT = COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
 _ERROR, _FELL, _IK_CLAMPED = OUTCOME.index("physics_error"), OUTCOME.index("fell"), OUTCOME.index("ik_clamped")
 _TERMINATED, _TRUNCATED = OUTCOME.index("terminated"), OUTCOME.index("truncated")
 
@@ -352,16 +352,11 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
             "foot_contact": p.contact[0] > 0.5,
             "foot_force": p.foot_force[0].copy(),
             "foot_pos": self._geom_xpos[self._foot_geoms],
-            "planned_swing": self._planned_swing(int(p.counters[0, _STEP])),
+            "planned_swing": p.swing[0].copy(),
             "command": p.v_command[0].copy(),
         }
         info.update(zip(rewards.INFO_KEYS, p.terms[0].tolist(), strict=True))
         return info
-
-    def _planned_swing(self, k: int) -> np.ndarray:
-        """Which feet the plan has in the air at step ``k``, ``(4,)`` bool."""
-        table = self.setup.plan_swing
-        return table[k].copy() if k < len(table) else self.planner.plan(k * self.dt).swing
 
     def _get_reset_info(self) -> dict[str, Any]:
         return {"time": float(self.data.time), "physics_error": False}

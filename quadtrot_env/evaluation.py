@@ -7,6 +7,7 @@ foot positions from the foot geoms.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -99,21 +100,31 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
     )
 
 
-def fall_times(env: Any, policy: Policy, obs: np.ndarray) -> np.ndarray:
-    """One episode per robot of a native vector env just reset (``obs`` from its ``reset``): the
-    run time (s) at which each robot fell, NaN where it did not. A robot's episode after its
-    auto-reset is not counted."""
+def vector_episode(
+    env: Any, policy: Policy, obs: np.ndarray
+) -> Iterator[tuple[np.ndarray, dict[str, Any], np.ndarray, np.ndarray]]:
+    """One episode per robot of a native vector env just reset (``obs`` from its ``reset``), a
+    control step at a time: yields ``(alive, info, terminated, truncated)``, ``alive (n,)`` being
+    the robots whose episode was still on before the step. Ends once every robot's episode has
+    ended (a robot's episode after its auto-reset is not followed) or after ``max_episode_steps``."""
     n = len(obs)
     state, start = None, np.ones(n, dtype=bool)
-    alive, fell_at = np.ones(n, dtype=bool), np.full(n, np.nan)
+    alive = np.ones(n, dtype=bool)
     for _ in range(env.max_episode_steps):
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
         start = np.zeros(n, dtype=bool)
         obs, _, terminated, truncated, info = env.step(action)
-        fell_at = np.where(alive & terminated, info["time"], fell_at)
+        yield alive.copy(), info, terminated, truncated
         alive &= ~(terminated | truncated)
         if not alive.any():
-            break
+            return
+
+
+def fall_times(env: Any, policy: Policy, obs: np.ndarray) -> np.ndarray:
+    """The run time (s) at which each robot of :func:`vector_episode` fell, NaN where it did not."""
+    fell_at = np.full(len(obs), np.nan)
+    for alive, info, terminated, _ in vector_episode(env, policy, obs):
+        fell_at = np.where(alive & terminated, info["time"], fell_at)
     return fell_at
 
 

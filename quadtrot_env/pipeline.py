@@ -239,6 +239,7 @@ class StepPipeline:
         self.report_time = np.zeros(n)
         self.contact = np.zeros((n, C.N_LEGS))
         self.foot_force = np.zeros((n, C.N_LEGS))
+        self.swing = np.zeros((n, C.N_LEGS), dtype=bool)  # the plan has the foot in the air (this step)
         self.v_command = np.zeros((n, 3))  # the command being tracked (0 while standing)
         self.terms = np.zeros((n, REWARD_TERMS.size))
         self.reward = np.zeros(n)
@@ -428,6 +429,7 @@ class StepPipeline:
             self.v_command,
             self.outcome,
         )
+        self.swing = self.planned_swing()  # once a step: the gait reward and info read it
         rewards.reward_terms(
             self.motion,
             self.v_command,
@@ -436,7 +438,7 @@ class StepPipeline:
             ph.actuator_force,
             self.actuators,
             self.contact,
-            self.planned_swing().astype(np.float64),
+            self.swing.astype(np.float64),
             setup.reward_scales,
             self.outcome,
             r,

@@ -277,7 +277,7 @@ class QuadTrotVectorEnv(VectorEnv):
             "foot_contact": p.contact > 0.5,
             "foot_force": p.foot_force.copy(),
             "foot_pos": p.foot_pos(),
-            "planned_swing": p.planned_swing().copy(),
+            "planned_swing": p.swing.copy(),
             "command": p.v_command.copy(),
         }
         for k, key in enumerate(rewards.INFO_KEYS):
