@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 from collections.abc import Callable
@@ -49,6 +50,17 @@ def meets_trot_floors(m: dict[str, float], max_slip: float) -> bool:
         and m["diagonal_agreement"] >= 0.75
         and m["stance_slip_median_mps"] <= max_slip
     )
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval (``z`` = 1.96: 95 %) of a proportion ``k / n``; unlike ``p ± z·se`` it
+    stays inside [0, 1] and gives 0 of ``n`` an upper bound above 0. (0, 1) for ``n = 0``."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def parallel_map(fn: Callable[..., Any], jobs: list[tuple], workers: int, desc: str) -> list[Any]:

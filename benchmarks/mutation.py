@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import math
 import random
 import shutil
 import subprocess
@@ -38,7 +37,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
-from common import RESULTS, machine, write_results
+from common import RESULTS, machine, wilson, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_TARGETS = ("controllers.*", "quadtrot_env.*")
@@ -103,16 +102,6 @@ def draw(names: list[str], sample: int, seed: int) -> list[str]:
     if sample == 0 or sample >= len(names):
         return names
     return sorted(random.Random(seed).sample(names, sample))
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval of a proportion k / n."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def _version() -> str:

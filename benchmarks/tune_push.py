@@ -15,7 +15,9 @@ For every fall it also records when, in the gait, the last push before it came: 
 the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1
 s after its switch). It also gives the centre of mass's lift over the support's side and front
 edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
-runs the defaults before and now (:data:`FRESH`) on ``--fresh-seeds`` more robots (12000 on).
+runs the defaults before and now (:data:`FRESH`) on ``--fresh-seeds`` more robots (12000 on), with
+the fall rate's 95 % Wilson interval, and the defaults on them under weaker pushes too
+(:data:`WEAKER_PUSHES`).
 Writes ``benchmarks/results/tune_push.{json,md}``.
 """
 
@@ -26,7 +28,7 @@ import time
 from typing import Any
 
 import numpy as np
-from common import machine, write_results
+from common import machine, wilson, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
 from controllers.foot_placement import STANCE_WIDENING, tip_over_lift
@@ -57,6 +59,9 @@ VARIANTS: tuple[dict[str, Any], ...] = (
 ``push_hold`` (s) where not the default."""
 FRESH = {"the defaults before": DEFAULTS_BEFORE, "the defaults": DEFAULTS}
 """The two settings also run on ``--fresh-seeds`` robots never used for anything else."""
+WEAKER_PUSHES = (400.0, 500.0)
+"""Push forces (N, for the same 0.1 s) at which the defaults also run on the fresh robots: where
+the fall rate comes down to 0."""
 EARLY_PUSH = 0.35
 """A push this soon (s) after a switch of the pairs lands in the hand-over or the early swing."""
 CLOSE_PUSHES = 0.5
@@ -116,10 +121,10 @@ def tip_over_lifts() -> dict[str, dict[str, float]]:
     return out
 
 
-def run(config: FootPlacementConfig, first_seed: int, seeds: int) -> dict[str, Any]:
+def run(config: FootPlacementConfig, first_seed: int, seeds: int, force: float = PUSH["push_force"]) -> dict[str, Any]:
     """Falls of ``seeds`` robots, and per fall the last push's time since the last switch (s) and
     since the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`."""
-    env = QuadTrotVectorEnv(num_envs=seeds, **PUSH)
+    env = QuadTrotVectorEnv(num_envs=seeds, **{**PUSH, "push_force": force})
     policy = FootPlacementPI(env, config)
     obs, _ = env.reset(seed=first_seed)
     p = env.pipeline  # the push schedule, read before a fallen robot's auto-reset draws a new one
@@ -171,7 +176,13 @@ def main() -> None:
     fresh = {}
     for name, variant in FRESH.items():
         fresh[name] = run(_config(variant), args.fresh_seed, args.fresh_seeds)
+        fresh[name]["fall_rate_ci95"] = wilson(fresh[name]["falls"], args.fresh_seeds)
         print(f"fresh seeds, {name}: {fresh[name]['falls']} falls of {args.fresh_seeds}", flush=True)
+    weaker = {}
+    for force in WEAKER_PUSHES:
+        weaker[f"{force:g}"] = run(_config(DEFAULTS), args.fresh_seed, args.fresh_seeds, force)
+        weaker[f"{force:g}"]["fall_rate_ci95"] = wilson(weaker[f"{force:g}"]["falls"], args.fresh_seeds)
+        print(f"fresh seeds, the defaults, {force:g} N: {weaker[f'{force:g}']['falls']} falls", flush=True)
     result = {
         "benchmark": "tune_push",
         "machine": machine(),
@@ -189,6 +200,7 @@ def main() -> None:
         "early_push_s": EARLY_PUSH,
         "rows": rows,
         "fresh": {"seeds": [args.fresh_seed, args.fresh_seed + args.fresh_seeds - 1], **fresh},
+        "fresh_weaker_pushes_N": weaker,
     }
     n = args.seeds
     half = rows[0]["tuning"]["half_period_s"]
@@ -244,7 +256,18 @@ def main() -> None:
     md += [
         "",
         f"Fresh seeds {args.fresh_seed}-{last}, never run before this table was made: "
-        + "; ".join(f"{name}, {r['falls']}/{args.fresh_seeds} falls" for name, r in fresh.items())
+        + "; ".join(
+            f"{name}, {r['falls']}/{args.fresh_seeds} falls "
+            f"({r['falls'] / args.fresh_seeds:.1%}; 95 % Wilson interval "
+            "{:.1%} to {:.1%})".format(*r["fall_rate_ci95"])
+            for name, r in fresh.items()
+        )
+        + ". The defaults under weaker pushes on the same robots: "
+        + "; ".join(
+            f"{force} N × {PUSH['push_duration']:g} s, {r['falls']}/{args.fresh_seeds} falls "
+            "(95 % Wilson interval {:.1%} to {:.1%})".format(*r["fall_rate_ci95"])
+            for force, r in weaker.items()
+        )
         + ".",
     ]
     write_results("tune_push", result, md)
