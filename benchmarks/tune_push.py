@@ -60,8 +60,8 @@ VARIANTS: tuple[dict[str, Any], ...] = (
 FRESH = {"the defaults before": DEFAULTS_BEFORE, "the defaults": DEFAULTS}
 """The two settings also run on ``--fresh-seeds`` robots never used for anything else."""
 WEAKER_PUSHES = (400.0, 500.0)
-"""Push forces (N, for the same 0.1 s) at which the defaults also run on the fresh robots: where
-the fall rate comes down to 0."""
+"""Push forces (N, for the same 0.1 s) at which the defaults also run on the fresh robots, to show
+how the fall rate grows towards the ladder's 600 N."""
 EARLY_PUSH = 0.35
 """A push this soon (s) after a switch of the pairs lands in the hand-over or the early swing."""
 CLOSE_PUSHES = 0.5
