@@ -150,6 +150,19 @@ def run(config: FootPlacementConfig, first_seed: int, seeds: int, force: float =
     }
 
 
+def run_fresh(
+    config: FootPlacementConfig, first_seed: int, seeds: int, force: float = PUSH["push_force"]
+) -> dict[str, Any]:
+    """:func:`run` on fresh robots, with the fall rate's 95 % Wilson interval (``fall_rate_ci95``)."""
+    out = run(config, first_seed, seeds, force)
+    out["fall_rate_ci95"] = wilson(out["falls"], seeds)
+    return out
+
+
+def _interval(r: dict[str, Any]) -> str:
+    return "95 % Wilson interval {:.1%} to {:.1%}".format(*r["fall_rate_ci95"])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=160)
@@ -175,14 +188,12 @@ def main() -> None:
         rows.append(row)
     fresh = {}
     for name, variant in FRESH.items():
-        fresh[name] = run(_config(variant), args.fresh_seed, args.fresh_seeds)
-        fresh[name]["fall_rate_ci95"] = wilson(fresh[name]["falls"], args.fresh_seeds)
+        fresh[name] = run_fresh(_config(variant), args.fresh_seed, args.fresh_seeds)
         print(f"fresh seeds, {name}: {fresh[name]['falls']} falls of {args.fresh_seeds}", flush=True)
     weaker = {}
     for force in WEAKER_PUSHES:
-        weaker[f"{force:g}"] = run(_config(DEFAULTS), args.fresh_seed, args.fresh_seeds, force)
-        weaker[f"{force:g}"]["fall_rate_ci95"] = wilson(weaker[f"{force:g}"]["falls"], args.fresh_seeds)
-        print(f"fresh seeds, the defaults, {force:g} N: {weaker[f'{force:g}']['falls']} falls", flush=True)
+        r = weaker[f"{force:g}"] = run_fresh(_config(DEFAULTS), args.fresh_seed, args.fresh_seeds, force)
+        print(f"fresh seeds, the defaults, {force:g} N: {r['falls']} falls", flush=True)
     result = {
         "benchmark": "tune_push",
         "machine": machine(),
@@ -257,15 +268,12 @@ def main() -> None:
         "",
         f"Fresh seeds {args.fresh_seed}-{last}, never run before this table was made: "
         + "; ".join(
-            f"{name}, {r['falls']}/{args.fresh_seeds} falls "
-            f"({r['falls'] / args.fresh_seeds:.1%}; 95 % Wilson interval "
-            "{:.1%} to {:.1%})".format(*r["fall_rate_ci95"])
+            f"{name}, {r['falls']}/{args.fresh_seeds} falls ({r['falls'] / args.fresh_seeds:.1%}; {_interval(r)})"
             for name, r in fresh.items()
         )
         + ". The defaults under weaker pushes on the same robots: "
         + "; ".join(
-            f"{force} N × {PUSH['push_duration']:g} s, {r['falls']}/{args.fresh_seeds} falls "
-            "(95 % Wilson interval {:.1%} to {:.1%})".format(*r["fall_rate_ci95"])
+            f"{force} N × {PUSH['push_duration']:g} s, {r['falls']}/{args.fresh_seeds} falls ({_interval(r)})"
             for force, r in weaker.items()
         )
         + ".",
