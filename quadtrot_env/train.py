@@ -92,7 +92,8 @@ def raw_hyperparams(algo: str, env_id: str = ENV_ID, path: Path | None = None) -
 
 def load_hyperparams(algo: str, env_id: str = ENV_ID, path: Path | None = None) -> dict[str, Any]:
     """The rl-zoo3 style entry for ``env_id`` in ``hyperparams/{algo}.yml``, with its string-valued
-    ``policy_kwargs`` / ``normalize`` parsed without eval (:func:`quadtrot_env.zoo.parse_expression`)."""
+    ``policy_kwargs`` / ``normalize`` parsed without eval (:func:`quadtrot_env.zoo.parse_expression`)
+    and ``lin_`` schedules made (:func:`quadtrot_env.zoo.parse_schedule`)."""
     file = path or hyperparams_dir() / f"{algo}.yml"
     return parse_hyperparams(raw_hyperparams(algo, env_id, file), str(file))
 

@@ -5,13 +5,16 @@ rl-zoo3 hyperparameter files write some values as Python expressions in strings,
 itself evaluates them. :func:`parse_expression` reads the same strings with :mod:`ast` instead:
 only ``dict(...)`` calls with keyword arguments, ``{...}`` dicts with string keys, lists, tuples,
 numbers, strings, ``True``/``False``/``None`` and ``nn.<activation>`` names (:data:`ACTIVATIONS`,
-resolved to the ``torch.nn`` class) are accepted; anything else is a ValueError. rl-zoo3's saved
+resolved to the ``torch.nn`` class) are accepted; anything else is a ValueError. rl-zoo3's linear
+schedules, ``learning_rate: lin_3e-4`` (and ``clip_range``), decay from the value to 0 over the run's
+steps (:data:`SCHEDULE_KEYS`, :func:`parse_schedule`). rl-zoo3's saved
 ``config.yml`` / ``args.yml`` (OrderedDicts dumped as Python objects) load with :func:`load_yaml`.
 """
 
 from __future__ import annotations
 
 import ast
+import math
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +26,10 @@ ACTIVATIONS = (
 
 EXPRESSION_KEYS = ("policy_kwargs", "normalize", "replay_buffer_kwargs")
 """Hyperparameters whose string values are expressions (the rest are taken as written)."""
+
+SCHEDULE_KEYS = ("learning_rate", "clip_range")
+"""Hyperparameters that may be written as rl-zoo3's ``lin_<value>`` schedule."""
+SCHEDULE_PREFIX = "lin_"
 
 _NN_PREFIXES = (("nn",), ("th", "nn"), ("torch", "nn"))
 
@@ -88,8 +95,9 @@ def _dotted(node: ast.expr) -> tuple[str, ...]:
 
 
 def parse_hyperparams(entry: dict[str, Any], where: str) -> dict[str, Any]:
-    """An rl-zoo3 hyperparameter entry with its expression strings parsed (:data:`EXPRESSION_KEYS`);
-    a YAML mapping may name its ``activation_fn`` as ``nn.X`` too."""
+    """An rl-zoo3 hyperparameter entry with its expression strings parsed (:data:`EXPRESSION_KEYS`)
+    and its ``lin_`` schedules made (:func:`parse_schedule`); a YAML mapping may name its
+    ``activation_fn`` as ``nn.X`` too."""
     out = dict(entry)
     for key in EXPRESSION_KEYS:
         value = out.get(key)
@@ -97,7 +105,33 @@ def parse_hyperparams(entry: dict[str, Any], where: str) -> dict[str, Any]:
             out[key] = parse_expression(value, f"{where}: {key}")
         elif isinstance(value, dict) and isinstance(value.get("activation_fn"), str):
             out[key] = {**value, "activation_fn": parse_expression(value["activation_fn"], f"{where}: {key}")}
+    for key in SCHEDULE_KEYS:
+        if key in out:
+            out[key] = parse_schedule(out[key], f"{where}: {key}")
     return out
+
+
+def parse_schedule(value: Any, what: str) -> Any:
+    """``value`` as written, or for rl-zoo3's ``"lin_<x>"`` an SB3 schedule that falls linearly from
+    ``x`` at the start of the run to 0 at its last step (SB3's progress, the run's total steps).
+
+    Raises:
+        ValueError: a string that is not ``lin_`` and a positive number; the message names ``what``.
+    """
+    if not isinstance(value, str):
+        return value
+    try:
+        start = float(value.removeprefix(SCHEDULE_PREFIX)) if value.startswith(SCHEDULE_PREFIX) else math.nan
+    except ValueError:
+        start = math.nan
+    if not (math.isfinite(start) and start > 0):
+        raise ValueError(
+            f"{what}: {value!r} is neither a number nor a schedule 'lin_<x>' with x a positive number "
+            "(YAML reads 3e-4 as a string: write !!float 3e-4 or 3.0e-4)"
+        )
+    from stable_baselines3.common.utils import LinearSchedule  # picklable, so checkpoints keep it
+
+    return LinearSchedule(start=start, end=0.0, end_fraction=1.0)
 
 
 def normalizes_observations(normalize: Any) -> bool:

@@ -64,6 +64,15 @@ def test_the_batch_recipe_is_the_default_on_64_robots():
     assert (SHIPPED / "hyperparams.yml").read_text().count("n_envs: 64") == 1
 
 
+def test_the_learning_rate_trial_changes_only_the_learning_rate():
+    """``benchmarks/results/lr_schedule/ppo_batch_lin.yml`` is, as its README says, the shipped
+    recipe with ``learning_rate: lin_3e-4``."""
+    trial_file = ROOT / "benchmarks" / "results" / "lr_schedule" / "ppo_batch_lin.yml"
+    batch, trial = (load_hyperparams("ppo", path=p) for p in (ROOT / "hyperparams" / "ppo_batch.yml", trial_file))
+    assert batch.pop("learning_rate") == 3e-4 and trial.pop("learning_rate")(0.5) == pytest.approx(1.5e-4)
+    assert trial == batch
+
+
 @pytest.mark.parametrize(
     "text",
     [
@@ -101,6 +110,45 @@ def test_hyperparams_strings_take_dict_literals_and_a_missing_entry_is_named(tmp
     }
     with pytest.raises(KeyError, match=r"ppo.yml has no entry for Ant-v5; it has \['QuadTrot-v0'\]"):
         load_hyperparams("ppo", env_id="Ant-v5", path=hp)
+
+
+def test_lin_schedules_fall_from_their_value_to_zero_and_bad_ones_are_named(tmp_path):
+    hp = tmp_path / "ppo.yml"
+    hp.write_text("QuadTrot-v0:\n  learning_rate: lin_3e-4\n  clip_range: lin_0.2\n  n_epochs: 4\n")
+    parsed = load_hyperparams("ppo", path=hp)
+    lr, clip = parsed["learning_rate"], parsed["clip_range"]
+    assert [lr(p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-4, 1.5e-4, 0.0])
+    assert clip(0.25) == pytest.approx(0.05) and parsed["n_epochs"] == 4
+    for bad in ("lin_", "lin_abc", "lin_-1e-3", "lin_nan", "cos_3e-4", "3e-4"):
+        hp.write_text(f"QuadTrot-v0:\n  learning_rate: {json.dumps(bad)}\n")
+        with pytest.raises(ValueError, match=rf"ppo.yml: learning_rate: '{bad}' is neither a number nor a schedule"):
+            load_hyperparams("ppo", path=hp)
+
+
+def test_a_lin_learning_rate_decays_over_the_run_and_carries_on_after_a_resume(tmp_path):
+    import csv
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO + "  learning_rate: lin_1e-3\n")
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
+    args += ["--checkpoint-freq", "256", "--timesteps", "512", "--env-kwargs", json.dumps({"episode_duration": 1.0})]
+    run = train_main(args)
+    # stopped after its first checkpoint, as if killed there
+    for path in [run / "model.zip", run / "training_stats.json", *(run / "checkpoints").glob("*_512_steps*")]:
+        path.unlink()
+    assert train_main(["--resume", str(run), "--no-progress"]) == run
+    rates = {}
+    for part in (run / "progress.csv", run / "resumed_256_steps" / "progress.csv"):
+        with part.open() as f:
+            rows = [r for r in csv.DictReader(f) if r["train/learning_rate"]]
+        # a row logs the update made one rollout (128 steps) before it
+        rates[part.parent.name] = [
+            (float(r["time/total_timesteps"]) - 128, float(r["train/learning_rate"])) for r in rows
+        ]
+    assert [steps for steps, _ in rates[run.name]] == [128, 256, 384]
+    assert [steps for steps, _ in rates["resumed_256_steps"]] == [384]
+    for steps, rate in rates[run.name] + rates["resumed_256_steps"]:
+        assert rate == pytest.approx(1e-3 * (1 - steps / 512))
 
 
 @pytest.fixture(scope="module")
