@@ -39,12 +39,12 @@ trot period; ``--base-speed`` changes it). At the paper's 0.1 m/s (T0 = 2 s) the
 gait cycles; at 0.3 m/s they hold twelve, the band is ±6 cm/s, and the open loop and the PI both track
 it on flat ground (0.29 m/s), so their nominal levels pass and the axes separate them. The shipped
 agents were trained at 0.1 m/s: 0.3 m/s is outside their training distribution, which the table
-shows (at nominal one of the three walks 25 % fast).
+shows (at nominal one of the five walks 22 % fast).
 
 The shipped agents run on their training env configuration minus its world knobs (so
 ``base_policy="pi"``, their actions being residuals on the PI inside the env), with each axis's
 knobs, as in ``benchmarks/rl_vs_pi.py``. Seeds start at 3000: never used for tuning or training
-(gait 100-109, robustness 0-19, rl_vs_pi 2000-2019, training 1-3 and 1000-1004).
+(gait 100-109, robustness 0-19, rl_vs_pi 2000-2019, training 1-5 and 1000-1004).
 
 Writes ``benchmarks/results/frontier.{json,md,png}``; every finished (policy, axis) frontier is
 appended to ``benchmarks/results/frontier_checkpoint.jsonl`` as soon as it is found, and
