@@ -59,8 +59,12 @@ from quadtrot_env.agents import (
 from quadtrot_env.evaluation import score_episode
 from quadtrot_env.zoo import load_yaml, parse_hyperparams
 
-EVAL_SEEDS = tuple(range(1000, 1005))
-"""Held-out seeds for the in-training evaluation (training envs are seeded from ``--seed``)."""
+EVAL_FIRST_SEED = 1000
+"""The in-training evaluation runs seeds ``1000 … 1000 + --eval-episodes - 1`` (training envs are
+seeded from ``--seed``)."""
+DEFAULT_EVAL_EPISODES = 5
+MAX_EVAL_EPISODES = 1000
+"""So that the eval seeds stay below 2000, where the benchmarks' test seeds begin (``rl_vs_pi.py``)."""
 RL_EXTRA_HINT = "quadtrot train needs the 'rl' extra: pip install 'quadtrot[rl]'"
 CHECKPOINTS = "checkpoints"
 CHECKPOINT_PREFIX = "model"
@@ -123,7 +127,9 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--hyperparams", type=Path, default=d(None), help="YAML file (default hyperparams/{algo}.yml)")
     p.add_argument("--out", type=Path, default=d(Path("runs")))
     p.add_argument("--eval-freq", type=int, default=d(50_000), help="env steps between evaluations (0 = off)")
-    p.add_argument("--eval-episodes", type=int, default=d(len(EVAL_SEEDS)))
+    p.add_argument(
+        "--eval-episodes", type=int, default=d(DEFAULT_EVAL_EPISODES), help=f"1 to {MAX_EVAL_EPISODES}, seeds from 1000"
+    )
     p.add_argument("--checkpoint-freq", type=int, default=d(200_000), help="env steps between checkpoints")
     p.add_argument("--no-progress", action="store_true", default=d(False), help="hide SB3's progress bar")
     p.add_argument("--resume", type=Path, default=d(None), help="run folder of a stopped run to continue (trusted)")
@@ -433,6 +439,8 @@ def main(argv: list[str] | None = None) -> Path:
 
     if args.torch_threads < 1:
         raise SystemExit(f"--torch-threads must be >= 1; got {args.torch_threads}")
+    if not 1 <= args.eval_episodes <= MAX_EVAL_EPISODES:
+        raise SystemExit(f"--eval-episodes must be in [1, {MAX_EVAL_EPISODES}]; got {args.eval_episodes}")
     torch.set_num_threads(args.torch_threads)
     if args.resume is not None:
         run_dir = args.resume
@@ -582,7 +590,7 @@ def _learn(plan: RunPlan, model: Any, venv: Any, run_dir: Path, log_dir: Path, n
     )
     callbacks = [checkpoints]
     if plan.eval_freq > 0:
-        seeds = list(EVAL_SEEDS[: plan.eval_episodes])
+        seeds = eval_seeds(plan.eval_episodes)
         best = run_dir / "best"
         callbacks.append(make_eval_callback(plan.env_id, plan.env_kwargs, vecnorm, plan.eval_freq, seeds, best))
     remaining = plan.total - model.num_timesteps
@@ -592,6 +600,11 @@ def _learn(plan: RunPlan, model: Any, venv: Any, run_dir: Path, log_dir: Path, n
             remaining, callback=CallbackList(callbacks), progress_bar=not no_progress, reset_num_timesteps=False
         )
     return time.perf_counter() - start
+
+
+def eval_seeds(episodes: int) -> list[int]:
+    """The seeds of the in-training evaluation's ``episodes`` episodes, from :data:`EVAL_FIRST_SEED`."""
+    return list(range(EVAL_FIRST_SEED, EVAL_FIRST_SEED + episodes))
 
 
 def _vecnorm(venv: Any) -> Any:

@@ -151,6 +151,24 @@ def test_a_lin_learning_rate_decays_over_the_run_and_carries_on_after_a_resume(t
         assert rate == pytest.approx(1e-3 * (1 - steps / 512))
 
 
+def test_eval_episodes_sets_how_many_held_out_seeds_the_eval_runs(tmp_path, monkeypatch):
+    from quadtrot_env import train
+
+    seen = []
+
+    def spy(env_id, env_kwargs, vecnorm, freq, seeds, best_dir):
+        seen.append(seeds)
+        return make_eval_callback(env_id, env_kwargs, vecnorm, freq, seeds, best_dir)
+
+    make_eval_callback = train.make_eval_callback
+    monkeypatch.setattr(train, "make_eval_callback", spy)
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO.replace("n_timesteps: 256", "n_timesteps: 128"))
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "128"]
+    train_main([*args, "--eval-episodes", "7", "--env-kwargs", json.dumps({"episode_duration": 0.5})])
+    assert seen == [list(range(1000, 1007))]  # not capped at the default 5
+
+
 @pytest.fixture(scope="module")
 def ppo_run(tmp_path_factory) -> Path:
     """A tiny PPO run: a residual on the PI, 1.5 s episodes, checkpoints and an eval every 128 steps."""
@@ -406,6 +424,9 @@ def test_train_rejects_bad_runtime_options_before_making_a_run_folder(tmp_path, 
     out = ["--out", str(tmp_path / "runs"), "--no-progress"]
     with pytest.raises(SystemExit, match=r"--torch-threads must be >= 1; got 0"):
         train_main([*out, "--torch-threads", "0"])
+    for episodes in ("0", "1001"):  # the eval seeds run from 1000 and must stay below the test seeds (2000)
+        with pytest.raises(SystemExit, match=rf"--eval-episodes must be in \[1, 1000\]; got {episodes}"):
+            train_main([*out, "--eval-episodes", episodes])
     with pytest.raises(SystemExit):
         train_main([*out, "--vec", "gpu"])
     assert "invalid choice: 'gpu'" in capsys.readouterr().err
