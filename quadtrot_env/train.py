@@ -128,7 +128,10 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=d(Path("runs")))
     p.add_argument("--eval-freq", type=int, default=d(50_000), help="env steps between evaluations (0 = off)")
     p.add_argument(
-        "--eval-episodes", type=int, default=d(DEFAULT_EVAL_EPISODES), help=f"1 to {MAX_EVAL_EPISODES}, seeds from 1000"
+        "--eval-episodes",
+        type=int,
+        default=d(DEFAULT_EVAL_EPISODES),
+        help=f"1 to {MAX_EVAL_EPISODES}, seeds from {EVAL_FIRST_SEED}",
     )
     p.add_argument("--checkpoint-freq", type=int, default=d(200_000), help="env steps between checkpoints")
     p.add_argument("--no-progress", action="store_true", default=d(False), help="hide SB3's progress bar")
