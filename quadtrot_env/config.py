@@ -178,6 +178,8 @@ SCENARIOS: dict[str, dict[str, Any]] = {
 SCENARIO_KNOBS: tuple[str, ...] = (
     "scenario",
     *sorted({knob for preset in SCENARIOS.values() for knob in preset}),
+    "push_probability",
+    "payload_probability",
     "domain_randomization",
 )
 """Every kwarg that describes the world rather than the agent (dropped when a scenario is swapped)."""
@@ -216,6 +218,8 @@ FIELD_BOUNDS: dict[str, Bound] = {
     "push_interval": Bound(0.0, MAX_EPISODE_DURATION, "s", open_low=True),
     "payload_mass": Bound(0.0, 100.0, "kg"),
     "payload_offset": Bound(0.0, 0.5, "m"),
+    "push_probability": Bound(0.0, 1.0),
+    "payload_probability": Bound(0.0, 1.0),
     "slope_deg": Bound(-MAX_SLOPE_DEG, MAX_SLOPE_DEG, "deg"),
     "terrain_amplitude": Bound(0.0, MAX_TERRAIN_AMPLITUDE, "m"),
     "imu_noise": Bound(0.0, 0.5, "rad"),
@@ -273,6 +277,9 @@ class QuadTrotConfig:
             trot, at a random time within the interval and in a random direction.
         payload_mass: extra point mass (kg) on the trunk, at a CoM offset drawn uniformly in
             ``±payload_offset`` (m) along the trunk's x and y at every reset.
+        push_probability, payload_probability: the share of episodes that get the pushes and the
+            payload above, drawn per reset (1: every episode, the scenarios' way; 0.5 each mixes the
+            flat, push, payload and push + payload cases in equal parts, for training on all four).
         slope_deg: ground inclination (deg), uphill along the walking direction (+x).
         terrain_amplitude: peak-to-peak height (m) of a seeded, smooth random heightfield (0 = flat).
         friction: foot-ground sliding friction drawn uniformly in ``(low, high)`` per episode;
@@ -317,6 +324,8 @@ class QuadTrotConfig:
     push_interval: float = 2.0
     payload_mass: float = 0.0
     payload_offset: float = 0.0
+    push_probability: float = 1.0
+    payload_probability: float = 1.0
     slope_deg: float = 0.0
     terrain_amplitude: float = 0.0
     friction: tuple[float, float] | None = None

@@ -160,6 +160,11 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     | friction   | ``friction`` (0.25, 0.5): foot-ground friction drawn per episode               |
     | noisy_imu  | ``imu_noise`` 0.002 rad, ``gyro_noise`` 0.02 rad/s, ``imu_bias_drift`` 0.001 rad/√s, ``imu_latency`` 4 ms |
 
+    ``push_probability`` and ``payload_probability`` (default 1) give the pushes and the payload to
+    that share of the episodes, drawn per reset: ``scenario="push", payload_mass=10,
+    payload_offset=0.1, push_probability=0.5, payload_probability=0.5`` trains on flat, push,
+    payload and push + payload episodes in equal parts.
+
     ``domain_randomization=True`` samples trunk mass, friction, actuator stiffness and IMU latency
     from :class:`~quadtrot_env.config.DomainRandomization` at every reset, except the knobs given
     explicitly (``friction``, ``imu_latency``, ``actuator_kp``, as kwargs or by the preset), which
@@ -193,7 +198,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       the heading error), and foot contacts are read through ground-contact sensors added to the
       model (same values); the height term and the height termination are measured above the slope
       plane (they used the world height, so a robot walking down a 10° slope "fell" after 1.4 m);
-      the reward gained the ``gait`` term (weight 0 by default, so the default reward is unchanged).
+      the reward gained the ``gait`` term (weight 0 by default, so the default reward is unchanged);
+      ``push_probability`` and ``payload_probability`` (1 by default: every episode as before) give
+      the pushes and the payload to a share of the episodes, drawn per reset.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

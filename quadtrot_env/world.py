@@ -11,7 +11,8 @@ episode in both.
 The draws come in one fixed order per reset (the order of the fields of :class:`Episode`):
 trunk mass scale, payload offset, friction, actuator gain scale, IMU latency, terrain (each only
 when its scenario knob or domain randomisation asks for it), then the joint-angle noise of the
-start pose and the push schedule. The IMU noise is drawn after them, reading by reading
+start pose and the push schedule. Below a ``payload_probability`` or ``push_probability`` of 1, one
+uniform draw just before the payload offset or the push schedule says whether the episode gets it. The IMU noise is drawn after them, reading by reading
 (:mod:`quadtrot_env.pipeline`).
 
 Terrain: a ``terrain`` heightfield of side :data:`TERRAIN_SIZE`, whose heights (0 to 1, scaled by
@@ -381,6 +382,12 @@ def _draw(rng: np.random.Generator, bounds: tuple[float, float] | None, default:
     return float(rng.uniform(*bounds)) if bounds is not None else default
 
 
+def _happens(rng: np.random.Generator, probability: float) -> bool:
+    """Whether an episode gets a scenario part it has with ``probability``; draws only below 1, so
+    an episode whose parts always happen draws what it did before these knobs existed."""
+    return probability >= 1.0 or bool(rng.uniform() < probability)
+
+
 @dataclass(frozen=True)
 class Episode:
     """One robot's episode, drawn at reset (fields in draw order; ``None``: not drawn, as built)."""
@@ -442,7 +449,7 @@ class World:
         if self.edits_model:
             dr = cfg.randomization if cfg.domain_randomization else None
             body = self.nominal_base.scaled(_draw(rng, dr and dr.trunk_mass_scale, 1.0))
-            if cfg.payload_mass > 0:
+            if cfg.payload_mass > 0 and _happens(rng, cfg.payload_probability):
                 offset = rng.uniform(-cfg.payload_offset, cfg.payload_offset, size=2)
                 body = body.with_point_mass(cfg.payload_mass, self.nominal_base.ipos + np.array([*offset, 0.0]))
             friction_range = cfg.friction or (dr.friction if dr else None)
@@ -455,9 +462,11 @@ class World:
                 n = self.terrain.samples
                 terrain = Terrain.sample(rng, n, n)
         noise = rng.uniform(-cfg.reset_noise_scale, cfg.reset_noise_scale, size=C.N_JOINTS)
-        pushes = PushSchedule.sample(
-            rng, cfg.push_force, cfg.push_duration, cfg.push_interval, cfg.stand_duration, cfg.episode_duration
-        )
+        pushes = PushSchedule.empty()
+        if cfg.push_force > 0 and _happens(rng, cfg.push_probability):
+            pushes = PushSchedule.sample(
+                rng, cfg.push_force, cfg.push_duration, cfg.push_interval, cfg.stand_duration, cfg.episode_duration
+            )
         return Episode(body, friction, kp, latency, terrain, noise, pushes)
 
     def apply(self, episode: Episode, fields: Any) -> bool:

@@ -73,6 +73,35 @@ def test_payload_adds_mass_with_an_offset_com_and_valid_inertia():
     assert np.all(shift[:, :2] <= SCENARIOS["payload"]["payload_offset"])
 
 
+def _mixed_episodes(seeds: range, **kwargs) -> list[tuple[bool, bool]]:
+    """(has pushes, has the payload) of each seed's episode."""
+    env = gym.make("QuadTrot-v0", scenario="push", payload_mass=10.0, payload_offset=0.1, **kwargs).unwrapped
+    flat_mass = float(gym.make("QuadTrot-v0").unwrapped.model.body_mass[env.world.ids.base_body])
+    out = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        mass = float(env.model.body_mass[env.world.ids.base_body])
+        assert mass == pytest.approx(flat_mass) or mass == pytest.approx(flat_mass + 10.0)
+        out.append((bool(env.pipeline.push_counts[0] > 0), mass > flat_mass + 1.0))
+    return out
+
+
+def test_probabilities_of_one_keep_every_episode_as_it_was():
+    mixed = gym.make("QuadTrot-v0", scenario="push", payload_mass=10.0, push_probability=1.0, payload_probability=1.0)
+    plain = gym.make("QuadTrot-v0", scenario="push", payload_mass=10.0)
+    np.testing.assert_array_equal(rollout(mixed, seed=5, steps=150)[0], rollout(plain, seed=5, steps=150)[0])
+
+
+def test_push_and_payload_probabilities_mix_the_four_cases_per_seed():
+    seeds = range(40)
+    cases = _mixed_episodes(seeds, push_probability=0.5, payload_probability=0.5)
+    assert cases == _mixed_episodes(seeds, push_probability=0.5, payload_probability=0.5)  # seeded
+    counts = {case: cases.count(case) for case in set(cases)}
+    assert len(counts) == 4 and min(counts.values()) >= 4, counts  # all four, none rare
+    assert set(_mixed_episodes(range(5), push_probability=0.0, payload_probability=0.0)) == {(False, False)}
+    assert set(_mixed_episodes(range(5), push_probability=1.0, payload_probability=0.0)) == {(True, False)}
+
+
 @pytest.mark.parametrize("mass", [0.5, 10.0])
 def test_a_point_mass_adds_by_the_parallel_axis_theorem(mass):
     """Total mass, CoM and the inertia tensor about the new CoM, from the formula (any mass > 0)."""
@@ -209,6 +238,8 @@ def test_yaw_rate_command_turns_the_robot():
         ({"slope_deg": 30.0}, "slope_deg"),
         ({"friction": (0.5, 0.2)}, "friction"),
         ({"push_duration": 3.0}, "push_duration"),
+        ({"push_probability": 1.5}, r"push_probability must be a finite number in \[0, 1\]; got 1.5"),
+        ({"payload_probability": -0.1}, r"payload_probability must be a finite number in \[0, 1\]"),
         ({"base_policy": "mpc"}, "base_policy"),
         ({"forward_speed": 0.2, "step_length": 0.1}, "forward_speed"),
         ({"randomization": {"mass": (1, 2)}}, "allowed"),
