@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
@@ -23,6 +24,9 @@ import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import PIAttitudeController
 
 TRACES = Path(__file__).parent / "data" / "reference_traces.npz"
+RECORDED_ON = "4.0.1"
+"""The MuJoCo release the traces were recorded on (pinned in ``pyproject.toml``): another release
+may round differently in the last bits, and the chaotic trot amplifies that."""
 CONFIGS = {
     "flat": {},
     "push": {"scenario": "push"},
@@ -34,6 +38,10 @@ CONFIGS = {
 
 @pytest.fixture(scope="module")
 def traces() -> dict[str, np.ndarray]:
+    assert mujoco.__version__ == RECORDED_ON, (
+        f"the reference traces were recorded on MuJoCo {RECORDED_ON}, this is {mujoco.__version__}: "
+        "install the pinned release (pip install .) or re-record the traces and the benchmarks"
+    )
     with np.load(TRACES) as f:
         return {k: f[k] for k in f.files}
 
