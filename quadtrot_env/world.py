@@ -12,8 +12,8 @@ The draws come in one fixed order per reset (the order of the fields of :class:`
 trunk mass scale, payload offset, friction, actuator gain scale, IMU latency, terrain (each only
 when its scenario knob or domain randomisation asks for it), then the joint-angle noise of the
 start pose and the push schedule. Below a ``payload_probability`` or ``push_probability`` of 1, one
-uniform draw just before the payload offset or the push schedule says whether the episode gets it. The IMU noise is drawn after them, reading by reading
-(:mod:`quadtrot_env.pipeline`).
+uniform draw just before the payload offset or the push schedule says whether the episode gets it.
+The IMU noise is drawn after them, reading by reading (:mod:`quadtrot_env.pipeline`).
 
 Terrain: a ``terrain`` heightfield of side :data:`TERRAIN_SIZE`, whose heights (0 to 1, scaled by
 the amplitude) sit on a geom lowered by half the amplitude, so the terrain's mean height is the

@@ -86,13 +86,9 @@ def _mixed_episodes(seeds: range, **kwargs) -> list[tuple[bool, bool]]:
     return out
 
 
-def test_probabilities_of_one_keep_every_episode_as_it_was():
-    mixed = gym.make("QuadTrot-v0", scenario="push", payload_mass=10.0, push_probability=1.0, payload_probability=1.0)
-    plain = gym.make("QuadTrot-v0", scenario="push", payload_mass=10.0)
-    np.testing.assert_array_equal(rollout(mixed, seed=5, steps=150)[0], rollout(plain, seed=5, steps=150)[0])
-
-
 def test_push_and_payload_probabilities_mix_the_four_cases_per_seed():
+    # At the default probability of 1 nothing extra is drawn: tests/test_reference_traces.py's
+    # push and payload traces, recorded before these knobs, still replay bit for bit.
     seeds = range(40)
     cases = _mixed_episodes(seeds, push_probability=0.5, payload_probability=0.5)
     assert cases == _mixed_episodes(seeds, push_probability=0.5, payload_probability=0.5)  # seeded

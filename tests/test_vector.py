@@ -85,6 +85,18 @@ def test_every_scenario_knob_runs_per_robot(kwargs):
     run_side_by_side({**kwargs, **SHORT}, steps=70)
 
 
+def test_mixed_cases_draw_per_robot_like_the_single_env():
+    mixed = {"scenario": "push", "push_interval": 0.2, "payload_mass": 10.0, "payload_offset": 0.1}
+    mixed |= {"push_probability": 0.5, "payload_probability": 0.5, "episode_duration": 1.6}
+    cases = set()
+    for seed in range(11, 15):  # the robots' first episodes
+        env = gym.make("QuadTrot-v0", **mixed).unwrapped
+        env.reset(seed=seed)
+        cases.add((int(env.pipeline.push_counts[0]), float(env.model.body_mass[env.world.ids.base_body])))
+    assert len(cases) == 4  # pushes or not, payload or not: all four cases in the batch
+    assert run_side_by_side(mixed, n=4, steps=170) >= 4
+
+
 def test_same_step_autoreset_reports_final_obs_and_info():
     assert run_side_by_side({"domain_randomization": True, "scenario": "push", **SHORT}, mode="same_step") >= 3
 
