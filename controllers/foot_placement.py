@@ -86,9 +86,9 @@ command in the observation. It never reads the simulator's base state.
    widening, 42 / 37 / 36 (0.79°); the brace and the lower limit after a push (the settings
    before), 5 / 10 / 3 (0.76°); the widening alone, 22 / 21 / 26; **all three, 2 / 2 / 0
    (0.76°)**; on 480 fresh robots (seeds 12000-12479) 7 falls against the settings before's 27.
-   Not 0: in probe runs the falls that are left were the same roll-overs,
-   sideways over both feet of one side or forwards over the front feet, 0.3-1 s after a push, now
-   at any phase of the gait. Catching them takes a step that changes the gait's timing, landing a
+   Not 0: the falls that are left are the same roll-overs, sideways over both
+   feet of one side or diagonally, 0.4-1.6 s after a push, mostly one early in a swing
+   (``benchmarks/push_falls.py`` lists them). Catching them takes a step that changes the gait's timing, landing a
    foot further out than the 8 cm offsets reach before the body turns over.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per

@@ -258,3 +258,18 @@ def test_tune_push_names_the_controllers_defaults():
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
     before = module._config(module.DEFAULTS_BEFORE)
     assert before == replace(FootPlacementConfig(), stance_widening_x=0.0, stance_widening_y=0.0)
+
+
+def test_push_falls_reads_the_push_behind_each_fall():
+    """``benchmarks/push_falls.py`` on two of ``tune_push.py``'s falls: 5007 goes over diagonally after
+    its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
+    stance widened yet (the first push had not tilted 5043 past the trigger)."""
+    module = load_benchmark("push_falls")
+    (first,) = module.run(5007, 1)["falls"]
+    assert (first["push"], first["widened_at_push"], first["mode"]) == (1, False, "diagonal")
+    assert first["since_previous_push_s"] is None
+    (second,) = module.run(5043, 1)["falls"]
+    assert (second["push"], second["widened_at_push"], second["mode"]) == (2, False, "side")
+    assert second["since_previous_push_s"] == pytest.approx(0.32, abs=0.005)
+    assert second["fell_s"] == pytest.approx(second["push_s"] + second["push_to_fall_s"], abs=1e-3)
+    assert module.fall_mode(30.0, 10.0) == "side" and module.fall_mode(5.0, -20.0) == "front/back"
