@@ -1,6 +1,6 @@
 """What the falls FootPlacementPI has left under the ladder's pushes look like. Prints JSON; writes results.
 
-Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960]
+Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960] [--config JSON --name NAME]
 
 The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tune_push.PUSH`) on
 ``--seeds`` robots of one native vector env, seeds never used by ``tune_push.py`` or the ladder.
@@ -11,12 +11,14 @@ stance widening was on when it came (:class:`~controllers.foot_placement.FootPla
 only after the IMU tilt passes ``push_tilt``, for ``widen_hold`` s), the time since the push before
 it, how long the robot took to fall, and how it fell (roll and pitch at the end: *side* where the
 roll is more than twice the pitch, *front/back* the other way round, else *diagonal*).
-Writes ``benchmarks/results/push_falls.{json,md}``.
+``--config`` runs :class:`~controllers.FootPlacementConfig` with those fields changed instead of its
+defaults (a variant), written under ``--name``. Writes ``benchmarks/results/push_falls.{json,md}``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from typing import Any
 
@@ -24,7 +26,7 @@ import numpy as np
 from common import machine, wilson, write_results
 from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH
 
-from controllers import FootPlacementPI
+from controllers import FootPlacementConfig, FootPlacementPI
 from controllers.foot_placement import PLACEMENT
 from quadtrot_env.evaluation import vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
@@ -54,9 +56,9 @@ def fall_mode(roll: float, pitch: float) -> str:
     return "diagonal"
 
 
-def run(first_seed: int, seeds: int) -> dict[str, Any]:
+def run(first_seed: int, seeds: int, config: FootPlacementConfig | None = None) -> dict[str, Any]:
     env = QuadTrotVectorEnv(num_envs=seeds, **PUSH)
-    recorder = WideningRecorder(FootPlacementPI(env))
+    recorder = WideningRecorder(FootPlacementPI(env, config))
     obs, _ = env.reset(seed=first_seed)
     p = env.pipeline  # the schedule, read before a fallen robot's auto-reset draws a new one
     starts, forces, counts = p.push_starts.copy(), p.push_forces.copy(), p.push_counts.copy()
@@ -115,8 +117,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first-seed", type=int, default=20000)
     parser.add_argument("--seeds", type=int, default=960)
+    parser.add_argument("--config", type=json.loads, default={}, help="FootPlacementConfig fields to change")
+    parser.add_argument("--name", default="push_falls", help="results file name")
     args = parser.parse_args()
-    out = run(args.first_seed, args.seeds)
+    out = run(args.first_seed, args.seeds, FootPlacementConfig(**args.config))
     stats = summary(out["falls"], args.seeds)
     last = args.first_seed + args.seeds - 1
     result = {
@@ -124,6 +128,7 @@ def main() -> None:
         "machine": machine(),
         "push": PUSH,
         "seeds": [args.first_seed, last],
+        "config_changes": args.config,
         "summary": stats,
         "falls": out["falls"],
     }
@@ -132,7 +137,9 @@ def main() -> None:
     md = [
         "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s (paper's gait)",
         "",
-        f"`python benchmarks/push_falls.py`, seeds {args.first_seed}-{last}: {k} falls of {n} "
+        f"`python benchmarks/push_falls.py`, seeds {args.first_seed}-{last}"
+        + (f", FootPlacementConfig changes {args.config}" if args.config else ", FootPlacementConfig's defaults")
+        + f": {k} falls of {n} "
         f"({k / n:.1%}; 95 % Wilson interval {lo:.1%} to {hi:.1%}). Of the falls:",
         "",
         f"* {stats['not_widened_at_push']} came from a push that found the stance not widened "
@@ -154,7 +161,7 @@ def main() -> None:
             f"{f['push_direction_deg']} | {'yes' if f['widened_at_push'] else 'no'} | {gap} | "
             f"{f['push_to_fall_s']:.2f} | {f['final_roll_deg']}, {f['final_pitch_deg']} | {f['mode']} |"
         )
-    write_results("push_falls", result, md)
+    write_results(args.name, result, md)
 
 
 if __name__ == "__main__":

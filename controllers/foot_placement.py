@@ -54,7 +54,10 @@ command in the observation. It never reads the simulator's base state.
      threshold or at ``brace_until`` of the airborne time, and then swings the rest of the way (the
      offset's step at the release fades out over the remaining swing). Only on trots of period
      ``recovery_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
-     in probe runs bracing there broke the 1 m/s trot's speed tracking.
+     in probe runs bracing there broke the 1 m/s trot's speed tracking. ``brace_step_out`` (m, 0 by
+     default so far) sets the braced foot down that far further out to the side than where it
+     lifted: at 0.08 it halved the falls of ``benchmarks/push_falls.py`` (10 / 9 against 19 / 19 on
+     seeds 20000-20959 / 30000-30959); the benchmarks above have not yet been rerun with it.
    * **Lean limit after a push**: for ``push_hold`` (0.6 s) after the IMU tilt last passed
      ``push_tilt`` (0.07 rad, 4°; of the undisturbed trots only the 1 m/s one gets there, in its
      first second while it speeds up from standing), the PI underneath clips
@@ -142,7 +145,8 @@ class FootPlacementConfig:
 
     ``pi`` is the attitude controller underneath (the reference's defaults). ``brace_drop`` (m; 0
     switches the brace off), ``brace_release`` (fraction of it), ``brace_progress`` and
-    ``brace_until`` (fractions of the airborne time): the brace; ``stance_widening_x``,
+    ``brace_until`` (fractions of the airborne time), ``brace_step_out`` (m, sideways outward: where
+    a braced foot is set down, from where it lifted; 0 keeps it there): the brace; ``stance_widening_x``,
     ``stance_widening_y`` (m, outward), ``widen_hold`` (s): the stance widening after a push;
     ``recovery_min_period`` (s): the shortest gait period that gets the brace and the widening;
     ``pushed_lean_limit`` (rad, at most ``pi.max_correction``, which switches it off),
@@ -167,6 +171,7 @@ class FootPlacementConfig:
     brace_release: float = 0.5
     brace_progress: float = 0.3
     brace_until: float = 0.5
+    brace_step_out: float = 0.0
     recovery_min_period: float = 1.0
     pushed_lean_limit: float = PUSHED_LEAN_LIMIT
     push_tilt: float = 0.07
@@ -221,7 +226,7 @@ class FootPlacementPI(PIAttitudeController):
         self._stride_kp, self._stride_ki = cfg.stride_kp * scale, cfg.stride_ki * scale
         slow = self.gait.period >= cfg.recovery_min_period  # push recovery: module doc, 5
         self._bracing = cfg.brace_drop > 0 and slow
-        for name in ("stance_widening_x", "stance_widening_y"):
+        for name in ("stance_widening_x", "stance_widening_y", "brace_step_out"):
             if getattr(cfg, name) > self.max_offset:
                 raise ValueError(
                     f"FootPlacementConfig.{name} must be in [0, max_foot_offset = {self.max_offset}] m; "
@@ -229,6 +234,7 @@ class FootPlacementPI(PIAttitudeController):
                 )
         outward = np.sign(self.nominal[:, :2])  # (4, 2): +1 where a foot stands ahead of / left of the base
         self._widening = outward * np.array([cfg.stance_widening_x, cfg.stance_widening_y]) * slow
+        self._step_out = outward[:, 1] * cfg.brace_step_out  # (4,) m along y
 
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
@@ -276,6 +282,7 @@ class FootPlacementPI(PIAttitudeController):
         ground = now["feet"].copy()
         ground[..., 2] = self.nominal[:, 2] - self.gait.stance_depth  # loaded, like a stance foot
         feet = state[:, PLACEMENT["brace_feet"]].reshape(n, C.N_LEGS, 3)
+        ground[..., 1] += self._step_out
         feet = np.where(start[..., None], ground, feet)
         feet[..., :2] -= obs[:, None, OBS_SLICES["command"]][..., :2] * self.dt  # moving back as a stance foot does
         down = keep | start

@@ -75,6 +75,20 @@ def test_a_lifting_foot_is_kept_down_when_the_body_falls_towards_it():
     assert not level_state[0, PLACEMENT["brace"]].any()
 
 
+def test_brace_step_out_sets_the_braced_foot_down_further_out():
+    env = gym.make("QuadTrot-v0")
+    obs, state, _ = _walk_to(env, FootPlacementPI(env), _after_lift_off(env, 0.05))
+    falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))  # towards RF, as above
+    kept = {}
+    for out in (0.0, 0.05):
+        _, after = FootPlacementPI(env, FootPlacementConfig(brace_step_out=out)).predict(falling, state=state.copy())
+        assert after[0, PLACEMENT["brace"]].tolist() == [0.0, 1.0, 0.0, 0.0]
+        kept[out] = after[0, PLACEMENT["brace_feet"]].reshape(C.N_LEGS, 3)[RF]
+    np.testing.assert_allclose(kept[0.05] - kept[0.0], [0.0, -0.05, 0.0], atol=1e-12)  # RF: outward is -y
+    with pytest.raises(ValueError, match=r"brace_step_out must be in \[0, max_foot_offset = 0.08\] m; got 0.1"):
+        FootPlacementPI(env, FootPlacementConfig(brace_step_out=0.1))
+
+
 def test_a_released_foot_rejoins_its_swing_without_a_jump():
     env = gym.make("QuadTrot-v0")
     policy = FootPlacementPI(env)
