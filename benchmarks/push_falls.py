@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from common import machine, wilson, write_results
-from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH
+from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, push_behind
 
 from controllers import FootPlacementConfig, FootPlacementPI
 from controllers.foot_placement import PLACEMENT
@@ -74,18 +74,18 @@ def run(first_seed: int, seeds: int, config: FootPlacementConfig | None = None) 
     falls = []
     for i in np.flatnonzero(np.isfinite(fell_at)):
         s = starts[i, : counts[i]]
-        j = max(int(np.searchsorted(s, fell_at[i])) - 1, 0)
-        step = round(s[j] / dt) - 1  # the step before the push began
+        j, since_switch, since_previous = push_behind(s, fell_at[i], stand, half)
+        step = round(s[j] / dt) - 1  # the step before the push began (pushes start after the stand-up)
         falls.append(
             {
                 "seed": first_seed + int(i),
                 "fell_s": round(float(fell_at[i]), 3),
                 "push": j + 1,
                 "push_s": round(float(s[j]), 3),
-                "push_since_switch_s": round(float((s[j] - stand) % half), 3),
+                "push_since_switch_s": round(since_switch, 3),
                 "push_direction_deg": round(math.degrees(math.atan2(forces[i, j, 1], forces[i, j, 0]))),
-                "widened_at_push": bool(widened[step, i]) if step >= 0 else False,
-                "since_previous_push_s": round(float(s[j] - s[j - 1]), 3) if j > 0 else None,
+                "widened_at_push": bool(widened[step, i]),
+                "since_previous_push_s": None if since_previous is None else round(since_previous, 3),
                 "push_to_fall_s": round(float(fell_at[i] - s[j]), 3),
                 "final_roll_deg": round(float(final[i, 0]), 1),
                 "final_pitch_deg": round(float(final[i, 1]), 1),

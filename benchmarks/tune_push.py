@@ -121,6 +121,15 @@ def tip_over_lifts() -> dict[str, dict[str, float]]:
     return out
 
 
+def push_behind(starts: np.ndarray, fell_at: float, stand: float, half: float) -> tuple[int, float, float | None]:
+    """The last of a robot's push ``starts`` (s) before its fall at ``fell_at`` (s): its index, its time
+    since the last switch of the diagonal pairs (s; ``stand`` the stand-up, ``half`` the half period)
+    and since the push before it (s; ``None`` for the first)."""
+    j = max(int(np.searchsorted(starts, fell_at)) - 1, 0)
+    previous = float(starts[j] - starts[j - 1]) if j > 0 else None
+    return j, float((starts[j] - stand) % half), previous
+
+
 def run(config: FootPlacementConfig, first_seed: int, seeds: int, force: float = PUSH["push_force"]) -> dict[str, Any]:
     """Falls of ``seeds`` robots, and per fall the last push's time since the last switch (s) and
     since the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`."""
@@ -135,10 +144,9 @@ def run(config: FootPlacementConfig, first_seed: int, seeds: int, force: float =
     fell = np.flatnonzero(np.isfinite(fell_at))
     since_switch, since_push = [], []
     for i in fell:
-        s = starts[i, : counts[i]]
-        j = max(int(np.searchsorted(s, fell_at[i])) - 1, 0)
-        since_switch.append(float((s[j] - stand) % half))
-        since_push.append(float(s[j] - s[j - 1]) if j > 0 else None)
+        _, switch, previous = push_behind(starts[i, : counts[i]], fell_at[i], stand, half)
+        since_switch.append(switch)
+        since_push.append(previous)
     close = sum(bool(np.any(np.diff(starts[i, : counts[i]]) < CLOSE_PUSHES)) for i in range(seeds))
     return {
         "falls": len(fell),

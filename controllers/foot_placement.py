@@ -281,8 +281,8 @@ class FootPlacementPI(PIAttitudeController):
         start = in_air & ~was & unbraced & (progress < cfg.brace_progress) & (sunk > cfg.brace_drop)
         ground = now["feet"].copy()
         ground[..., 2] = self.nominal[:, 2] - self.gait.stance_depth  # loaded, like a stance foot
-        feet = state[:, PLACEMENT["brace_feet"]].reshape(n, C.N_LEGS, 3)
         ground[..., 1] += self._step_out
+        feet = state[:, PLACEMENT["brace_feet"]].reshape(n, C.N_LEGS, 3)
         feet = np.where(start[..., None], ground, feet)
         feet[..., :2] -= obs[:, None, OBS_SLICES["command"]][..., :2] * self.dt  # moving back as a stance foot does
         down = keep | start
