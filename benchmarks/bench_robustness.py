@@ -1,15 +1,19 @@
 """The classical ladder (open loop, PI reference, foot placement) across the scenarios, on the same seeds. Prints JSON; writes results.
 
 Usage: python benchmarks/bench_robustness.py [--seeds 20] [--scenarios push payload ...] [--workers 2]
+[--foot-placement JSON --name NAME]
 
 Every (scenario, policy, seed) episode is the default 9 s run of ``QuadTrot-v0`` with that
 scenario's preset; metrics come from the simulator state (``info``), attitude after the first half
-cycle of trot. Writes ``benchmarks/results/robustness.{json,md,png}``.
+cycle of trot. Writes ``benchmarks/results/robustness.{json,md,png}``. ``--foot-placement`` runs
+FootPlacementPI with those :class:`~controllers.FootPlacementConfig` fields changed from its
+defaults (a variant, e.g. ``'{"brace_step_out": 0.08}'``), written under ``--name``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from typing import Any
 
 import gymnasium as gym
@@ -18,7 +22,7 @@ import numpy as np
 from common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
+from controllers import FootPlacementConfig, FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import SCENARIOS
 from quadtrot_env.evaluation import score_episode
 
@@ -35,9 +39,11 @@ METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_d
 GAIT = ("diagonal_agreement", "min_swing_lift_mm")
 
 
-def run_case(case: str, policy: str, seed: int) -> dict[str, float]:
+def run_case(case: str, policy: str, seed: int, changes: dict[str, Any]) -> dict[str, float]:
+    """One episode; ``changes``: FootPlacementConfig fields changed for the foot-placement policy."""
     env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS[case])
-    m = score_episode(env, POLICIES[policy](env), seed)
+    controller = FootPlacementPI(env, FootPlacementConfig(**changes)) if policy == "foot_placement" else None
+    m = score_episode(env, controller or POLICIES[policy](env), seed)
     command = env.unwrapped.gait.speed
     m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
     m["trots"] = float(meets_trot_floors(m, max_slip=0.02 if command <= 0.1 else 0.05))
@@ -54,13 +60,15 @@ def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
     return out
 
 
-def evaluate(cases: list[str], seeds: int, workers: int) -> dict[str, dict[str, dict[str, float]]]:
-    jobs = [(c, p, s) for c in cases for p in POLICIES for s in range(seeds)]
+def evaluate(
+    cases: list[str], seeds: int, workers: int, changes: dict[str, Any]
+) -> dict[str, dict[str, dict[str, float]]]:
+    jobs = [(c, p, s, changes) for c in cases for p in POLICIES for s in range(seeds)]
     results = parallel_map(run_case, jobs, workers, "robustness")
     table: dict[str, dict[str, dict[str, float]]] = {}
     for case in cases:
         table[case] = {
-            p: summarise([r for (c, q, _), r in zip(jobs, results, strict=True) if c == case and q == p])
+            p: summarise([r for (c, q, _, _), r in zip(jobs, results, strict=True) if c == case and q == p])
             for p in POLICIES
         }
     return table
@@ -98,8 +106,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIO_KWARGS), choices=list(SCENARIO_KWARGS))
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--foot-placement", type=json.loads, default={}, help="FootPlacementConfig fields to change")
+    parser.add_argument("--name", default="robustness", help="results file name")
     args = parser.parse_args()
-    table = evaluate(args.scenarios, args.seeds, args.workers)
+    FootPlacementConfig(**args.foot_placement)  # a bad field fails here, not in a worker
+    table = evaluate(args.scenarios, args.seeds, args.workers, args.foot_placement)
     checks = {
         "pi_never_falls_in_push": table.get("push", {}).get("pi", {}).get("fall_rate") == 0.0,
         "pi_at_least_as_good_everywhere": all(at_least_as_good(row) for row in table.values()),
@@ -109,6 +120,7 @@ def main() -> None:
         "machine": machine(),
         "seeds": args.seeds,
         "scenarios": {c: SCENARIO_KWARGS[c] for c in args.scenarios},
+        "foot_placement_changes": args.foot_placement,
         "presets": SCENARIOS,
         "results": table,
         "checks": checks,
@@ -116,6 +128,11 @@ def main() -> None:
     md = [
         f"# Robustness: the classical ladder ({args.seeds} seeds per cell)",
         "",
+        *(
+            [f"FootPlacementPI with FootPlacementConfig changes {args.foot_placement}.", ""]
+            if args.foot_placement
+            else []
+        ),
         "Mean ± std over seeds; attitude after the first half cycle of trot; speed error = |mean speed − command|; "
         "trots = episodes meeting every trot floor (swing lift ≥ 30 mm, duty 0.40-0.65, diagonal pairs together "
         "≥ 75 %, stance slip ≤ 2 cm/s, or 5 cm/s at 0.5 m/s, no fall); diagonal pairs = mean fraction of time each "
@@ -132,11 +149,19 @@ def main() -> None:
                 f"| {case} | {policy} | {r['fall_rate'] * r['episodes']:.0f}/{r['episodes']} | "
                 f"{r['trots']}/{r['episodes']} | {r['diagonal_agreement_mean']:.2f} | " + " | ".join(cells) + " |"
             )
-    md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", "![robustness](robustness.png)"]
-    md += ["", "Produced by `python benchmarks/bench_robustness.py`."]
+    md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", f"![robustness]({args.name}.png)"]
+    md += [
+        "",
+        "Produced by `python benchmarks/bench_robustness.py`"
+        + (
+            f" with `--foot-placement '{json.dumps(args.foot_placement)}' --name {args.name}`."
+            if args.foot_placement
+            else "."
+        ),
+    ]
     RESULTS.mkdir(parents=True, exist_ok=True)
-    plot(table, RESULTS / "robustness.png")
-    write_results("robustness", result, md)
+    plot(table, RESULTS / f"{args.name}.png")
+    write_results(args.name, result, md)
 
 
 if __name__ == "__main__":
