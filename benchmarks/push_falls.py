@@ -1,6 +1,7 @@
 """What the falls FootPlacementPI has left under the ladder's pushes look like. Prints JSON; writes results.
 
-Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960] [--config JSON --name NAME]
+Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960] [--config JSON --name NAME] [--sweep]
+[--trace SEED --start S]
 
 The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tune_push.PUSH`) on
 ``--seeds`` robots of one native vector env, seeds never used by ``tune_push.py`` or the ladder.
@@ -13,6 +14,12 @@ it, how long the robot took to fall, and how it fell (roll and pitch at the end:
 roll is more than twice the pitch, *front/back* the other way round, else *diagonal*).
 ``--config`` runs :class:`~controllers.FootPlacementConfig` with those fields changed instead of its
 defaults (a variant), written under ``--name``. Writes ``benchmarks/results/push_falls.{json,md}``.
+``--sweep`` instead runs every variant of :data:`SWEEP` on the same robots and writes only their
+fall counts, to ``push_falls_sweep.{json,md}``: how much the count moves with the gains.
+``--trace SEED`` follows one robot (with ``--config``'s changes) every :data:`TRACE_EVERY` steps from
+run time ``--start`` to its fall or the episode's end (that step too): tilt, the feet in contact against the plan's
+stance, the brace, each foot's height and its vertical offset, written to
+``push_falls_trace_{SEED}.{json,md}``.
 """
 
 from __future__ import annotations
@@ -20,17 +27,35 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 from common import machine, wilson, write_results
+from tqdm import tqdm
 from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, push_behind
 
 from controllers import FootPlacementConfig, FootPlacementPI
 from controllers.foot_placement import PLACEMENT
+from quadtrot_env import constants as C
 from quadtrot_env.evaluation import vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
+SWEEP: tuple[dict[str, Any], ...] = (
+    {},
+    {"brace_step_out": 0.08},
+    {"max_placement": 0.06},
+    {"raibert_gain": 0.1, "max_placement": 0.06},
+    {"push_tilt": 0.05},
+    {"brace_progress": 0.5},
+    {"brace_until": 0.7},
+    {"brace_drop": 0.008},
+)
+"""``--sweep``'s variants, FootPlacementConfig fields changed from its defaults: the brace's
+step-out; the Raibert placement's range doubled (and its gain); the push trigger at 3° instead of
+4°; the brace starting later in a swing, holding longer, or at a smaller sink."""
+TRACE_EVERY = 2
+"""``--trace`` writes every this many control steps."""
 DOMINANT = 2.0
 """A fall is *side* (or *front/back*) where its final roll is this many times its pitch (or the reverse)."""
 
@@ -113,13 +138,126 @@ def summary(falls: list[dict[str, Any]], seeds: int) -> dict[str, Any]:
     }
 
 
+def sweep(first_seed: int, seeds: int) -> None:
+    """``--sweep``: the falls of every variant of :data:`SWEEP` on the same robots."""
+    rows = []
+    for changes in tqdm(SWEEP, desc="push_falls sweep"):
+        falls = run(first_seed, seeds, FootPlacementConfig(**changes))["falls"]
+        rows.append({"config_changes": changes, "falls": len(falls), "seeds_fallen": [f["seed"] for f in falls]})
+    last = first_seed + seeds - 1
+    result = {
+        "benchmark": "push_falls_sweep",
+        "machine": machine(),
+        "push": PUSH,
+        "seeds": [first_seed, last],
+        "rows": rows,
+    }
+    md = [
+        "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s: how they move with its settings",
+        "",
+        f"`python benchmarks/push_falls.py --sweep`, {seeds} robots, seeds {first_seed}-{last}, each row the same robots.",
+        "",
+        "| FootPlacementConfig changes | falls | 95 % Wilson interval |",
+        "|---|---|---|",
+    ]
+    for r in rows:
+        lo, hi = wilson(r["falls"], seeds)
+        md.append(f"| {r['config_changes'] or 'the defaults'} | {r['falls']}/{seeds} | {lo:.1%} to {hi:.1%} |")
+    write_results("push_falls_sweep", result, md)
+
+
+def trace(seed: int, start: float, config: FootPlacementConfig) -> tuple[dict[str, Any], list[str]]:
+    """``--trace``: one robot of the push case, step by step (module doc); the result and its report."""
+    env = QuadTrotVectorEnv(num_envs=1, **PUSH)
+    policy = FootPlacementPI(env, config)
+    obs, _ = env.reset(seed=seed)
+    p = env.pipeline
+    pushes = [
+        {"at_s": round(float(t), 3), "force_N": [round(float(f), 1) for f in force[:2]]}
+        for t, force in zip(p.push_starts[0, : p.push_counts[0]], p.push_forces[0, : p.push_counts[0]], strict=True)
+    ]
+    legs = ", ".join(C.LEG_NAMES)
+    rows, state, first = [], None, np.ones(1, dtype=bool)
+    for k in range(1, env.max_episode_steps + 1):
+        action, state = policy.predict(obs, state=state, episode_start=first)
+        first[:] = False
+        obs, _, terminated, truncated, info = env.step(action)
+        t = float(info["time"][0])
+        done = bool(terminated[0] or truncated[0])
+        if t >= start - 1e-9 and (k % TRACE_EVERY == 0 or done):
+            rows.append(
+                {
+                    "t_s": round(t, 3),
+                    "roll_deg": round(float(info["roll_deg"][0]), 1),
+                    "pitch_deg": round(float(info["pitch_deg"][0]), 1),
+                    "contact": info["foot_contact"][0].astype(int).tolist(),
+                    "planned_stance": (~info["planned_swing"][0]).astype(int).tolist(),
+                    "braced": (state[0, PLACEMENT["brace"]] > 0.5).astype(int).tolist(),
+                    "foot_z_cm": np.round(100 * info["foot_pos"][0, :, 2], 1).tolist(),
+                    "offset_z_cm": np.round(
+                        100 * env.config.max_foot_offset * action[0, 2::3].astype(float), 1
+                    ).tolist(),
+                }
+            )
+        if done:
+            break
+    env.close()
+    result = {
+        "benchmark": "push_falls_trace",
+        "machine": machine(),
+        "seed": seed,
+        "pushes": pushes,
+        "fell": bool(terminated[0]),
+        "rows": rows,
+    }
+    md = [
+        f"# FootPlacementPI under the ladder's pushes, seed {seed}, step by step",
+        "",
+        f"`python benchmarks/push_falls.py --trace {seed} --start {start:g}`"
+        + (f" with FootPlacementConfig changes {config_changes(config)}" if config_changes(config) else "")
+        + f": pushes (start s, force N in x, y) {[(q['at_s'], q['force_N']) for q in pushes]}; "
+        + ("fell" if result["fell"] else "did not fall")
+        + f" at {rows[-1]['t_s'] if rows else t} s. Per foot ({legs}): 1 = in contact, in the plan's stance, "
+        "braced; the height of the foot sphere's centre (cm, world; the floor is at 0) and the foot's vertical "
+        "offset in the action (cm, + up).",
+        "",
+        "| t (s) | roll, pitch (deg) | contact | plan's stance | braced | foot z (cm) | offset z (cm) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        md.append(
+            f"| {r['t_s']:.2f} | {r['roll_deg']}, {r['pitch_deg']} | {r['contact']} | {r['planned_stance']} | "
+            f"{r['braced']} | {r['foot_z_cm']} | {r['offset_z_cm']} |"
+        )
+    return result, md
+
+
+def config_changes(config: FootPlacementConfig) -> dict[str, Any]:
+    """The fields of ``config`` that differ from FootPlacementConfig's defaults."""
+    default = FootPlacementConfig()
+    return {
+        f.name: getattr(config, f.name) for f in fields(config) if getattr(config, f.name) != getattr(default, f.name)
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first-seed", type=int, default=20000)
     parser.add_argument("--seeds", type=int, default=960)
     parser.add_argument("--config", type=json.loads, default={}, help="FootPlacementConfig fields to change")
     parser.add_argument("--name", default="push_falls", help="results file name")
+    parser.add_argument("--sweep", action="store_true", help="run the variants of SWEEP instead")
+    parser.add_argument("--trace", type=int, default=None, metavar="SEED", help="follow one robot step by step")
+    parser.add_argument("--start", type=float, default=0.0, help="--trace: run time (s) to start writing at")
     args = parser.parse_args()
+    if args.trace is not None:
+        write_results(
+            f"push_falls_trace_{args.trace}", *trace(args.trace, args.start, FootPlacementConfig(**args.config))
+        )
+        return
+    if args.sweep:
+        sweep(args.first_seed, args.seeds)
+        return
     out = run(args.first_seed, args.seeds, FootPlacementConfig(**args.config))
     stats = summary(out["falls"], args.seeds)
     last = args.first_seed + args.seeds - 1

@@ -54,10 +54,12 @@ command in the observation. It never reads the simulator's base state.
      threshold or at ``brace_until`` of the airborne time, and then swings the rest of the way (the
      offset's step at the release fades out over the remaining swing). Only on trots of period
      ``recovery_min_period`` (1 s) or more: a fast trot's swing is over before the body can fall, and
-     in probe runs bracing there broke the 1 m/s trot's speed tracking. ``brace_step_out`` (m, 0 by
-     default so far) sets the braced foot down that far further out to the side than where it
-     lifted: at 0.08 it halved the falls of ``benchmarks/push_falls.py`` (10 / 9 against 19 / 19 on
-     seeds 20000-20959 / 30000-30959); the benchmarks above have not yet been rerun with it.
+     in probe runs bracing there broke the 1 m/s trot's speed tracking. ``brace_step_out`` (m; 0,
+     off, by default) sets the braced foot down that far further out to the side than where it
+     lifted, widening the edge the body would roll over (a fall traced one by one, seed 20002:
+     pushed to the right as RF lifted, the robot rolled onto its two right feet with RF braced
+     where it stood). At 0.08 it sheds a few falls, too few to tell from chance, and costs the
+     milder disturbances their attitude (below), so it stays off.
    * **Lean limit after a push**: for ``push_hold`` (0.6 s) after the IMU tilt last passed
      ``push_tilt`` (0.07 rad, 4°; of the undisturbed trots only the 1 m/s one gets there, in its
      first second while it speeds up from standing), the PI underneath clips
@@ -86,13 +88,23 @@ command in the observation. It never reads the simulator's base state.
    Falls of 160 robots on tuning seeds 5000-5159 / 6000-6159 / unseen seeds 7000-7159, and the
    worst RMS tilt of the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which
    also has the variants not listed here): the PI's own limits without the brace or the
-   widening, 42 / 37 / 36 (0.79°); the brace and the lower limit after a push (the settings
-   before), 5 / 10 / 3 (0.76°); the widening alone, 22 / 21 / 26; **all three, 2 / 2 / 0
-   (0.76°)**; on 480 fresh robots (seeds 12000-12479) 7 falls against the settings before's 27.
-   Not 0: the falls that are left are the same roll-overs, sideways over both
-   feet of one side or diagonally, 0.4-1.6 s after a push, mostly one early in a swing
-   (``benchmarks/push_falls.py`` lists them). Catching them takes a step that changes the gait's timing, landing a
-   foot further out than the 8 cm offsets reach before the body turns over.
+   widening, 43 / 35 / 38 (0.79°); the brace and the lower limit after a push, 5 / 10 / 3 (0.76°);
+   the widening alone, 22 / 20 / 28; **all three, 2 / 2 / 0 (0.76°)**; with the step-out as well,
+   2 / 0 / 2. On 480 fresh robots (seeds 12000-12479) 8 falls, against 27 without the widening and 8
+   with the step-out as well. The step-out was tried first on ``benchmarks/push_falls.py``'s robots
+   (seeds 20000-20959: 10 falls of 960 against 19); over every robot it was not tried on first
+   (the three sets, the 480 and 960 fresh ones, seeds 30000-30959) it falls 21 times in 1,920
+   against 31, a gain within the noise, and it raises the mean max roll under the robustness
+   table's 0.3 rad/s turn and noisy IMU (``benchmarks/results/robustness_step_out.md``): a braced
+   foot 8 cm out is a disturbance of its own where the brace acts on a small tilt.
+
+   Not 0: the falls that are left (``benchmarks/push_falls.py`` lists them) are roll-overs,
+   sideways over both feet of one side or diagonally, 0.4-1.6 s after a push, most of them after a
+   push early in a swing; some after two pushes back to back; one traced (``push_falls.py
+   --trace``, seed 30908, with the step-out) came from a robot that had not settled since the push
+   before, 1.7 s earlier, a foot of its stance pair 14 cm up in the air. Settings of the gains move
+   the count within the noise of 960 robots (``benchmarks/results/push_falls_sweep.md``); catching
+   the rest takes a step that changes the gait's timing, which offsets on a fixed trot cannot give.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.

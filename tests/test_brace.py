@@ -266,12 +266,14 @@ def test_push_recovery_keeps_up_robots_that_fall_without_it():
 
 
 def test_tune_push_names_the_controllers_defaults():
-    """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, and
-    its ``DEFAULTS_BEFORE`` row differs from them only by the stance widening."""
+    """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, its
+    ``DEFAULTS_BEFORE`` row differs from them only by the stance widening and its ``STEP_OUT`` row
+    only by the brace's step-out."""
     module = load_benchmark("tune_push")
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
     before = module._config(module.DEFAULTS_BEFORE)
     assert before == replace(FootPlacementConfig(), stance_widening_x=0.0, stance_widening_y=0.0)
+    assert module._config(module.STEP_OUT) == replace(FootPlacementConfig(), brace_step_out=0.08)
 
 
 def test_push_falls_reads_the_push_behind_each_fall():
@@ -287,3 +289,27 @@ def test_push_falls_reads_the_push_behind_each_fall():
     assert second["since_previous_push_s"] == pytest.approx(0.32, abs=0.005)
     assert second["fell_s"] == pytest.approx(second["push_s"] + second["push_to_fall_s"], abs=1e-3)
     assert module.fall_mode(30.0, 10.0) == "side" and module.fall_mode(5.0, -20.0) == "front/back"
+
+
+def test_push_falls_sweep_variants_are_valid_settings():
+    """Every variant ``benchmarks/push_falls.py --sweep`` runs is a FootPlacementConfig the controller
+    accepts (a renamed field would fail here, not after a sweep's first rows)."""
+    module = load_benchmark("push_falls")
+    env = gym.make("QuadTrot-v0")
+    for changes in module.SWEEP:
+        FootPlacementPI(env, FootPlacementConfig(**changes))
+    assert {} in module.SWEEP and {"brace_step_out": 0.08} in module.SWEEP
+
+
+def test_push_falls_trace_follows_one_robot_to_its_fall():
+    """``push_falls.py --trace``: seed 5007 (it falls, above), written every other step from 2 s on
+    and at the fall, each foot's contact, plan, brace, height and offset."""
+    module = load_benchmark("push_falls")
+    result, md = module.trace(5007, 2.0, FootPlacementConfig())
+    rows = result["rows"]
+    assert result["fell"] and result["pushes"][0]["at_s"] < rows[-1]["t_s"]
+    assert rows[0]["t_s"] >= 2.0 and np.allclose(np.diff([r["t_s"] for r in rows[:-1]]), 0.02)
+    assert all(len(r[k]) == C.N_LEGS for r in rows for k in ("contact", "planned_stance", "braced", "foot_z_cm"))
+    assert math.hypot(rows[-1]["roll_deg"], rows[-1]["pitch_deg"]) > 30  # the fall's step, written too
+    assert len(md) == 6 + len(rows)
+    assert module.config_changes(FootPlacementConfig(brace_step_out=0.05)) == {"brace_step_out": 0.05}
