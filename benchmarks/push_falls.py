@@ -207,7 +207,7 @@ def trace(seed: int, start: float, config: FootPlacementConfig) -> tuple[dict[st
         "machine": machine(),
         "seed": seed,
         "pushes": pushes,
-        "fell": bool(terminated[0]),
+        "fell": bool(info["fell"][0]),
         "rows": rows,
     }
     md = [
