@@ -42,8 +42,11 @@ GAIT = ("diagonal_agreement", "min_swing_lift_mm")
 def run_case(case: str, policy: str, seed: int, changes: dict[str, Any]) -> dict[str, float]:
     """One episode; ``changes``: FootPlacementConfig fields changed for the foot-placement policy."""
     env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS[case])
-    controller = FootPlacementPI(env, FootPlacementConfig(**changes)) if policy == "foot_placement" else None
-    m = score_episode(env, controller or POLICIES[policy](env), seed)
+    if policy == "foot_placement":
+        controller = FootPlacementPI(env, FootPlacementConfig(**changes))
+    else:
+        controller = POLICIES[policy](env)
+    m = score_episode(env, controller, seed)
     command = env.unwrapped.gait.speed
     m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
     m["trots"] = float(meets_trot_floors(m, max_slip=0.02 if command <= 0.1 else 0.05))

@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -61,15 +60,19 @@ DOMINANT = 2.0
 
 
 class WideningRecorder:
-    """FootPlacementPI, recording after each step whether each robot's stance widening is on."""
+    """FootPlacementPI, recording after each step whether each robot's stance widening is on, and
+    keeping the step's action and state (for ``--trace``)."""
 
     def __init__(self, policy: FootPlacementPI) -> None:
         self.policy = policy
         self.widened: list[np.ndarray] = []
+        self.action: np.ndarray | None = None
+        self.state: np.ndarray | None = None
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
         self.widened.append(state[:, PLACEMENT["widened"]][:, 0] > 0)
+        self.action, self.state = action, state
         return action, state
 
 
@@ -166,22 +169,19 @@ def sweep(first_seed: int, seeds: int) -> None:
     write_results("push_falls_sweep", result, md)
 
 
-def trace(seed: int, start: float, config: FootPlacementConfig) -> tuple[dict[str, Any], list[str]]:
-    """``--trace``: one robot of the push case, step by step (module doc); the result and its report."""
+def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """``--trace``: one robot of the push case, step by step (module doc), FootPlacementConfig's
+    ``changes`` applied; the result and its report."""
     env = QuadTrotVectorEnv(num_envs=1, **PUSH)
-    policy = FootPlacementPI(env, config)
+    recorder = WideningRecorder(FootPlacementPI(env, FootPlacementConfig(**changes)))
     obs, _ = env.reset(seed=seed)
     p = env.pipeline
     pushes = [
         {"at_s": round(float(t), 3), "force_N": [round(float(f), 1) for f in force[:2]]}
         for t, force in zip(p.push_starts[0, : p.push_counts[0]], p.push_forces[0, : p.push_counts[0]], strict=True)
     ]
-    legs = ", ".join(C.LEG_NAMES)
-    rows, state, first = [], None, np.ones(1, dtype=bool)
-    for k in range(1, env.max_episode_steps + 1):
-        action, state = policy.predict(obs, state=state, episode_start=first)
-        first[:] = False
-        obs, _, terminated, truncated, info = env.step(action)
+    rows = []
+    for k, (_, info, terminated, truncated) in enumerate(vector_episode(env, recorder, obs), start=1):
         t = float(info["time"][0])
         done = bool(terminated[0] or truncated[0])
         if t >= start - 1e-9 and (k % TRACE_EVERY == 0 or done):
@@ -192,20 +192,19 @@ def trace(seed: int, start: float, config: FootPlacementConfig) -> tuple[dict[st
                     "pitch_deg": round(float(info["pitch_deg"][0]), 1),
                     "contact": info["foot_contact"][0].astype(int).tolist(),
                     "planned_stance": (~info["planned_swing"][0]).astype(int).tolist(),
-                    "braced": (state[0, PLACEMENT["brace"]] > 0.5).astype(int).tolist(),
+                    "braced": (recorder.state[0, PLACEMENT["brace"]] > 0.5).astype(int).tolist(),
                     "foot_z_cm": np.round(100 * info["foot_pos"][0, :, 2], 1).tolist(),
                     "offset_z_cm": np.round(
-                        100 * env.config.max_foot_offset * action[0, 2::3].astype(float), 1
+                        100 * env.config.max_foot_offset * recorder.action[0, 2::3].astype(float), 1
                     ).tolist(),
                 }
             )
-        if done:
-            break
     env.close()
     result = {
         "benchmark": "push_falls_trace",
         "machine": machine(),
         "seed": seed,
+        "config_changes": changes,
         "pushes": pushes,
         "fell": bool(info["fell"][0]),
         "rows": rows,
@@ -214,10 +213,10 @@ def trace(seed: int, start: float, config: FootPlacementConfig) -> tuple[dict[st
         f"# FootPlacementPI under the ladder's pushes, seed {seed}, step by step",
         "",
         f"`python benchmarks/push_falls.py --trace {seed} --start {start:g}`"
-        + (f" with FootPlacementConfig changes {config_changes(config)}" if config_changes(config) else "")
+        + (f" with FootPlacementConfig changes {changes}" if changes else "")
         + f": pushes (start s, force N in x, y) {[(q['at_s'], q['force_N']) for q in pushes]}; "
         + ("fell" if result["fell"] else "did not fall")
-        + f" at {rows[-1]['t_s'] if rows else t} s. Per foot ({legs}): 1 = in contact, in the plan's stance, "
+        + f" at {round(t, 3)} s. Per foot ({', '.join(C.LEG_NAMES)}): 1 = in contact, in the plan's stance, "
         "braced; the height of the foot sphere's centre (cm, world; the floor is at 0) and the foot's vertical "
         "offset in the action (cm, + up).",
         "",
@@ -232,14 +231,6 @@ def trace(seed: int, start: float, config: FootPlacementConfig) -> tuple[dict[st
     return result, md
 
 
-def config_changes(config: FootPlacementConfig) -> dict[str, Any]:
-    """The fields of ``config`` that differ from FootPlacementConfig's defaults."""
-    default = FootPlacementConfig()
-    return {
-        f.name: getattr(config, f.name) for f in fields(config) if getattr(config, f.name) != getattr(default, f.name)
-    }
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first-seed", type=int, default=20000)
@@ -251,9 +242,7 @@ def main() -> None:
     parser.add_argument("--start", type=float, default=0.0, help="--trace: run time (s) to start writing at")
     args = parser.parse_args()
     if args.trace is not None:
-        write_results(
-            f"push_falls_trace_{args.trace}", *trace(args.trace, args.start, FootPlacementConfig(**args.config))
-        )
+        write_results(f"push_falls_trace_{args.trace}", *trace(args.trace, args.start, args.config))
         return
     if args.sweep:
         sweep(args.first_seed, args.seeds)

@@ -305,11 +305,11 @@ def test_push_falls_trace_follows_one_robot_to_its_fall():
     """``push_falls.py --trace``: seed 5007 (it falls, above), written every other step from 2 s on
     and at the fall, each foot's contact, plan, brace, height and offset."""
     module = load_benchmark("push_falls")
-    result, md = module.trace(5007, 2.0, FootPlacementConfig())
+    result, md = module.trace(5007, 2.0, {})
     rows = result["rows"]
     assert result["fell"] and result["pushes"][0]["at_s"] < rows[-1]["t_s"]
     assert rows[0]["t_s"] >= 2.0 and np.allclose(np.diff([r["t_s"] for r in rows[:-1]]), 0.02)
     assert all(len(r[k]) == C.N_LEGS for r in rows for k in ("contact", "planned_stance", "braced", "foot_z_cm"))
     assert math.hypot(rows[-1]["roll_deg"], rows[-1]["pitch_deg"]) > 30  # the fall's step, written too
     assert len(md) == 6 + len(rows)
-    assert module.config_changes(FootPlacementConfig(brace_step_out=0.05)) == {"brace_step_out": 0.05}
+    assert result["config_changes"] == {} and "FootPlacementConfig changes" not in md[2]
