@@ -1,7 +1,7 @@
 """What the falls FootPlacementPI has left under the ladder's pushes look like. Prints JSON; writes results.
 
 Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960] [--config JSON --name NAME] [--sweep]
-[--trace SEED --start S]
+[--cadence] [--trace SEED --start S]
 
 The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tune_push.PUSH`) on
 ``--seeds`` robots of one native vector env, seeds never used by ``tune_push.py`` or the ladder.
@@ -16,6 +16,12 @@ roll is more than twice the pitch, *front/back* the other way round, else *diago
 defaults (a variant), written under ``--name``. Writes ``benchmarks/results/push_falls.{json,md}``.
 ``--sweep`` instead runs every variant of :data:`SWEEP` on the same robots and writes only their
 fall counts, to ``push_falls_sweep.{json,md}``: how much the count moves with the gains.
+``--cadence`` instead runs the PI reference and FootPlacementPI without its quick steps
+(``quick_steps=1``: the plan's own cadence throughout) under the same pushes at the paper's 0.1 m/s
+on trots of every period of :data:`CADENCE_PERIODS` (the paper's step length shortened to keep the
+speed, ``s = v·T0/2``, and the stance depth of :func:`~quadtrot_env.gait.stance_depth_for_period`),
+on the same robots, and writes their fall counts to ``push_falls_cadence.{json,md}``: what the
+paper's slow cadence costs, and why FootPlacementPI steps faster after a push.
 ``--trace SEED`` follows one robot (with ``--config``'s changes) every :data:`TRACE_EVERY` steps from
 run time ``--start`` to its fall or the episode's end (that step too): tilt, the feet in contact against the plan's
 stance, the brace, each foot's height and its vertical offset, written to
@@ -34,10 +40,11 @@ from common import machine, wilson, write_results
 from tqdm import tqdm
 from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, push_behind
 
-from controllers import FootPlacementConfig, FootPlacementPI
+from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
 from controllers.foot_placement import PLACEMENT
 from quadtrot_env import constants as C
-from quadtrot_env.evaluation import vector_episode
+from quadtrot_env.evaluation import fall_times, vector_episode
+from quadtrot_env.gait import stance_depth_for_period
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 SWEEP: tuple[dict[str, Any], ...] = (
@@ -53,6 +60,14 @@ SWEEP: tuple[dict[str, Any], ...] = (
 """``--sweep``'s variants, FootPlacementConfig fields changed from its defaults: the brace's
 step-out; the Raibert placement's range doubled (and its gain); the push trigger at 3° instead of
 4°; the brace starting later in a swing, holding longer, or at a smaller sink."""
+SWEEP_BASE: dict[str, Any] = {"quick_steps": 1}
+"""Changes in every row of ``--sweep``: it was run before the quick steps, and keeps to them."""
+CADENCE_PERIODS = (2.0, 1.0, 0.6, 0.45)
+"""``--cadence``'s trot periods (s): the paper's 2 s, then faster, down to the 1 m/s trot's 0.45 s."""
+CADENCE_CONFIG = FootPlacementConfig(quick_steps=1)
+"""``--cadence``'s FootPlacementPI: the plan's own cadence throughout."""
+PAPER_SPEED = 0.1
+"""The paper's walking speed (m/s): ``--cadence`` keeps it at every period."""
 TRACE_EVERY = 2
 """``--trace`` writes every this many control steps."""
 DOMINANT = 2.0
@@ -145,7 +160,7 @@ def sweep(first_seed: int, seeds: int) -> None:
     """``--sweep``: the falls of every variant of :data:`SWEEP` on the same robots."""
     rows = []
     for changes in tqdm(SWEEP, desc="push_falls sweep"):
-        falls = run(first_seed, seeds, FootPlacementConfig(**changes))["falls"]
+        falls = run(first_seed, seeds, FootPlacementConfig(**{**SWEEP_BASE, **changes}))["falls"]
         rows.append({"config_changes": changes, "falls": len(falls), "seeds_fallen": [f["seed"] for f in falls]})
     last = first_seed + seeds - 1
     result = {
@@ -153,20 +168,103 @@ def sweep(first_seed: int, seeds: int) -> None:
         "machine": machine(),
         "push": PUSH,
         "seeds": [first_seed, last],
+        "base_changes": SWEEP_BASE,
         "rows": rows,
     }
+    write_results("push_falls_sweep", result, sweep_report(result))
+
+
+def sweep_report(result: dict[str, Any]) -> list[str]:
+    """The markdown of ``--sweep``'s ``result``."""
+    first_seed, last = result["seeds"]
+    seeds = last - first_seed + 1
     md = [
         "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s: how they move with its settings",
         "",
-        f"`python benchmarks/push_falls.py --sweep`, {seeds} robots, seeds {first_seed}-{last}, each row the same robots.",
+        f"`python benchmarks/push_falls.py --sweep`, {seeds} robots, seeds {first_seed}-{last}, each row the same "
+        f"robots, without the quick steps ({result['base_changes']} in every row; the sweep came first).",
         "",
         "| FootPlacementConfig changes | falls | 95 % Wilson interval |",
         "|---|---|---|",
     ]
-    for r in rows:
+    for r in result["rows"]:
         lo, hi = wilson(r["falls"], seeds)
         md.append(f"| {r['config_changes'] or 'the defaults'} | {r['falls']}/{seeds} | {lo:.1%} to {hi:.1%} |")
-    write_results("push_falls_sweep", result, md)
+    return md
+
+
+def cadence_gait(period: float) -> dict[str, float]:
+    """Env kwargs of a trot of ``period`` (s) at :data:`PAPER_SPEED`."""
+    return {
+        "gait_period": period,
+        "step_length": PAPER_SPEED * period / 2,
+        "stance_depth": stance_depth_for_period(period),
+    }
+
+
+def cadence(first_seed: int, seeds: int) -> None:
+    """``--cadence``: the PI's and FootPlacementPI's (without the quick steps) falls at every period of
+    :data:`CADENCE_PERIODS`."""
+    policies = {"pi": PIAttitudeController, "foot_placement": lambda env: FootPlacementPI(env, CADENCE_CONFIG)}
+    rows = []
+    for period in tqdm(CADENCE_PERIODS, desc="push_falls cadence"):
+        gait = cadence_gait(period)
+        row: dict[str, Any] = {"gait": gait}
+        for name, make in policies.items():
+            env = QuadTrotVectorEnv(num_envs=seeds, **PUSH, **gait)
+            obs, _ = env.reset(seed=first_seed)
+            p = env.pipeline  # the schedule, read before a fallen robot's auto-reset draws a new one
+            starts, counts = p.push_starts.copy(), p.push_counts.copy()
+            fell_at = fall_times(env, make(env), obs)
+            stand, half = env.config.stand_duration, env.gait.swing_duration
+            env.close()
+            fell = np.flatnonzero(np.isfinite(fell_at))
+            gaps = [push_behind(starts[i, : counts[i]], fell_at[i], stand, half)[2] for i in fell]
+            row[name] = {
+                "falls": len(fell),
+                "close_to_previous_push": sum(g is not None and g < CLOSE_PUSHES for g in gaps),
+                "seeds_fallen": (first_seed + fell).tolist(),
+            }
+        rows.append(row)
+    last = first_seed + seeds - 1
+    result = {
+        "benchmark": "push_falls_cadence",
+        "machine": machine(),
+        "push": PUSH,
+        "speed_mps": PAPER_SPEED,
+        "seeds": [first_seed, last],
+        "foot_placement_config_changes": {"quick_steps": CADENCE_CONFIG.quick_steps},
+        "rows": rows,
+    }
+    write_results("push_falls_cadence", result, cadence_report(result))
+
+
+def cadence_report(result: dict[str, Any]) -> list[str]:
+    """The markdown of ``--cadence``'s ``result``."""
+    first_seed, last = result["seeds"]
+    seeds = last - first_seed + 1
+    md = [
+        "# Falls under 600 N × 0.1 s pushes every 2 s at the paper's 0.1 m/s, by trot period",
+        "",
+        f"`python benchmarks/push_falls.py --cadence`, {seeds} robots, seeds {first_seed}-{last}, each cell the "
+        f"same robots; step length {PAPER_SPEED:g} m/s × period / 2. The 2 s row is the paper's gait (the "
+        "ladder's push case). FootPlacementPI runs without its quick steps (``quick_steps=1``), on the plan's "
+        "own cadence; its brace and stance widening act only on periods of "
+        f"{FootPlacementConfig().recovery_min_period:g} s or more. In brackets, the 95 % Wilson interval and "
+        f"how many of the falls came from a push less than {CLOSE_PUSHES} s after the one before (pushes come at "
+        f"a random time in each {PUSH['push_interval']:g} s, so two can nearly add up).",
+        "",
+        "| period (s) | step length (m) | PI falls | FootPlacementPI falls |",
+        "|---|---|---|---|",
+    ]
+    for r in result["rows"]:
+        cells = []
+        for name in ("pi", "foot_placement"):
+            k = r[name]["falls"]
+            lo, hi = wilson(k, seeds)
+            cells.append(f"{k}/{seeds} ({lo:.1%} to {hi:.1%}; {r[name]['close_to_previous_push']} close)")
+        md.append(f"| {r['gait']['gait_period']:g} | {r['gait']['step_length']:g} | {' | '.join(cells)} |")
+    return md
 
 
 def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
@@ -238,6 +336,7 @@ def main() -> None:
     parser.add_argument("--config", type=json.loads, default={}, help="FootPlacementConfig fields to change")
     parser.add_argument("--name", default="push_falls", help="results file name")
     parser.add_argument("--sweep", action="store_true", help="run the variants of SWEEP instead")
+    parser.add_argument("--cadence", action="store_true", help="run both controllers at every trot period")
     parser.add_argument("--trace", type=int, default=None, metavar="SEED", help="follow one robot step by step")
     parser.add_argument("--start", type=float, default=0.0, help="--trace: run time (s) to start writing at")
     args = parser.parse_args()
@@ -246,6 +345,9 @@ def main() -> None:
         return
     if args.sweep:
         sweep(args.first_seed, args.seeds)
+        return
+    if args.cadence:
+        cadence(args.first_seed, args.seeds)
         return
     out = run(args.first_seed, args.seeds, FootPlacementConfig(**args.config))
     stats = summary(out["falls"], args.seeds)

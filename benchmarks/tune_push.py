@@ -10,13 +10,14 @@ it) and on seeds never tuned on (7000 on). Variants (:data:`VARIANTS`): the stan
 limit of the PI underneath (``PIConfig.max_correction``, the reference's 0.17 rad), the lower
 limit after a push (``FootPlacementConfig.pushed_lean_limit``, held ``push_hold`` s after the
 IMU tilt passes ``push_tilt``; equal to the first, no change), with and without the brace
-(``brace_drop = 0`` switches it off), the stance widening (``stance_widening_x``, ``_y``) and the
-brace's step-out (``brace_step_out``).
+(``brace_drop = 0`` switches it off), the stance widening (``stance_widening_x``, ``_y``), the
+brace's step-out (``brace_step_out``) and the quick steps (``quick_steps``, 1 = off).
 For every fall it also records when, in the gait, the last push before it came: the time since
 the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1
 s after its switch). It also gives the centre of mass's lift over the support's side and front
 edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
-runs the settings before the widening, now, and now with the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots (12000 on), with
+runs the settings before the widening, before the quick steps, now, and before the quick steps with
+the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots (12000 on), with
 the fall rate's 95 % Wilson interval, and the defaults on them under weaker pushes too
 (:data:`WEAKER_PUSHES`).
 Writes ``benchmarks/results/tune_push.{json,md}``.
@@ -32,40 +33,46 @@ import numpy as np
 from common import machine, wilson, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
-from controllers.foot_placement import STANCE_WIDENING, tip_over_lift
+from controllers.foot_placement import QUICK_STEPS, STANCE_WIDENING, tip_over_lift
 from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
 NO_WIDENING = (0.0, 0.0)
-DEFAULTS_BEFORE: dict[str, Any] = {
+BEFORE_WIDENING: dict[str, Any] = {
     "lean_limit": 0.17,
     "pushed_lean_limit": 0.10,
     "brace": True,
     "widening": NO_WIDENING,
     "step_out": 0.0,
+    "quick": 1,
 }
-"""The settings before the stance widening."""
-DEFAULTS: dict[str, Any] = {**DEFAULTS_BEFORE, "widening": STANCE_WIDENING}
+"""The settings before the stance widening (and the quick steps)."""
+BEFORE_QUICK: dict[str, Any] = {**BEFORE_WIDENING, "widening": STANCE_WIDENING}
+"""The settings before the quick steps."""
+DEFAULTS: dict[str, Any] = {**BEFORE_QUICK, "quick": QUICK_STEPS}
 """:class:`~controllers.FootPlacementConfig`'s defaults."""
-STEP_OUT: dict[str, Any] = {**DEFAULTS, "step_out": 0.08}
-"""The defaults with the brace's step-out (``brace_step_out``, off by default)."""
+STEP_OUT: dict[str, Any] = {**BEFORE_QUICK, "step_out": 0.08}
+"""The settings before the quick steps with the brace's step-out (``brace_step_out``, off by default)."""
 VARIANTS: tuple[dict[str, Any], ...] = (
-    {**DEFAULTS_BEFORE, "pushed_lean_limit": 0.17, "brace": False},  # the PI's own limits
-    {**DEFAULTS, "pushed_lean_limit": 0.17, "brace": False},
-    {**DEFAULTS, "pushed_lean_limit": 0.17},
-    {**DEFAULTS, "brace": False},
-    DEFAULTS_BEFORE,
-    DEFAULTS,
-    {**DEFAULTS, "widening": (0.03, 0.05)},
+    {**BEFORE_WIDENING, "pushed_lean_limit": 0.17, "brace": False},  # the PI's own limits
+    {**BEFORE_QUICK, "pushed_lean_limit": 0.17, "brace": False},
+    {**BEFORE_QUICK, "pushed_lean_limit": 0.17},
+    {**BEFORE_QUICK, "brace": False},
+    BEFORE_WIDENING,
+    BEFORE_QUICK,
+    {**BEFORE_QUICK, "widening": (0.03, 0.05)},
     STEP_OUT,
+    DEFAULTS,
 )
 """Rows of the table: lean limit, lean limit after a push, brace, stance widening (x, y) (m), the
-brace's step-out (m) and ``push_hold`` (s) where not the default."""
+brace's step-out (m), the quick steps (times the cadence; 1 = off) and ``push_hold`` (s) where not
+the default."""
 FRESH = {
-    "the settings before the widening": DEFAULTS_BEFORE,
+    "the settings before the widening": BEFORE_WIDENING,
+    "the settings before the quick steps": BEFORE_QUICK,
     "the defaults": DEFAULTS,
-    "the defaults with the step-out": STEP_OUT,
+    "the settings before the quick steps with the step-out": STEP_OUT,
 }
 """The settings also run on ``--fresh-seeds`` robots never used for anything else."""
 WEAKER_PUSHES = (400.0, 500.0)
@@ -94,6 +101,7 @@ def _config(variant: dict[str, Any]) -> FootPlacementConfig:
         push_hold=variant.get("push_hold", default.push_hold),
         brace_drop=default.brace_drop if variant["brace"] else 0.0,
         brace_step_out=variant["step_out"],
+        quick_steps=variant["quick"],
     )
 
 
@@ -225,6 +233,8 @@ def main() -> None:
             "brace_drop": default.brace_drop,
             "stance_widening": STANCE_WIDENING,
             "brace_step_out": default.brace_step_out,
+            "quick_steps": default.quick_steps,
+            "quick_hold": default.quick_hold,
         },
         "tip_over_lift_m": tip_over_lifts(),
         "early_push_s": EARLY_PUSH,
@@ -249,7 +259,9 @@ def main() -> None:
         f"{default.pushed_lean_limit} rad for {default.push_hold} s after the IMU tilt passes "
         f"{default.push_tilt} rad, brace on ({default.brace_drop} m), feet {STANCE_WIDENING[0]} m further "
         f"ahead / behind and {STANCE_WIDENING[1]} m further out than the plan's stance, no step-out (a braced "
-        f"foot set down {STEP_OUT['step_out']} m further out to the side than where it lifted, in the last row).",
+        f"foot set down {STEP_OUT['step_out']} m further out to the side than where it lifted), "
+        f"{default.quick_steps} times the cadence for {default.quick_hold:g} s after the IMU tilt passes "
+        f"{default.push_tilt} rad (the quick steps; 1 = off).",
         "",
         "The centre of mass's lift over the edge of the support, the energy per unit weight a push must "
         "bring to tip the robot over it: "
@@ -263,10 +275,10 @@ def main() -> None:
         f"The last column: the worst RMS roll or pitch of the undisturbed {SLOW['forward_speed']} m/s command "
         f"(seeds {args.tune_seed}-{args.tune_seed + SLOW_SEEDS - 1}; the ladder's floor is 2°).",
         "",
-        "| lean limit (rad) | after a push (rad) | hold (s) | brace | widening x, y (m) | step-out (m) | "
+        "| lean limit (rad) | after a push (rad) | hold (s) | brace | widening x, y (m) | step-out (m) | quick steps | "
         + " | ".join(f"falls, {k}" for k in sets)
         + " | 0.1 m/s worst RMS tilt |",
-        "|---|---|---|---|---|---|" + "---|" * len(sets) + "---|",
+        "|---|---|---|---|---|---|---|" + "---|" * len(sets) + "---|",
     ]
     for r in rows:
         cells = []
@@ -280,13 +292,14 @@ def main() -> None:
         widening = "{:g}, {:g}".format(*r["widening"]) if any(r["widening"]) else "-"
         head = (
             f"| {r['lean_limit']:g} | {r['pushed_lean_limit']:g} | {hold} | {'on' if r['brace'] else 'off'} "
-            f"| {widening} | {r['step_out']:g} | "
+            f"| {widening} | {r['step_out']:g} | {r['quick']} | "
         )
         md.append(head + " | ".join(cells) + " |")
     last = args.fresh_seed + args.fresh_seeds - 1
     md += [
         "",
-        f"Fresh seeds {args.fresh_seed}-{last}, never tuned on (the step-out was tried first on push_falls.py's seeds 20000-20959): "
+        f"Fresh seeds {args.fresh_seed}-{last}, never tuned on (the step-out and the quick steps were tried first on push_falls.py's "
+        "seeds 20000-20959): "
         + "; ".join(
             f"{name}, {r['falls']}/{args.fresh_seeds} falls ({r['falls'] / args.fresh_seeds:.1%}; {_interval(r)})"
             for name, r in fresh.items()

@@ -43,7 +43,7 @@ command in the observation. It never reads the simulator's base state.
 5. **Push recovery** (slow trots, the paper's 2 s one; ``benchmarks/tune_push.py``). Under the
    ladder's 600 N × 0.1 s pushes the falls come mostly from pushes in the hand-over or the early
    swing, towards the side of a foot that is lifting: the body tips about the support diagonal onto
-   a leg that is rising away from the ground. Three changes:
+   a leg that is rising away from the ground. Four changes:
 
    * **Brace** (``brace_drop``): a foot in the first ``brace_progress`` of its airborne time whose
      corner of the body has sunk by more than ``brace_drop`` (from the IMU: ``pitch·x - roll·y``
@@ -84,27 +84,44 @@ command in the observation. It never reads the simulator's base state.
      cost the commands their tracking (0.6 m/s with a 0.6 rad/s turn drifted 6 cm/s sideways, the
      10° climb fell to 69 % of its progress). The widening takes its share of the ±8 cm offsets: a
      foot 7 cm out has 1 cm left outwards (and 15 inwards) for the lean and the placement.
+   * **Quick steps** (``quick_steps``, ``quick_hold``, ``quick_ramp``): for ``quick_hold`` (4 s, as
+     long as the widening) after the IMU tilt last passed ``push_tilt``, the controller steps
+     ``quick_steps`` (3) times as fast at the same speed: it follows the trot of period ``T0/k`` and
+     step length ``s/k`` instead of the plan's, through the offsets (a foot the plan has on the
+     ground is lifted, a swing foot set down early: at most the step height plus the stance depth,
+     6.2 cm of the ±8 cm, at the paper's gait). An odd ``k`` keeps the two trots in phase at every
+     switch of the pairs (``k`` half periods of the quick trot fit in one of the plan's, the last on
+     the same pair), so the controller goes over to it, and back, where both have the same feet in
+     the air, blending over ``quick_ramp`` (0.1 s). Everything downstream follows the quick trot
+     meanwhile: the PI's stance and swing legs, the stance feet of the odometry, the placement's
+     swings and the brace. Only on straight-ahead commands: the env adds the commanded sideways and
+     turning strides timed to the plan's stride, which the quick trot would cross (in a probe run of
+     the robustness table's 0.3 rad/s turn the heading drifted 19° with them on, against 1.6°).
+     The stride correction keeps the plan's stance time meanwhile, so its gain is three times as
+     high while the quick trot runs. Why: on the plan's 2 s trot a diagonal pair stands alone for
+     0.9 s and a swing foot comes down to catch the body once a second. Without the quick steps and
+     at the paper's 0.1 m/s, FootPlacementPI falls on 19 of 960 robots at the 2 s period, 4 at 1 s,
+     1 at 0.6 s (``benchmarks/push_falls.py --cadence``; the PI 236, 45, 10). Only on slow trots,
+     with the brace and the widening; the fast trots step quick already.
 
    Falls of 160 robots on tuning seeds 5000-5159 / 6000-6159 / unseen seeds 7000-7159, and the
    worst RMS tilt of the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which
    also has the variants not listed here): the PI's own limits without the brace or the
    widening, 43 / 35 / 38 (0.79°); the brace and the lower limit after a push, 5 / 10 / 3 (0.76°);
-   the widening alone, 22 / 20 / 28; **all three, 2 / 2 / 0 (0.76°)**; with the step-out as well,
-   2 / 0 / 2. On 480 fresh robots (seeds 12000-12479) 8 falls, against 27 without the widening and 8
-   with the step-out as well. The step-out was tried first on ``benchmarks/push_falls.py``'s robots
-   (seeds 20000-20959: 10 falls of 960 against 19); over every robot it was not tried on first
-   (the three sets, the 480 and 960 fresh ones, seeds 30000-30959) it falls 21 times in 1,920
-   against 31, a gain within the noise, and it raises the mean max roll under the robustness
-   table's 0.3 rad/s turn and noisy IMU (``benchmarks/results/robustness_step_out.md``): a braced
-   foot 8 cm out is a disturbance of its own where the brace acts on a small tilt.
+   the widening alone, 22 / 20 / 28; the brace, the limit and the widening, 2 / 2 / 0 (0.76°);
+   **with the quick steps as well, 3 / 1 / 2 (0.76°)**. On 480 fresh robots (seeds 12000-12479)
+   2 falls, against 8 before the quick steps and 27 before the widening; on 960 more
+   (``benchmarks/push_falls.py --first-seed 30000``) 9 against 19, and on the 960 the quick steps
+   were tried on first (``push_falls.py``, seeds 20000-20959) 7 against 19. The brace's
+   step-out, ``brace_step_out``, measured before the quick steps: 21 falls in 1,920 robots it was
+   not tried on first against 31, within the noise, at a cost in attitude under the milder
+   disturbances (``benchmarks/results/robustness_step_out.md``): a braced foot 8 cm out is a
+   disturbance of its own where the brace acts on a small tilt; it stays off.
 
    Not 0: the falls that are left (``benchmarks/push_falls.py`` lists them) are roll-overs,
-   sideways over both feet of one side or diagonally, 0.4-1.6 s after a push, most of them after a
-   push early in a swing; some after two pushes back to back; one traced (``push_falls.py
-   --trace``, seed 30908, with the step-out) came from a robot that had not settled since the push
-   before, 1.7 s earlier, a foot of its stance pair 14 cm up in the air. Settings of the gains move
-   the count within the noise of 960 robots (``benchmarks/results/push_falls_sweep.md``); catching
-   the rest takes a step that changes the gait's timing, which offsets on a fixed trot cannot give.
+   sideways over both feet of one side or diagonally, 0.2-1.1 s after a push, most of them after a
+   push early in a swing, some after the episode's first push, which meets the slow trot (the
+   quick steps, the widening and the lower limit wait for the tilt to pass ``push_tilt``).
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -113,7 +130,7 @@ axis (0.08 m), clipped.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import gymnasium as gym
 import numpy as np
@@ -123,6 +140,7 @@ from controllers.common import check_fields
 from controllers.odometry import heading_frame, stance_velocity
 from controllers.pi_attitude import STATE, STATE_SIZE, PIAttitudeController, PIConfig, _blend
 from quadtrot_env import constants as C
+from quadtrot_env.gait import TrotGait
 from quadtrot_env.layout import slices
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.rotations import gravity_to_roll_pitch
@@ -141,11 +159,15 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "offset": 3 * C.N_LEGS,  # per leg: the last step's offset (m)
     "pushed": 1,  # time left (s) on the lower lean limit after the IMU tilt last passed ``push_tilt``
     "widened": 1,  # time left (s) on the wider stance after the IMU tilt last passed ``push_tilt``
+    "quick": 1,  # time left (s) on the quick steps after the IMU tilt last passed ``push_tilt``
+    "quick_weight": 1,  # how far (0-1) the plan has gone over to the quick steps
 }
 """Columns this controller appends to the PI's state, by name."""
 PUSHED_LEAN_LIMIT = 0.10
 """The stance legs' lean limit (rad) just after a push (the PI's own ``max_correction`` is 0.17):
 see the module doc, 5."""
+QUICK_STEPS = 3
+"""How many times as fast a slow trot steps for a while after a push (odd: see the module doc, 5)."""
 STANCE_WIDENING = (0.05, 0.07)
 """How far (m) every foot lands outside the plan's stance, along x and y: see the module doc, 5."""
 PLACEMENT = {name: slice(s.start + STATE_SIZE, s.stop + STATE_SIZE) for name, s in slices(PLACEMENT_FIELDS).items()}
@@ -160,9 +182,11 @@ class FootPlacementConfig:
     ``brace_until`` (fractions of the airborne time), ``brace_step_out`` (m, sideways outward: where
     a braced foot is set down, from where it lifted; 0 keeps it there): the brace; ``stance_widening_x``,
     ``stance_widening_y`` (m, outward), ``widen_hold`` (s): the stance widening after a push;
-    ``recovery_min_period`` (s): the shortest gait period that gets the brace and the widening;
-    ``pushed_lean_limit`` (rad, at most ``pi.max_correction``, which switches it off),
-    ``push_tilt`` (rad), ``push_hold`` (s): the lean limit after a push (module doc, 5)."""
+    ``recovery_min_period`` (s): the shortest gait period that gets the brace, the widening and the
+    quick steps; ``pushed_lean_limit`` (rad, at most ``pi.max_correction``, which switches it off),
+    ``push_tilt`` (rad), ``push_hold`` (s): the lean limit after a push; ``quick_steps`` (an odd
+    whole number, times the cadence; 1 switches them off), ``quick_hold`` (s), ``quick_ramp`` (s,
+    > 0): the quick steps after a push (module doc, 5)."""
 
     pi: PIConfig = field(default_factory=PIConfig)
     velocity_filter: float = 0.15
@@ -189,6 +213,9 @@ class FootPlacementConfig:
     push_tilt: float = 0.07
     push_hold: float = 0.6
     widen_hold: float = 4.0
+    quick_steps: int = QUICK_STEPS
+    quick_hold: float = 4.0
+    quick_ramp: float = 0.1
 
     def __post_init__(self) -> None:
         if not isinstance(self.pi, PIConfig):
@@ -200,6 +227,12 @@ class FootPlacementConfig:
         for name in ("brace_release", "brace_progress", "brace_until"):
             if getattr(self, name) > 1:
                 raise ValueError(f"FootPlacementConfig.{name} must be in [0, 1]; got {getattr(self, name)!r}")
+        if not isinstance(self.quick_steps, int) or self.quick_steps % 2 == 0:
+            raise ValueError(
+                f"FootPlacementConfig.quick_steps must be an odd whole number >= 1 (1: off); got {self.quick_steps!r}"
+            )
+        if self.quick_ramp == 0:
+            raise ValueError("FootPlacementConfig.quick_ramp must be > 0 s")
         if self.pushed_lean_limit > self.pi.max_correction:
             raise ValueError(
                 f"FootPlacementConfig.pushed_lean_limit must be in [0, pi.max_correction = "
@@ -247,17 +280,67 @@ class FootPlacementPI(PIAttitudeController):
         outward = np.sign(self.nominal[:, :2])  # (4, 2): +1 where a foot stands ahead of / left of the base
         self._widening = outward * np.array([cfg.stance_widening_x, cfg.stance_widening_y]) * slow
         self._step_out = outward[:, 1] * cfg.brace_step_out  # (4,) m along y
+        # The quick steps' trot: k times the cadence at the same speed, in phase at every switch.
+        k = cfg.quick_steps
+        self._quick = slow and k > 1
+        quick_gait = replace(self.gait, period=self.gait.period / k, step_length=self.gait.step_length / k)
+        self._quick_planner = replace(self.planner, gait=quick_gait)
 
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
         was_in_air = state[:, STATE["in_air"]] > 0.5
-        now = self._at(t)
+        self._update_quick(obs, state, t)
+        now = self._now(t, state)
         extra = self._placement_offsets(obs, state, t, was_in_air, now)
         was_braced = state[:, PLACEMENT["brace"]] > 0.5
         offset = super()._offsets(obs, state)  # calls _kept_down, which updates the brace
         braced = state[:, PLACEMENT["brace"]] > 0.5
         extra[..., :2] = np.where(braced[..., None], 0.0, extra[..., :2])  # a braced foot stays where it is
-        return self._fade_release(state, offset + extra, was_braced & ~braced, now)
+        offset = self._fade_release(state, offset + extra, was_braced & ~braced, now)
+        return offset + now["shift"]  # the quick trot's feet against the env's plan (0 off it)
+
+    def _update_quick(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray) -> None:
+        """The quick steps (module doc, 5): ``quick_hold`` s after the IMU tilt last passed
+        ``push_tilt`` the plan goes over to the quick trot, and then back, each over ``quick_ramp`` s,
+        starting only where both trots have the same feet in the air; updates ``state``."""
+        if not self._quick:
+            return
+        cfg = self.placement_config
+        tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
+        # Straight ahead only: the env times the commanded sideways and turning strides to the plan.
+        straight = (obs[:, OBS_SLICES["command"]][:, 1:] == 0).all(axis=1)
+        pushed = (np.abs(tilt).max(axis=1) > cfg.push_tilt) & (t > self.stand_duration) & straight
+        wanted = self._hold_after_push(state, "quick", pushed, cfg.quick_hold) > 0
+        weight = state[:, PLACEMENT["quick_weight"]][:, 0]
+        if not (wanted.any() or weight.any()):
+            return
+        moving = (weight > 0) & (weight < 1)
+        quick = self._time_terms(t, self._quick_planner)["swing"]
+        agree = (quick == self._at(t)["swing"]).all(axis=1)
+        step = self.dt / cfg.quick_ramp
+        up = wanted & (agree | moving)
+        down = ~wanted & (agree | moving)
+        weight = np.clip(weight + step * up - step * down, 0.0, 1.0)
+        state[:, PLACEMENT["quick_weight"]] = weight[:, None]
+
+    def _now(self, t: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
+        """The time-only terms of the env's plan, blended towards the quick trot's by the quick
+        steps' weight, and ``shift (n, 4, 3)``: the blended feet less the plan's (m, {B})."""
+        now = self._at(t)
+        weight = state[:, PLACEMENT["quick_weight"]][:, 0]
+        now["shift"] = np.zeros_like(now["feet"])
+        if not (self._quick and weight.any()):
+            return now
+        quick = self._time_terms(t, self._quick_planner)
+        w = weight[:, None]
+        mixed = {name: now[name] + w[..., None] * (quick[name] - now[name]) for name in ("feet", "give")}
+        mixed["sigma"] = now["sigma"] + w * (quick["sigma"] - now["sigma"])
+        over = w > 0.5
+        for name in ("swing", "progress"):
+            mixed[name] = np.where(over, quick[name], now[name])
+        mixed["sway"] = now["sway"]
+        mixed["shift"] = mixed["feet"] - now["feet"]
+        return mixed
 
     def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
         """The stance legs' lean limit ``(n,)`` (rad): ``pushed_lean_limit`` for ``push_hold`` s after
@@ -334,7 +417,7 @@ class FootPlacementPI(PIAttitudeController):
         command = obs[:, OBS_SLICES["command"]][:, :2]
         accel_time = np.maximum(np.linalg.norm(command, axis=-1) / max(cfg.max_accel, 1e-9), 1e-9)
         accel = _blend(trot_time / accel_time)[:, None]
-        legs = self._legs(obs, t)
+        legs = self._legs(obs, t, state)
         error = ramp * self._velocity_error(
             obs, state, t, accel * command, trotting, legs
         )  # (n, 2), planned - measured
@@ -354,7 +437,7 @@ class FootPlacementPI(PIAttitudeController):
             offset[..., 2] += self._terrain_shear(state, now["feet"], legs)
         return offset
 
-    def _legs(self, obs: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+    def _legs(self, obs: np.ndarray, t: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
         """What this step's odometry and slope estimate both read, computed once: joint angles
         ``q (n, 4, 3)``, the feet by forward kinematics ``(n, 4, 3)`` (m, {B}), the IMU's roll and
         pitch ``(n, 2)`` and the feet down (:meth:`_feet_down`) ``(n, 4)``."""
@@ -363,7 +446,7 @@ class FootPlacementPI(PIAttitudeController):
             "q": q,
             "feet": self.kinematics.foot_positions(q),
             "tilt": gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]]),
-            "contact": self._feet_down(obs, t),
+            "contact": self._feet_down(obs, t, state),
         }
 
     def _terrain_shear(self, state: np.ndarray, feet: np.ndarray, legs: dict[str, np.ndarray]) -> np.ndarray:
@@ -416,14 +499,19 @@ class FootPlacementPI(PIAttitudeController):
         planned = command + self._sway_rate(t - self.dt)
         return np.where(trotting[:, None], planned - velocity, 0.0)
 
-    def _feet_down(self, obs: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Feet ``(n, 4)`` both sensed in contact and fully loaded by the plan, for the action at ``t``."""
-        return (obs[:, OBS_SLICES["foot_contact"]] > 0.5) & self._loaded(t - self.dt)
+    def _feet_down(self, obs: np.ndarray, t: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Feet ``(n, 4)`` both sensed in contact and fully loaded by the plan (the quick trot's
+        where the quick steps have taken over), for the action at ``t``."""
+        loaded = self._loaded(t - self.dt)
+        over = state[:, PLACEMENT["quick_weight"]][:, 0] > 0.5
+        if self._quick and over.any():
+            loaded = np.where(over[:, None], self._loaded(t - self.dt, self._quick_planner.gait), loaded)
+        return (obs[:, OBS_SLICES["foot_contact"]] > 0.5) & loaded
 
-    def _loaded(self, t: np.ndarray) -> np.ndarray:
-        """Feet the plan has fully on the ground at run time ``t``, ``(n, 4)``: stance minus the
-        load-transfer windows, where a foot half-loaded slides (a touching swing foot scuffs)."""
-        g = self.gait
+    def _loaded(self, t: np.ndarray, gait: TrotGait | None = None) -> np.ndarray:
+        """Feet the plan (or ``gait``) has fully on the ground at run time ``t``, ``(n, 4)``: stance
+        minus the load-transfer windows, where a foot half-loaded slides (a touching swing foot scuffs)."""
+        g = gait or self.gait
         since_switch = g.leg_time(t - self.stand_duration)  # [0, T0): unload, air, load, stance
         return (since_switch >= g.swing_duration + g.handover) | (t < self.stand_duration)[:, None]
 

@@ -94,7 +94,7 @@ import numpy as np
 from controllers.balance import SwayPlan, plan_sway
 from controllers.common import as_batch, check_fields
 from quadtrot_env import constants as C
-from quadtrot_env.gait import turn_directions, turning_stride
+from quadtrot_env.gait import FootPlanner, TrotGait, turn_directions, turning_stride
 from quadtrot_env.layout import slices
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.rotations import gravity_to_roll_pitch, turn_back, turn_back_yaw
@@ -242,20 +242,23 @@ class PIAttitudeController:
         tables["stand_steps"] = np.array(round(stand))
         return tables
 
-    def _time_terms(self, t: np.ndarray) -> dict[str, np.ndarray]:
-        """The time-only terms at run times ``t`` (see :meth:`_step_tables`)."""
-        plan = self.planner.plan(t)
+    def _time_terms(self, t: np.ndarray, planner: FootPlanner | None = None) -> dict[str, np.ndarray]:
+        """The time-only terms at run times ``t`` (see :meth:`_step_tables`), of the env's plan or of
+        ``planner``'s (the same stand-up and sway, another trot)."""
+        planner = planner or self.planner
+        plan = planner.plan(t)
         sway = self.sway.offset(t - self.stand_duration) * _blend(t / self.stand_duration)[:, None]
         feet = plan.position.copy()
         feet[..., :2] -= sway[:, None, :]
         trotting = t >= self.stand_duration
-        sigma = np.where(trotting[:, None], self.gait.stride_fraction(np.maximum(t - self.stand_duration, 0.0)), 0.0)
+        gait_t = np.maximum(t - self.stand_duration, 0.0)
+        sigma = np.where(trotting[:, None], planner.gait.stride_fraction(gait_t), 0.0)
         give = np.zeros_like(feet) if self._compliance is None else self._give(t, plan.swing)
         return {
             "feet": feet,
             "sway": sway,
             "swing": plan.swing,
-            "progress": self._air_progress(t),
+            "progress": self._air_progress(t, planner.gait),
             "sigma": sigma,
             "give": give,
         }
@@ -269,6 +272,11 @@ class PIAttitudeController:
         n_stand = int(tab["stand_steps"])
         k = np.where(step < n_stand, step, n_stand + (step - n_stand) % (len(tab["feet"]) - n_stand))
         return {name: tab[name][k] for name in ("feet", "sway", "swing", "progress", "sigma", "give")}
+
+    def _now(self, t: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
+        """The time-only terms this step works with: the env's plan's (:meth:`_at`);
+        :class:`~controllers.FootPlacementPI` steps faster for a while after a push."""
+        return self._at(t)
 
     state_size = STATE_SIZE
     """Columns of this controller's state (a subclass appends its own after :data:`STATE`)."""
@@ -322,7 +330,7 @@ class PIAttitudeController:
         tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])  # (n, 2)
         u = self._attitude_pi(tilt, standing, state)
 
-        now = self._at(t)
+        now = self._now(t, state)
         feet, in_air = now["feet"], now["swing"]  # (n, 4, 3) planned feet minus the sway, base frame
         moved: np.ndarray | float = 0.0  # how far kept legs stand from their plan
         kept = self._kept_down(obs, state, now, tilt)
@@ -464,9 +472,10 @@ class PIAttitudeController:
         force = share * c["weight"] * _blend(t / self.stand_duration)[:, None]  # (n, 4) N
         return (force * c["give"])[..., None] * c["tangent"]
 
-    def _air_progress(self, t: np.ndarray) -> np.ndarray:
-        """Fraction of the airborne time elapsed per leg, ``(n, 4)`` (0 on the ground)."""
-        g = self.gait
+    def _air_progress(self, t: np.ndarray, gait: TrotGait | None = None) -> np.ndarray:
+        """Fraction of the airborne time elapsed per leg, ``(n, 4)`` (0 on the ground), in the env's
+        trot or in ``gait``."""
+        g = gait or self.gait
         since_liftoff = g.leg_time(t - self.stand_duration) - g.handover
         return np.clip(since_liftoff / g.air_duration, 0.0, 1.0)
 

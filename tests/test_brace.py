@@ -1,5 +1,6 @@
 """FootPlacementPI's push recovery: a lifting foot stays on the ground while the body falls towards
-it (the brace), the stance legs lean less for a while after a push, and slow trots stand wider."""
+it (the brace), the stance legs lean less for a while after a push, and slow trots stand wider and
+step faster."""
 
 from __future__ import annotations
 
@@ -42,6 +43,7 @@ def _walk_to(env: gym.Env, policy: FootPlacementPI, t_end: float) -> tuple[np.nd
             state[0, PLACEMENT["brace"]].any()
             or state[0, PLACEMENT["pushed"]][0] > 0
             or state[0, PLACEMENT["widened"]][0] > 0
+            or state[0, PLACEMENT["quick_weight"]][0] > 0
         )
         obs, *_ = env.step(action)
     return obs, state, acted
@@ -255,36 +257,113 @@ def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
 
 
 def test_push_recovery_keeps_up_robots_that_fall_without_it():
-    """Seeds 5002-5010 (``tune_push.py``'s tuning set): with the push recovery (the brace, the lower
-    lean limit and the wider stance after a push) one of the nine falls (5007); without it four do
-    (5002, 5006, 5007, 5010)."""
+    """Seeds 5002-5010 (``tune_push.py``'s tuning set), without the quick steps: with the brace, the
+    lower lean limit and the wider stance after a push one of the nine falls (5007); without them
+    four do (5002, 5006, 5007, 5010)."""
     without = FootPlacementConfig(
-        brace_drop=0.0, pushed_lean_limit=PIConfig().max_correction, stance_widening_x=0.0, stance_widening_y=0.0
+        brace_drop=0.0,
+        pushed_lean_limit=PIConfig().max_correction,
+        stance_widening_x=0.0,
+        stance_widening_y=0.0,
+        quick_steps=1,
     )
     assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
-    assert _falls(FootPlacementConfig(), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
+    assert _falls(FootPlacementConfig(quick_steps=1), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
+
+
+def test_quick_steps_keep_up_a_robot_that_falls_without_them():
+    """Seed 5043 goes over sideways after two pushes 0.32 s apart (below) with every other part of
+    the push recovery; stepping three times as fast after a push it stays up."""
+    assert _falls(FootPlacementConfig(quick_steps=1), 5043, 1).tolist() == [True]
+    assert _falls(FootPlacementConfig(), 5043, 1).tolist() == [False]
+
+
+def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
+    """After the IMU tilt passes ``push_tilt`` on the paper's trot the controller goes over to the
+    trot of a third of its period (waiting until both have the same feet in the air, then over
+    ``quick_ramp``): the feet it has in the air are the quick trot's, and a foot the plan has on the
+    ground but the quick trot has in the air near its apex is lifted (its vertical offset 3 cm up or
+    more); ``quick_hold`` s
+    after the tilt it is back on the plan. The 1 m/s trot never steps quick."""
+    env = gym.make("QuadTrot-v0")
+    cfg = FootPlacementConfig()
+    policy = FootPlacementPI(env, cfg)
+    obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
+    assert acted == 0
+    tilted = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    weights, lifted = [], 0
+    max_offset = env.unwrapped.config.max_foot_offset
+    for k in range(round((cfg.quick_hold + 1.0) / policy.dt)):
+        seen = tilted if k == 0 else obs
+        action, state = policy.predict(seen, state=state)
+        weights.append(state[0, PLACEMENT["quick_weight"]][0])
+        if weights[-1] == 1.0:
+            t = state[:, STATE["time"]][:, 0]
+            now, plan = policy._now(t, state), policy._at(t)
+            quick = policy._time_terms(t, policy._quick_planner)
+            np.testing.assert_array_equal(now["swing"], quick["swing"])
+            apex = (quick["progress"][0] > 0.3) & (quick["progress"][0] < 0.7)
+            only_quick = quick["swing"][0] & ~plan["swing"][0] & apex
+            z = action[2::3] * max_offset
+            assert (z[only_quick] > 0.03).all()
+            lifted += int(only_quick.any())
+    weights = np.array(weights)
+    ramp = round(cfg.quick_ramp / policy.dt)
+    assert weights.max() == 1.0 and lifted > 10
+    assert np.all(np.abs(np.diff(weights)) <= 1.0 / ramp + 1e-9)  # no jump: ramps of quick_ramp
+    assert weights[-1] == 0.0 and weights[round(cfg.quick_hold / policy.dt) - 1] > 0
+    fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
+    assert not FootPlacementPI(fast, cfg)._quick
+
+
+def test_quick_steps_stay_off_under_a_turning_command():
+    """The robustness table's 0.3 rad/s turn at the paper's gait: the env times the commanded turn
+    to the plan's stride, so a tilt past ``push_tilt`` does not start the quick steps."""
+    env = gym.make("QuadTrot-v0", yaw_rate=0.3)
+    cfg = FootPlacementConfig()
+    policy = FootPlacementPI(env, cfg)
+    assert policy._quick
+    obs, state, _ = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
+    tilted = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    for _ in range(50):
+        _, state = policy.predict(tilted, state=state)
+        assert state[0, PLACEMENT["quick_weight"]][0] == 0.0
+    assert state[0, PLACEMENT["widened"]][0] > 0  # the rest of the push recovery still acts
+
+
+def test_quick_steps_are_checked():
+    for bad in (2, 0, 1.5):
+        with pytest.raises(ValueError, match=r"quick_steps must be an odd whole number >= 1 \(1: off\); got"):
+            FootPlacementConfig(quick_steps=bad)
+    with pytest.raises(ValueError, match=r"quick_steps must be a finite number >= 0; got -1"):
+        FootPlacementConfig(quick_steps=-1)
+    with pytest.raises(ValueError, match=r"quick_ramp must be > 0"):
+        FootPlacementConfig(quick_ramp=0.0)
 
 
 def test_tune_push_names_the_controllers_defaults():
     """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, its
-    ``DEFAULTS_BEFORE`` row differs from them only by the stance widening and its ``STEP_OUT`` row
-    only by the brace's step-out."""
+    ``BEFORE_QUICK`` row differs from them only by the quick steps, ``BEFORE_WIDENING`` by the stance
+    widening as well and its ``STEP_OUT`` row from ``BEFORE_QUICK`` only by the brace's step-out."""
     module = load_benchmark("tune_push")
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
-    before = module._config(module.DEFAULTS_BEFORE)
-    assert before == replace(FootPlacementConfig(), stance_widening_x=0.0, stance_widening_y=0.0)
-    assert module._config(module.STEP_OUT) == replace(FootPlacementConfig(), brace_step_out=0.08)
+    before_quick = module._config(module.BEFORE_QUICK)
+    assert before_quick == replace(FootPlacementConfig(), quick_steps=1)
+    before = module._config(module.BEFORE_WIDENING)
+    assert before == replace(before_quick, stance_widening_x=0.0, stance_widening_y=0.0)
+    assert module._config(module.STEP_OUT) == replace(before_quick, brace_step_out=0.08)
 
 
 def test_push_falls_reads_the_push_behind_each_fall():
-    """``benchmarks/push_falls.py`` on two of ``tune_push.py``'s falls: 5007 goes over diagonally after
-    its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
+    """``benchmarks/push_falls.py`` on two of ``tune_push.py``'s falls without the quick steps: 5007
+    goes over diagonally after its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
     stance widened yet (the first push had not tilted 5043 past the trigger)."""
     module = load_benchmark("push_falls")
-    (first,) = module.run(5007, 1)["falls"]
+    before = FootPlacementConfig(quick_steps=1)  # seed 5043 stays up with the quick steps
+    (first,) = module.run(5007, 1, before)["falls"]
     assert (first["push"], first["widened_at_push"], first["mode"]) == (1, False, "diagonal")
     assert first["since_previous_push_s"] is None
-    (second,) = module.run(5043, 1)["falls"]
+    (second,) = module.run(5043, 1, before)["falls"]
     assert (second["push"], second["widened_at_push"], second["mode"]) == (2, False, "side")
     assert second["since_previous_push_s"] == pytest.approx(0.32, abs=0.005)
     assert second["fell_s"] == pytest.approx(second["push_s"] + second["push_to_fall_s"], abs=1e-3)
