@@ -156,21 +156,18 @@ def summary(falls: list[dict[str, Any]], seeds: int) -> dict[str, Any]:
     }
 
 
+def _header(name: str, first_seed: int, seeds: int) -> dict[str, Any]:
+    """The fields every results file of this script starts with."""
+    return {"benchmark": name, "machine": machine(), "push": PUSH, "seeds": [first_seed, first_seed + seeds - 1]}
+
+
 def sweep(first_seed: int, seeds: int) -> None:
     """``--sweep``: the falls of every variant of :data:`SWEEP` on the same robots."""
     rows = []
     for changes in tqdm(SWEEP, desc="push_falls sweep"):
         falls = run(first_seed, seeds, FootPlacementConfig(**{**SWEEP_BASE, **changes}))["falls"]
         rows.append({"config_changes": changes, "falls": len(falls), "seeds_fallen": [f["seed"] for f in falls]})
-    last = first_seed + seeds - 1
-    result = {
-        "benchmark": "push_falls_sweep",
-        "machine": machine(),
-        "push": PUSH,
-        "seeds": [first_seed, last],
-        "base_changes": SWEEP_BASE,
-        "rows": rows,
-    }
+    result = {**_header("push_falls_sweep", first_seed, seeds), "base_changes": SWEEP_BASE, "rows": rows}
     write_results("push_falls_sweep", result, sweep_report(result))
 
 
@@ -226,13 +223,9 @@ def cadence(first_seed: int, seeds: int) -> None:
                 "seeds_fallen": (first_seed + fell).tolist(),
             }
         rows.append(row)
-    last = first_seed + seeds - 1
     result = {
-        "benchmark": "push_falls_cadence",
-        "machine": machine(),
-        "push": PUSH,
+        **_header("push_falls_cadence", first_seed, seeds),
         "speed_mps": PAPER_SPEED,
-        "seeds": [first_seed, last],
         "foot_placement_config_changes": {"quick_steps": CADENCE_CONFIG.quick_steps},
         "rows": rows,
     }
@@ -353,10 +346,7 @@ def main() -> None:
     stats = summary(out["falls"], args.seeds)
     last = args.first_seed + args.seeds - 1
     result = {
-        "benchmark": "push_falls",
-        "machine": machine(),
-        "push": PUSH,
-        "seeds": [args.first_seed, last],
+        **_header("push_falls", args.first_seed, args.seeds),
         "config_changes": args.config,
         "summary": stats,
         "falls": out["falls"],
