@@ -38,12 +38,12 @@ from typing import Any
 import numpy as np
 from common import machine, wilson, write_results
 from tqdm import tqdm
-from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, push_behind
+from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, push_behind
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
 from controllers.foot_placement import PLACEMENT
 from quadtrot_env import constants as C
-from quadtrot_env.evaluation import fall_times, vector_episode
+from quadtrot_env.evaluation import vector_episode
 from quadtrot_env.gait import stance_depth_for_period
 from quadtrot_env.vector import QuadTrotVectorEnv
 
@@ -208,19 +208,12 @@ def cadence(first_seed: int, seeds: int) -> None:
         gait = cadence_gait(period)
         row: dict[str, Any] = {"gait": gait}
         for name, make in policies.items():
-            env = QuadTrotVectorEnv(num_envs=seeds, **PUSH, **gait)
-            obs, _ = env.reset(seed=first_seed)
-            p = env.pipeline  # the schedule, read before a fallen robot's auto-reset draws a new one
-            starts, counts = p.push_starts.copy(), p.push_counts.copy()
-            fell_at = fall_times(env, make(env), obs)
-            stand, half = env.config.stand_duration, env.gait.swing_duration
-            env.close()
-            fell = np.flatnonzero(np.isfinite(fell_at))
-            gaps = [push_behind(starts[i, : counts[i]], fell_at[i], stand, half)[2] for i in fell]
+            out = falls_under_pushes(make, first_seed, seeds, **gait)
+            gaps = out["push_since_previous_push_s"]
             row[name] = {
-                "falls": len(fell),
+                "falls": out["falls"],
                 "close_to_previous_push": sum(g is not None and g < CLOSE_PUSHES for g in gaps),
-                "seeds_fallen": (first_seed + fell).tolist(),
+                "seeds_fallen": out["seeds_fallen"],
             }
         rows.append(row)
     result = {

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -149,10 +150,18 @@ def push_behind(starts: np.ndarray, fell_at: float, stand: float, half: float) -
 
 
 def run(config: FootPlacementConfig, first_seed: int, seeds: int, force: float = PUSH["push_force"]) -> dict[str, Any]:
-    """Falls of ``seeds`` robots, and per fall the last push's time since the last switch (s) and
-    since the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`."""
-    env = QuadTrotVectorEnv(num_envs=seeds, **{**PUSH, "push_force": force})
-    policy = FootPlacementPI(env, config)
+    """:func:`falls_under_pushes` of FootPlacementPI with ``config``, pushed with ``force`` (N)."""
+    return falls_under_pushes(lambda env: FootPlacementPI(env, config), first_seed, seeds, push_force=force)
+
+
+def falls_under_pushes(
+    make_policy: Callable[[QuadTrotVectorEnv], Any], first_seed: int, seeds: int, **env_kwargs: Any
+) -> dict[str, Any]:
+    """Falls of ``seeds`` robots of ``make_policy(env)`` in the push case (:data:`PUSH`, with
+    ``env_kwargs`` changed), and per fall the last push's time since the last switch (s) and since
+    the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`."""
+    env = QuadTrotVectorEnv(num_envs=seeds, **{**PUSH, **env_kwargs})
+    policy = make_policy(env)
     obs, _ = env.reset(seed=first_seed)
     p = env.pipeline  # the push schedule, read before a fallen robot's auto-reset draws a new one
     starts, counts = p.push_starts.copy(), p.push_counts.copy()

@@ -289,22 +289,23 @@ class FootPlacementPI(PIAttitudeController):
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
         was_in_air = state[:, STATE["in_air"]] > 0.5
-        self._update_quick(obs, state, t)
-        now = self._now(t, state)
+        now = self._now(t, state, self._update_quick(obs, state, t))
         extra = self._placement_offsets(obs, state, t, was_in_air, now)
         was_braced = state[:, PLACEMENT["brace"]] > 0.5
-        offset = super()._offsets(obs, state)  # calls _kept_down, which updates the brace
+        offset = super()._offsets(obs, state, now)  # calls _kept_down, which updates the brace
         braced = state[:, PLACEMENT["brace"]] > 0.5
         extra[..., :2] = np.where(braced[..., None], 0.0, extra[..., :2])  # a braced foot stays where it is
         offset = self._fade_release(state, offset + extra, was_braced & ~braced, now)
         return offset + now["shift"]  # the quick trot's feet against the env's plan (0 off it)
 
-    def _update_quick(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray) -> None:
+    def _update_quick(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray] | None:
         """The quick steps (module doc, 5): ``quick_hold`` s after the IMU tilt last passed
         ``push_tilt`` the plan goes over to the quick trot, and then back, each over ``quick_ramp`` s,
-        starting only where both trots have the same feet in the air; updates ``state``."""
+        starting only where both trots have the same feet in the air; updates ``state``. Returns the
+        quick trot's time-only terms at ``t`` where it needed them (any robot on or going over),
+        else ``None``."""
         if not self._quick:
-            return
+            return None
         cfg = self.placement_config
         tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
         # Straight ahead only: the env times the commanded sideways and turning strides to the plan.
@@ -313,25 +314,29 @@ class FootPlacementPI(PIAttitudeController):
         wanted = self._hold_after_push(state, "quick", pushed, cfg.quick_hold) > 0
         weight = state[:, PLACEMENT["quick_weight"]][:, 0]
         if not (wanted.any() or weight.any()):
-            return
+            return None
         moving = (weight > 0) & (weight < 1)
-        quick = self._time_terms(t, self._quick_planner)["swing"]
-        agree = (quick == self._at(t)["swing"]).all(axis=1)
+        quick = self._time_terms(t, self._quick_planner)
+        agree = (quick["swing"] == self._at(t)["swing"]).all(axis=1)
         step = self.dt / cfg.quick_ramp
         up = wanted & (agree | moving)
         down = ~wanted & (agree | moving)
         weight = np.clip(weight + step * up - step * down, 0.0, 1.0)
         state[:, PLACEMENT["quick_weight"]] = weight[:, None]
+        return quick
 
-    def _now(self, t: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
-        """The time-only terms of the env's plan, blended towards the quick trot's by the quick
-        steps' weight, and ``shift (n, 4, 3)``: the blended feet less the plan's (m, {B})."""
+    def _now(
+        self, t: np.ndarray, state: np.ndarray, quick: dict[str, np.ndarray] | None = None
+    ) -> dict[str, np.ndarray]:
+        """The time-only terms of the env's plan, blended towards the quick trot's (``quick``, those
+        at ``t``; computed here if not given) by the quick steps' weight, and ``shift (n, 4, 3)``:
+        the blended feet less the plan's (m, {B})."""
         now = self._at(t)
         weight = state[:, PLACEMENT["quick_weight"]][:, 0]
         now["shift"] = np.zeros_like(now["feet"])
         if not (self._quick and weight.any()):
             return now
-        quick = self._time_terms(t, self._quick_planner)
+        quick = self._time_terms(t, self._quick_planner) if quick is None else quick
         w = weight[:, None]
         mixed = {name: now[name] + w[..., None] * (quick[name] - now[name]) for name in ("feet", "give")}
         mixed["sigma"] = now["sigma"] + w * (quick["sigma"] - now["sigma"])

@@ -273,11 +273,6 @@ class PIAttitudeController:
         k = np.where(step < n_stand, step, n_stand + (step - n_stand) % (len(tab["feet"]) - n_stand))
         return {name: tab[name][k] for name in ("feet", "sway", "swing", "progress", "sigma", "give")}
 
-    def _now(self, t: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
-        """The time-only terms this step works with: the env's plan's (:meth:`_at`);
-        :class:`~controllers.FootPlacementPI` steps faster for a while after a push."""
-        return self._at(t)
-
     state_size = STATE_SIZE
     """Columns of this controller's state (a subclass appends its own after :data:`STATE`)."""
 
@@ -321,8 +316,10 @@ class PIAttitudeController:
         actions = np.clip(offset.reshape(n, C.N_JOINTS) / self.max_offset, -1.0, 1.0)
         return actions, state
 
-    def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
-        """Foot offsets ``(n, 4, 3)`` (m, base frame) of this step; updates ``state``."""
+    def _offsets(self, obs: np.ndarray, state: np.ndarray, now: dict[str, np.ndarray] | None = None) -> np.ndarray:
+        """Foot offsets ``(n, 4, 3)`` (m, base frame) of this step; updates ``state``. ``now``: the
+        time-only terms to work with, the env's plan's (:meth:`_at`) unless given
+        (:class:`~controllers.FootPlacementPI` passes its quick steps' after a push)."""
         cfg = self.config
         t_obs = state[:, STATE["time"]][:, 0]
         t = t_obs + self.dt  # the env applies this action's foot targets at the end of the step
@@ -330,7 +327,7 @@ class PIAttitudeController:
         tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])  # (n, 2)
         u = self._attitude_pi(tilt, standing, state)
 
-        now = self._now(t, state)
+        now = self._at(t) if now is None else now
         feet, in_air = now["feet"], now["swing"]  # (n, 4, 3) planned feet minus the sway, base frame
         moved: np.ndarray | float = 0.0  # how far kept legs stand from their plan
         kept = self._kept_down(obs, state, now, tilt)
