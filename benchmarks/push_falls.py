@@ -16,8 +16,8 @@ roll is more than twice the pitch, *front/back* the other way round, else *diago
 defaults (a variant), written under ``--name``. Writes ``benchmarks/results/push_falls.{json,md}``.
 ``--sweep`` instead runs every variant of :data:`SWEEP` on the same robots and writes only their
 fall counts, to ``push_falls_sweep.{json,md}``: how much the count moves with the gains.
-``--cadence`` instead runs the PI reference and FootPlacementPI without its quick steps
-(``quick_steps=1``: the plan's own cadence throughout) under the same pushes at the paper's 0.1 m/s
+``--cadence`` instead runs the PI reference and FootPlacementPI without its quick steps and its
+softer integral after a push (:data:`CADENCE_CONFIG`: the plan's own cadence throughout) under the same pushes at the paper's 0.1 m/s
 on trots of every period of :data:`CADENCE_PERIODS` (the paper's step length shortened to keep the
 speed, ``s = v·T0/2``, and the stance depth of :func:`~quadtrot_env.gait.stance_depth_for_period`),
 on the same robots, and writes their fall counts to ``push_falls_cadence.{json,md}``: what the
@@ -60,12 +60,14 @@ SWEEP: tuple[dict[str, Any], ...] = (
 """``--sweep``'s variants, FootPlacementConfig fields changed from its defaults: the brace's
 step-out; the Raibert placement's range doubled (and its gain); the push trigger at 3° instead of
 4°; the brace starting later in a swing, holding longer, or at a smaller sink."""
-SWEEP_BASE: dict[str, Any] = {"quick_steps": 1}
-"""Changes in every row of ``--sweep``: it was run before the quick steps, and keeps to them."""
+SWEEP_BASE: dict[str, Any] = {"quick_steps": 1, "pushed_ki_scale": 1.0}
+"""Changes in every row of ``--sweep``: it was run before the quick steps and the softer integral,
+and keeps to that."""
 CADENCE_PERIODS = (2.0, 1.0, 0.6, 0.45)
 """``--cadence``'s trot periods (s): the paper's 2 s, then faster, down to the 1 m/s trot's 0.45 s."""
-CADENCE_CONFIG = FootPlacementConfig(quick_steps=1)
-"""``--cadence``'s FootPlacementPI: the plan's own cadence throughout."""
+CADENCE_CONFIG = FootPlacementConfig(quick_steps=1, pushed_ki_scale=1.0)
+"""``--cadence``'s FootPlacementPI: the plan's own cadence throughout (it was run before the softer
+integral, and keeps to that)."""
 PAPER_SPEED = 0.1
 """The paper's walking speed (m/s): ``--cadence`` keeps it at every period."""
 TRACE_EVERY = 2
@@ -179,7 +181,8 @@ def sweep_report(result: dict[str, Any]) -> list[str]:
         "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s: how they move with its settings",
         "",
         f"`python benchmarks/push_falls.py --sweep`, {seeds} robots, seeds {first_seed}-{last}, each row the same "
-        f"robots, without the quick steps ({result['base_changes']} in every row; the sweep came first).",
+        f"robots, without the quick steps and the softer integral after a push ({result['base_changes']} in every "
+        "row; the sweep came first).",
         "",
         "| FootPlacementConfig changes | falls | 95 % Wilson interval |",
         "|---|---|---|",
@@ -219,7 +222,10 @@ def cadence(first_seed: int, seeds: int) -> None:
     result = {
         **_header("push_falls_cadence", first_seed, seeds),
         "speed_mps": PAPER_SPEED,
-        "foot_placement_config_changes": {"quick_steps": CADENCE_CONFIG.quick_steps},
+        "foot_placement_config_changes": {
+            "quick_steps": CADENCE_CONFIG.quick_steps,
+            "pushed_ki_scale": CADENCE_CONFIG.pushed_ki_scale,
+        },
         "rows": rows,
     }
     write_results("push_falls_cadence", result, cadence_report(result))
@@ -234,8 +240,9 @@ def cadence_report(result: dict[str, Any]) -> list[str]:
         "",
         f"`python benchmarks/push_falls.py --cadence`, {seeds} robots, seeds {first_seed}-{last}, each cell the "
         f"same robots; step length {PAPER_SPEED:g} m/s × period / 2. The 2 s row is the paper's gait (the "
-        "ladder's push case). FootPlacementPI runs without its quick steps (``quick_steps=1``), on the plan's "
-        "own cadence; its brace and stance widening act only on periods of "
+        "ladder's push case). FootPlacementPI runs without its quick steps and its softer integral after a push "
+        f"({result['foot_placement_config_changes']}), on the plan's own cadence; "
+        "its brace and stance widening act only on periods of "
         f"{FootPlacementConfig().recovery_min_period:g} s or more. In brackets, the 95 % Wilson interval and "
         f"how many of the falls came from a push less than {CLOSE_PUSHES} s after the one before (pushes come at "
         f"a random time in each {PUSH['push_interval']:g} s, so two can nearly add up).",

@@ -11,15 +11,17 @@ limit of the PI underneath (``PIConfig.max_correction``, the reference's 0.17 ra
 limit after a push (``FootPlacementConfig.pushed_lean_limit``, held ``push_hold`` s after the
 IMU tilt passes ``push_tilt``; equal to the first, no change), with and without the brace
 (``brace_drop = 0`` switches it off), the stance widening (``stance_widening_x``, ``_y``), the
-brace's step-out (``brace_step_out``) and the quick steps (``quick_steps``, 1 = off).
+brace's step-out (``brace_step_out``), the quick steps (``quick_steps``, 1 = off) and the softer
+integral after a push (``pushed_ki_scale``, 1 = off).
 For every fall it also records when, in the gait, the last push before it came: the time since
 the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1
 s after its switch). It also gives the centre of mass's lift over the support's side and front
 edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
-runs the settings before the widening, before the quick steps, now, and before the quick steps with
-the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots (12000 on), with
-the fall rate's 95 % Wilson interval, and the defaults on them under weaker pushes too
-(:data:`WEAKER_PUSHES`).
+runs the settings before the widening, before the quick steps, before the softer integral, now,
+and before the quick steps with the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots
+(12000 on), with the fall rate's 95 % Wilson interval and how much of the time the robots rocked
+(tilted past :data:`ROCKING_TILT`, or had no foot on the ground), and the defaults on them under
+weaker pushes too (:data:`WEAKER_PUSHES`).
 Writes ``benchmarks/results/tune_push.{json,md}``.
 """
 
@@ -34,8 +36,8 @@ import numpy as np
 from common import machine, wilson, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
-from controllers.foot_placement import QUICK_STEPS, STANCE_WIDENING, tip_over_lift
-from quadtrot_env.evaluation import fall_times, vector_episode
+from controllers.foot_placement import PUSHED_KI_SCALE, QUICK_STEPS, STANCE_WIDENING, tip_over_lift
+from quadtrot_env.evaluation import vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
@@ -47,12 +49,17 @@ BEFORE_WIDENING: dict[str, Any] = {
     "widening": NO_WIDENING,
     "step_out": 0.0,
     "quick": 1,
+    "ki_scale": 1.0,
 }
-"""The settings before the stance widening (and the quick steps)."""
+"""The settings before the stance widening (and the quick steps, and the softer integral)."""
 BEFORE_QUICK: dict[str, Any] = {**BEFORE_WIDENING, "widening": STANCE_WIDENING}
 """The settings before the quick steps."""
-DEFAULTS: dict[str, Any] = {**BEFORE_QUICK, "quick": QUICK_STEPS}
+BEFORE_SOFTER: dict[str, Any] = {**BEFORE_QUICK, "quick": QUICK_STEPS}
+"""The settings before the softer integral after a push."""
+DEFAULTS: dict[str, Any] = {**BEFORE_SOFTER, "ki_scale": PUSHED_KI_SCALE}
 """:class:`~controllers.FootPlacementConfig`'s defaults."""
+LOW_KI = PUSHED_KI_SCALE * PIConfig().ki
+"""The softer integral's gain (1/s), in one row all the time instead of only after a push."""
 STEP_OUT: dict[str, Any] = {**BEFORE_QUICK, "step_out": 0.08}
 """The settings before the quick steps with the brace's step-out (``brace_step_out``, off by default)."""
 VARIANTS: tuple[dict[str, Any], ...] = (
@@ -64,14 +71,18 @@ VARIANTS: tuple[dict[str, Any], ...] = (
     BEFORE_QUICK,
     {**BEFORE_QUICK, "widening": (0.03, 0.05)},
     STEP_OUT,
+    BEFORE_SOFTER,
+    {**BEFORE_SOFTER, "ki": LOW_KI},
     DEFAULTS,
 )
 """Rows of the table: lean limit, lean limit after a push, brace, stance widening (x, y) (m), the
-brace's step-out (m), the quick steps (times the cadence; 1 = off) and ``push_hold`` (s) where not
-the default."""
+brace's step-out (m), the quick steps (times the cadence; 1 = off), the share of the integral gain
+left after a push (1 = off), and ``push_hold`` (s) and the PI's own integral gain ``ki`` (1/s)
+where not the default."""
 FRESH = {
     "the settings before the widening": BEFORE_WIDENING,
     "the settings before the quick steps": BEFORE_QUICK,
+    "the settings before the softer integral": BEFORE_SOFTER,
     "the defaults": DEFAULTS,
     "the settings before the quick steps with the step-out": STEP_OUT,
 }
@@ -84,6 +95,8 @@ EARLY_PUSH = 0.35
 CLOSE_PUSHES = 0.5
 """Two pushes this close (s) act as one of up to twice the impulse: the schedule draws one push at a
 random time in each ``push_interval``, so two can come back to back."""
+ROCKING_TILT = 10.0
+"""A robot tilted further than this (deg, roll or pitch) counts as rocking."""
 SLOW = {"forward_speed": 0.1, "lateral_speed": 0.0, "yaw_rate": 0.0, "episode_duration": 10.0}
 """The ladder's slowest command, undisturbed: the lean limit must not cost its RMS tilt floor (2°)."""
 SLOW_SEEDS = 10
@@ -97,12 +110,13 @@ def _config(variant: dict[str, Any]) -> FootPlacementConfig:
     return FootPlacementConfig(
         stance_widening_x=x,
         stance_widening_y=y,
-        pi=PIConfig(max_correction=variant["lean_limit"]),
+        pi=PIConfig(max_correction=variant["lean_limit"], ki=variant.get("ki", PIConfig().ki)),
         pushed_lean_limit=variant["pushed_lean_limit"],
         push_hold=variant.get("push_hold", default.push_hold),
         brace_drop=default.brace_drop if variant["brace"] else 0.0,
         brace_step_out=variant["step_out"],
         quick_steps=variant["quick"],
+        pushed_ki_scale=variant["ki_scale"],
     )
 
 
@@ -159,13 +173,23 @@ def falls_under_pushes(
 ) -> dict[str, Any]:
     """Falls of ``seeds`` robots of ``make_policy(env)`` in the push case (:data:`PUSH`, with
     ``env_kwargs`` changed), and per fall the last push's time since the last switch (s) and since
-    the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`."""
+    the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`; and the
+    shares of the standing robots' steps with a tilt past :data:`ROCKING_TILT` and with no foot in
+    contact."""
     env = QuadTrotVectorEnv(num_envs=seeds, **{**PUSH, **env_kwargs})
     policy = make_policy(env)
     obs, _ = env.reset(seed=first_seed)
     p = env.pipeline  # the push schedule, read before a fallen robot's auto-reset draws a new one
     starts, counts = p.push_starts.copy(), p.push_counts.copy()
-    fell_at = fall_times(env, policy, obs)
+    fell_at = np.full(seeds, np.nan)
+    steps = tilted = airborne = 0
+    for alive, info, terminated, _ in vector_episode(env, policy, obs):
+        fell_at = np.where(alive & terminated, info["time"], fell_at)
+        up = alive & ~terminated
+        tilt = np.maximum(np.abs(info["roll_deg"]), np.abs(info["pitch_deg"]))
+        steps += int(up.sum())
+        tilted += int((up & (tilt > ROCKING_TILT)).sum())
+        airborne += int((up & ~info["foot_contact"].any(axis=1)).sum())
     half, stand = env.gait.swing_duration, env.config.stand_duration
     env.close()
     fell = np.flatnonzero(np.isfinite(fell_at))
@@ -182,6 +206,8 @@ def falls_under_pushes(
         "push_since_previous_push_s": since_push,
         "robots_with_close_pushes": close,
         "half_period_s": half,
+        "tilted_share": tilted / max(steps, 1),
+        "airborne_share": airborne / max(steps, 1),
     }
 
 
@@ -244,6 +270,7 @@ def main() -> None:
             "brace_step_out": default.brace_step_out,
             "quick_steps": default.quick_steps,
             "quick_hold": default.quick_hold,
+            "pushed_ki_scale": default.pushed_ki_scale,
         },
         "tip_over_lift_m": tip_over_lifts(),
         "early_push_s": EARLY_PUSH,
@@ -270,7 +297,9 @@ def main() -> None:
         f"ahead / behind and {STANCE_WIDENING[1]} m further out than the plan's stance, no step-out (a braced "
         f"foot set down {STEP_OUT['step_out']} m further out to the side than where it lifted), "
         f"{default.quick_steps} times the cadence for {default.quick_hold:g} s after the IMU tilt passes "
-        f"{default.push_tilt} rad (the quick steps; 1 = off).",
+        f"{default.push_tilt} rad (the quick steps; 1 = off), the attitude PI's integral gain at "
+        f"{default.pushed_ki_scale:g} of its {default.pi.ki:g} /s for {default.widen_hold:g} s after the IMU tilt passes "
+        f"{default.push_tilt} rad (the softer integral; 1 = off).",
         "",
         "The centre of mass's lift over the edge of the support, the energy per unit weight a push must "
         "bring to tip the robot over it: "
@@ -284,10 +313,9 @@ def main() -> None:
         f"The last column: the worst RMS roll or pitch of the undisturbed {SLOW['forward_speed']} m/s command "
         f"(seeds {args.tune_seed}-{args.tune_seed + SLOW_SEEDS - 1}; the ladder's floor is 2°).",
         "",
-        "| lean limit (rad) | after a push (rad) | hold (s) | brace | widening x, y (m) | step-out (m) | quick steps | "
-        + " | ".join(f"falls, {k}" for k in sets)
-        + " | 0.1 m/s worst RMS tilt |",
-        "|---|---|---|---|---|---|---|" + "---|" * len(sets) + "---|",
+        "| lean limit (rad) | after a push (rad) | hold (s) | brace | widening x, y (m) | step-out (m) | quick steps "
+        "| integral after a push | " + " | ".join(f"falls, {k}" for k in sets) + " | 0.1 m/s worst RMS tilt |",
+        "|---|---|---|---|---|---|---|---|" + "---|" * len(sets) + "---|",
     ]
     for r in rows:
         cells = []
@@ -299,18 +327,20 @@ def main() -> None:
         cells.append(f"{r['slow_max_rms_tilt_deg']:.2f}°")
         hold = f"{r['push_hold']:g}" if r["pushed_lean_limit"] < r["lean_limit"] else "-"
         widening = "{:g}, {:g}".format(*r["widening"]) if any(r["widening"]) else "-"
+        always = f" (ki {r['ki']:g} /s throughout)" if "ki" in r else ""
         head = (
             f"| {r['lean_limit']:g} | {r['pushed_lean_limit']:g} | {hold} | {'on' if r['brace'] else 'off'} "
-            f"| {widening} | {r['step_out']:g} | {r['quick']} | "
+            f"| {widening} | {r['step_out']:g} | {r['quick']} | {r['ki_scale']:g}{always} | "
         )
         md.append(head + " | ".join(cells) + " |")
     last = args.fresh_seed + args.fresh_seeds - 1
     md += [
         "",
-        f"Fresh seeds {args.fresh_seed}-{last}, never tuned on (the step-out and the quick steps were tried first on push_falls.py's "
-        "seeds 20000-20959): "
+        f"Fresh seeds {args.fresh_seed}-{last}, never tuned on (the step-out, the quick steps and the softer integral were tried first on "
+        "push_falls.py's seeds 20000-20959, the softer integral also on 40000-40959): "
         + "; ".join(
-            f"{name}, {r['falls']}/{args.fresh_seeds} falls ({r['falls'] / args.fresh_seeds:.1%}; {_interval(r)})"
+            f"{name}, {r['falls']}/{args.fresh_seeds} falls ({r['falls'] / args.fresh_seeds:.1%}; {_interval(r)}; "
+            f"tilted past {ROCKING_TILT:g}° {r['tilted_share']:.2%} of the time, no foot down {r['airborne_share']:.2%})"
             for name, r in fresh.items()
         )
         + ". The defaults under weaker pushes on the same robots: "

@@ -1,7 +1,8 @@
 """Foot placement on top of the PI reference: the third step of the classical ladder.
 
 :class:`FootPlacementPI` is :class:`~controllers.pi_attitude.PIAttitudeController` (attitude loop,
-sway, catch, heading loop; only the stance legs' lean limit is lower just after a push, 5) plus
+sway, catch, heading loop; only the stance legs' lean limit and the integral gain are lower just
+after a push, 5) plus
 velocity feedback through the feet, a slope estimate and a brace against pushes, using only what a
 real robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts and the
 command in the observation. It never reads the simulator's base state.
@@ -43,7 +44,7 @@ command in the observation. It never reads the simulator's base state.
 5. **Push recovery** (slow trots, the paper's 2 s one; ``benchmarks/tune_push.py``). Under the
    ladder's 600 N × 0.1 s pushes the falls come mostly from pushes in the hand-over or the early
    swing, towards the side of a foot that is lifting: the body tips about the support diagonal onto
-   a leg that is rising away from the ground. Four changes:
+   a leg that is rising away from the ground. Five changes:
 
    * **Brace** (``brace_drop``): a foot in the first ``brace_progress`` of its airborne time whose
      corner of the body has sunk by more than ``brace_drop`` (from the IMU: ``pitch·x - roll·y``
@@ -103,25 +104,45 @@ command in the observation. It never reads the simulator's base state.
      at the paper's 0.1 m/s, FootPlacementPI falls on 19 of 960 robots at the 2 s period, 4 at 1 s,
      1 at 0.6 s (``benchmarks/push_falls.py --cadence``; the PI 236, 45, 10). Only on slow trots,
      with the brace and the widening; the fast trots step quick already.
+   * **Softer integral with the quick steps** (``pushed_ki_scale``): while the quick steps are
+     wanted (``quick_hold`` s after the IMU tilt last passed ``push_tilt``, straight-ahead commands,
+     after the stand-up), the attitude PI underneath integrates at ``pushed_ki_scale``
+     (:data:`PUSHED_KI_SCALE`, 0.25) of its gain, 10 /s instead of 40
+     (:meth:`~controllers.pi_attitude.PIAttitudeController._integral_gain`). The reference's loop is
+     integral-dominated (``ki`` 40 /s against ``kp`` 1), so its output lags the tilt; with the quick
+     trot's touch-downs three times as often, pushed robots went on rocking, by 10-20° with all four
+     feet off the ground at times, until the rocking or the next push tipped them over (seed 20908,
+     ``benchmarks/push_falls.py --trace 20908 --start 6.3`` with ``pushed_ki_scale=1``: between two
+     pushes the roll swings from +10° to −20° at the quick trot's period). On ``tune_push.py``'s 480 fresh
+     robots the share of the time tilted past 10° goes from 2.0 % to 1.4 %, with no foot down from
+     1.2 % to 0.5 %. The same gain all
+     the time costs the undisturbed 0.1 m/s trot its attitude (worst RMS tilt 1.70° against 0.76°,
+     ``tune_push.py``). Tied to the widening's hold
+     instead, which also starts under a turn and, tilted past ``push_tilt`` from the stand-up on, on
+     a slope, it doubled the mean max roll of the robustness table's 0.3 rad/s turn and 5° slope
+     (probe run); hence only with the quick steps, and off with them (``quick_steps=1``).
 
    Falls of 160 robots on tuning seeds 5000-5159 / 6000-6159 / unseen seeds 7000-7159, and the
    worst RMS tilt of the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which
    also has the variants not listed here): the PI's own limits without the brace or the
    widening, 43 / 35 / 38 (0.79°); the brace and the lower limit after a push, 5 / 10 / 3 (0.76°);
    the widening alone, 22 / 20 / 28; the brace, the limit and the widening, 2 / 2 / 0 (0.76°);
-   **with the quick steps as well, 3 / 1 / 2 (0.76°)**. On 480 fresh robots (seeds 12000-12479)
-   2 falls, against 8 before the quick steps and 27 before the widening; on 960 more
-   (``benchmarks/push_falls.py --first-seed 30000``) 9 against 19, and on the 960 the quick steps
-   were tried on first (``push_falls.py``, seeds 20000-20959) 7 against 19. The brace's
+   with the quick steps as well, 3 / 1 / 2 (0.76°); **with the softer integral too, 1 / 1 / 1
+   (0.76°)**. On 480 fresh robots (seeds 12000-12479) 1 fall, against 2 before the softer integral,
+   8 before the quick steps and 27 before the widening; on 960 more (``benchmarks/push_falls.py
+   --first-seed 30000``) 5 against 9 and 19, and on the 960 the quick steps and the softer integral
+   were tried on first (``push_falls.py``, seeds 20000-20959) 6 against 7 and 19. The brace's
    step-out, ``brace_step_out``, measured before the quick steps: 21 falls in 1,920 robots it was
    not tried on first against 31, within the noise, at a cost in attitude under the milder
    disturbances (``benchmarks/results/robustness_step_out.md``): a braced foot 8 cm out is a
    disturbance of its own where the brace acts on a small tilt; it stays off.
 
-   Not 0: the falls that are left (``benchmarks/push_falls.py`` lists them) are roll-overs,
-   sideways over both feet of one side or diagonally, 0.2-1.1 s after a push, most of them after a
-   push early in a swing, some after the episode's first push, which meets the slow trot (the
-   quick steps, the widening and the lower limit wait for the tilt to pass ``push_tilt``).
+   Not 0: of the 11 falls left on those two sets of 960 (``benchmarks/push_falls.py`` lists them),
+   5 are one case, the episode's first push just after the first switch of the pairs (2.05-2.08 s)
+   towards the front right, which tips the robot diagonally over its front-right foot as it lifts:
+   the brace lets go of it halfway through its swing, and the quick steps, the widening and the
+   lower limit have not started (they wait for the tilt to pass ``push_tilt``, 0.3 s after the
+   push). 3 came from two pushes 0.16-0.30 s apart, 2 from a push that found the stance not widened.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -163,6 +184,8 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "quick_weight": 1,  # how far (0-1) the plan has gone over to the quick steps
 }
 """Columns this controller appends to the PI's state, by name."""
+PUSHED_KI_SCALE = 0.25
+"""The share of the attitude PI's integral gain left just after a push: see the module doc, 5."""
 PUSHED_LEAN_LIMIT = 0.10
 """The stance legs' lean limit (rad) just after a push (the PI's own ``max_correction`` is 0.17):
 see the module doc, 5."""
@@ -186,7 +209,8 @@ class FootPlacementConfig:
     quick steps; ``pushed_lean_limit`` (rad, at most ``pi.max_correction``, which switches it off),
     ``push_tilt`` (rad), ``push_hold`` (s): the lean limit after a push; ``quick_steps`` (an odd
     whole number, times the cadence; 1 switches them off), ``quick_hold`` (s), ``quick_ramp`` (s,
-    > 0): the quick steps after a push (module doc, 5)."""
+    > 0): the quick steps after a push; ``pushed_ki_scale`` (in [0, 1]; 1 switches it off): the
+    share of ``pi.ki`` left while the quick steps are wanted (module doc, 5)."""
 
     pi: PIConfig = field(default_factory=PIConfig)
     velocity_filter: float = 0.15
@@ -210,6 +234,7 @@ class FootPlacementConfig:
     brace_step_out: float = 0.0
     recovery_min_period: float = 1.0
     pushed_lean_limit: float = PUSHED_LEAN_LIMIT
+    pushed_ki_scale: float = PUSHED_KI_SCALE
     push_tilt: float = 0.07
     push_hold: float = 0.6
     widen_hold: float = 4.0
@@ -224,7 +249,7 @@ class FootPlacementConfig:
         for name in ("velocity_filter", "terrain_filter"):
             if getattr(self, name) == 0:
                 raise ValueError(f"FootPlacementConfig.{name} must be > 0 s")
-        for name in ("brace_release", "brace_progress", "brace_until"):
+        for name in ("brace_release", "brace_progress", "brace_until", "pushed_ki_scale"):
             if getattr(self, name) > 1:
                 raise ValueError(f"FootPlacementConfig.{name} must be in [0, 1]; got {getattr(self, name)!r}")
         if not isinstance(self.quick_steps, int) or self.quick_steps % 2 == 0:
@@ -285,6 +310,7 @@ class FootPlacementPI(PIAttitudeController):
         self._quick = slow and k > 1
         quick_gait = replace(self.gait, period=self.gait.period / k, step_length=self.gait.step_length / k)
         self._quick_planner = replace(self.planner, gait=quick_gait)
+        self._softer_integral = self._quick and cfg.pushed_ki_scale < 1
 
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
@@ -346,6 +372,16 @@ class FootPlacementPI(PIAttitudeController):
         mixed["sway"] = now["sway"]
         mixed["shift"] = mixed["feet"] - now["feet"]
         return mixed
+
+    def _integral_gain(self, state: np.ndarray) -> np.ndarray:
+        """The attitude PI's integral gain ``(n,)`` (1/s): ``pushed_ki_scale`` of its ``ki`` while the
+        quick steps are wanted after a push (module doc, 5; their hold as :meth:`_update_quick` left
+        it this step), else ``ki``."""
+        ki = super()._integral_gain(state)
+        if not self._softer_integral:
+            return ki
+        pushed = state[:, PLACEMENT["quick"]][:, 0] > 0
+        return np.where(pushed, self.placement_config.pushed_ki_scale * ki, ki)
 
     def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
         """The stance legs' lean limit ``(n,)`` (rad): ``pushed_lean_limit`` for ``push_hold`` s after

@@ -370,12 +370,18 @@ class PIAttitudeController:
         error = -tilt
         scale = np.where(standing, cfg.stand_gain_scale, 1.0)[:, None]
         gains = np.array([1.0, cfg.pitch_gain_scale])
-        integral = state[:, STATE["integral"]] + cfg.ki * gains * scale * error * self.dt
+        ki = self._integral_gain(state)[:, None]
+        integral = state[:, STATE["integral"]] + ki * gains * scale * error * self.dt
         if not cfg.per_leg:  # the paper's loop: one rotation for every foot, clamped
             integral = np.clip(integral, -cfg.max_correction, cfg.max_correction)
         state[:, STATE["integral"]] = integral
         u = cfg.kp * gains * scale * error + integral
         return u if cfg.per_leg else np.clip(u, -cfg.max_correction, cfg.max_correction)
+
+    def _integral_gain(self, state: np.ndarray) -> np.ndarray:
+        """The attitude loop's integral gain per robot ``(n,)`` (1/s): ``ki`` in the reference;
+        :class:`~controllers.FootPlacementPI` lowers it for a while after a push."""
+        return np.full(len(state), self.config.ki)
 
     def _yaw_hold(self, obs: np.ndarray) -> np.ndarray:
         """The yaw hold's output ``(n,)`` (rad): ``-yaw_kp·ψ - yaw_kd·(ω_z - ω_cmd)`` from the IMU

@@ -1,6 +1,6 @@
 """FootPlacementPI's push recovery: a lifting foot stays on the ground while the body falls towards
-it (the brace), the stance legs lean less for a while after a push, and slow trots stand wider and
-step faster."""
+it (the brace), the stance legs lean less and the attitude loop integrates more softly for a while
+after a push, and slow trots stand wider and step faster."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import pytest
 from benchmark_loader import load_benchmark
 
 import quadtrot_env  # noqa: F401
-from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
+from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
 from controllers.foot_placement import PLACEMENT, tip_over_lift
 from controllers.pi_attitude import STATE
 from quadtrot_env import constants as C
@@ -22,6 +22,9 @@ from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 RF, LH = C.LEG_NAMES.index("RF"), C.LEG_NAMES.index("LH")
+BEFORE_QUICK = {"quick_steps": 1, "pushed_ki_scale": 1.0}
+"""FootPlacementConfig changes that give the controller from before the quick steps (and the softer
+integral after a push), bit for bit."""
 
 
 def _tilted(obs: np.ndarray, roll: float, pitch: float) -> np.ndarray:
@@ -265,17 +268,58 @@ def test_push_recovery_keeps_up_robots_that_fall_without_it():
         pushed_lean_limit=PIConfig().max_correction,
         stance_widening_x=0.0,
         stance_widening_y=0.0,
-        quick_steps=1,
+        **BEFORE_QUICK,
     )
     assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
-    assert _falls(FootPlacementConfig(quick_steps=1), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
+    assert _falls(FootPlacementConfig(**BEFORE_QUICK), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
 
 
 def test_quick_steps_keep_up_a_robot_that_falls_without_them():
     """Seed 5043 goes over sideways after two pushes 0.32 s apart (below) with every other part of
     the push recovery; stepping three times as fast after a push it stays up."""
-    assert _falls(FootPlacementConfig(quick_steps=1), 5043, 1).tolist() == [True]
-    assert _falls(FootPlacementConfig(), 5043, 1).tolist() == [False]
+    assert _falls(FootPlacementConfig(**BEFORE_QUICK), 5043, 1).tolist() == [True]
+    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0), 5043, 1).tolist() == [False]
+
+
+def test_softer_integral_keeps_up_a_robot_that_falls_without_it():
+    """Seed 40171 (one of those the softer integral was tried on) goes over with every other part of
+    the push recovery; with the attitude loop integrating at a quarter of its gain for a while after
+    each push it stays up."""
+    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0), 40171, 1).tolist() == [True]
+    assert _falls(FootPlacementConfig(), 40171, 1).tolist() == [False]
+
+
+def test_a_push_softens_the_attitude_integral_for_a_while():
+    """After the IMU tilt passes ``push_tilt`` on the paper's trot the PI underneath integrates at
+    ``pushed_ki_scale`` of its ``ki`` for as long as the quick steps are wanted (``quick_hold`` s),
+    then at the full gain again; the undisturbed trot, the PI reference and the 1 m/s trot (no quick
+    steps) keep the full gain."""
+    env = gym.make("QuadTrot-v0")
+    cfg = FootPlacementConfig()
+    policy = FootPlacementPI(env, cfg)
+    obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
+    assert acted == 0
+    ki = cfg.pi.ki
+    np.testing.assert_array_equal(policy._integral_gain(state), [ki])
+    tilted = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    gains = []
+    for k in range(round((cfg.quick_hold + 0.5) / policy.dt)):
+        _, state = policy.predict(tilted if k == 0 else obs, state=state)
+        gains.append(policy._integral_gain(state)[0])
+    held = round(cfg.quick_hold / policy.dt)
+    assert gains[0] == gains[held - 2] == pytest.approx(cfg.pushed_ki_scale * ki)
+    assert gains[-1] == ki
+    assert PIAttitudeController(env)._integral_gain(state)[0] == ki
+    fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
+    fast_policy = FootPlacementPI(fast, cfg)
+    pushed = fast_policy.initial_state(1)
+    pushed[:, PLACEMENT["quick"]] = 1.0
+    assert fast_policy._integral_gain(pushed)[0] == ki
+
+
+def test_softer_integral_is_checked():
+    with pytest.raises(ValueError, match=r"pushed_ki_scale must be in \[0, 1\]; got 1.5"):
+        FootPlacementConfig(pushed_ki_scale=1.5)
 
 
 def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
@@ -318,7 +362,8 @@ def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
 
 def test_quick_steps_stay_off_under_a_turning_command():
     """The robustness table's 0.3 rad/s turn at the paper's gait: the env times the commanded turn
-    to the plan's stride, so a tilt past ``push_tilt`` does not start the quick steps."""
+    to the plan's stride, so a tilt past ``push_tilt`` does not start the quick steps (nor the softer
+    integral that goes with them)."""
     env = gym.make("QuadTrot-v0", yaw_rate=0.3)
     cfg = FootPlacementConfig()
     policy = FootPlacementPI(env, cfg)
@@ -328,6 +373,7 @@ def test_quick_steps_stay_off_under_a_turning_command():
     for _ in range(50):
         _, state = policy.predict(tilted, state=state)
         assert state[0, PLACEMENT["quick_weight"]][0] == 0.0
+        assert policy._integral_gain(state)[0] == cfg.pi.ki  # nor the softer integral
     assert state[0, PLACEMENT["widened"]][0] > 0  # the rest of the push recovery still acts
 
 
@@ -344,11 +390,13 @@ def test_quick_steps_are_checked():
 def test_tune_push_names_the_controllers_defaults():
     """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, its
     ``BEFORE_QUICK`` row differs from them only by the quick steps, ``BEFORE_WIDENING`` by the stance
-    widening as well and its ``STEP_OUT`` row from ``BEFORE_QUICK`` only by the brace's step-out."""
+    widening as well and its ``STEP_OUT`` row from ``BEFORE_QUICK`` only by the brace's step-out;
+    ``BEFORE_SOFTER`` is the defaults without the softer integral after a push."""
     module = load_benchmark("tune_push")
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
+    assert module._config(module.BEFORE_SOFTER) == replace(FootPlacementConfig(), pushed_ki_scale=1.0)
     before_quick = module._config(module.BEFORE_QUICK)
-    assert before_quick == replace(FootPlacementConfig(), quick_steps=1)
+    assert before_quick == replace(FootPlacementConfig(), **BEFORE_QUICK)
     before = module._config(module.BEFORE_WIDENING)
     assert before == replace(before_quick, stance_widening_x=0.0, stance_widening_y=0.0)
     assert module._config(module.STEP_OUT) == replace(before_quick, brace_step_out=0.08)
@@ -359,7 +407,7 @@ def test_push_falls_reads_the_push_behind_each_fall():
     goes over diagonally after its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
     stance widened yet (the first push had not tilted 5043 past the trigger)."""
     module = load_benchmark("push_falls")
-    before = FootPlacementConfig(quick_steps=1)  # seed 5043 stays up with the quick steps
+    before = FootPlacementConfig(**BEFORE_QUICK)  # seed 5043 stays up with the quick steps
     (first,) = module.run(5007, 1, before)["falls"]
     assert (first["push"], first["widened_at_push"], first["mode"]) == (1, False, "diagonal")
     assert first["since_previous_push_s"] is None
