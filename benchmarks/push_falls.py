@@ -60,14 +60,14 @@ SWEEP: tuple[dict[str, Any], ...] = (
 """``--sweep``'s variants, FootPlacementConfig fields changed from its defaults: the brace's
 step-out; the Raibert placement's range doubled (and its gain); the push trigger at 3° instead of
 4°; the brace starting later in a swing, holding longer, or at a smaller sink."""
-SWEEP_BASE: dict[str, Any] = {"quick_steps": 1, "pushed_ki_scale": 1.0}
-"""Changes in every row of ``--sweep``: it was run before the quick steps and the softer integral,
-and keeps to that."""
+SWEEP_BASE: dict[str, Any] = {"quick_steps": 1}
+"""Changes in every row of ``--sweep``: it was run before the quick steps, and keeps to them (which
+also keeps the softer integral that goes with them off)."""
 CADENCE_PERIODS = (2.0, 1.0, 0.6, 0.45)
 """``--cadence``'s trot periods (s): the paper's 2 s, then faster, down to the 1 m/s trot's 0.45 s."""
-CADENCE_CONFIG = FootPlacementConfig(quick_steps=1, pushed_ki_scale=1.0)
-"""``--cadence``'s FootPlacementPI: the plan's own cadence throughout (it was run before the softer
-integral, and keeps to that)."""
+CADENCE_CONFIG = FootPlacementConfig(quick_steps=1)
+"""``--cadence``'s FootPlacementPI: the plan's own cadence throughout (and so without the softer
+integral, which goes with the quick steps)."""
 PAPER_SPEED = 0.1
 """The paper's walking speed (m/s): ``--cadence`` keeps it at every period."""
 TRACE_EVERY = 2
@@ -222,10 +222,7 @@ def cadence(first_seed: int, seeds: int) -> None:
     result = {
         **_header("push_falls_cadence", first_seed, seeds),
         "speed_mps": PAPER_SPEED,
-        "foot_placement_config_changes": {
-            "quick_steps": CADENCE_CONFIG.quick_steps,
-            "pushed_ki_scale": CADENCE_CONFIG.pushed_ki_scale,
-        },
+        "foot_placement_config_changes": {"quick_steps": CADENCE_CONFIG.quick_steps},
         "rows": rows,
     }
     write_results("push_falls_cadence", result, cadence_report(result))

@@ -298,8 +298,7 @@ def main() -> None:
         f"foot set down {STEP_OUT['step_out']} m further out to the side than where it lifted), "
         f"{default.quick_steps} times the cadence for {default.quick_hold:g} s after the IMU tilt passes "
         f"{default.push_tilt} rad (the quick steps; 1 = off), the attitude PI's integral gain at "
-        f"{default.pushed_ki_scale:g} of its {default.pi.ki:g} /s for {default.widen_hold:g} s after the IMU tilt passes "
-        f"{default.push_tilt} rad (the softer integral; 1 = off).",
+        f"{default.pushed_ki_scale:g} of its {default.pi.ki:g} /s while the quick steps run (the softer integral; 1 = off).",
         "",
         "The centre of mass's lift over the edge of the support, the energy per unit weight a push must "
         "bring to tip the robot over it: "
