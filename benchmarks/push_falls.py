@@ -1,7 +1,7 @@
 """What the falls FootPlacementPI has left under the ladder's pushes look like. Prints JSON; writes results.
 
 Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960] [--config JSON --name NAME] [--sweep]
-[--cadence] [--trace SEED --start S]
+[--cadence] [--false-alarms] [--trace SEED --start S]
 
 The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tune_push.PUSH`) on
 ``--seeds`` robots of one native vector env, seeds never used by ``tune_push.py`` or the ladder.
@@ -22,6 +22,12 @@ on trots of every period of :data:`CADENCE_PERIODS` (the paper's step length sho
 speed, ``s = v·T0/2``, and the stance depth of :func:`~quadtrot_env.gait.stance_depth_for_period`),
 on the same robots, and writes their fall counts to ``push_falls_cadence.{json,md}``: what the
 paper's slow cadence costs, and why FootPlacementPI steps faster after a push.
+``--false-alarms`` instead runs FootPlacementPI with and without its leg-odometry push trigger
+(``push_speed``), and with it armed all through the half period, on undisturbed robots (:data:`FALSE_ALARM_CASES`: the paper's gait, the
+robustness scenarios but the push at it, and the other slow straight trots) and writes, per case,
+on how many robots the trigger fired, on how many the push recovery started (from either
+trigger), and how many fell, to ``push_falls_false_alarms.{json,md}``: what the trigger costs where
+no push comes.
 ``--trace SEED`` follows one robot (with ``--config``'s changes) every :data:`TRACE_EVERY` steps from
 run time ``--start`` to its fall or the episode's end (that step too): tilt, the feet in contact against the plan's
 stance, the brace, each foot's height and its vertical offset, written to
@@ -63,6 +69,21 @@ step-out; the Raibert placement's range doubled (and its gain); the push trigger
 SWEEP_BASE: dict[str, Any] = {"quick_steps": 1}
 """Changes in every row of ``--sweep``: it was run before the quick steps, and keeps to them (which
 also keeps the softer integral that goes with them off)."""
+FALSE_ALARM_CASES: dict[str, dict[str, Any]] = {
+    "the paper's gait": {},
+    **{name: {"scenario": name} for name in ("payload", "slope", "rough", "friction", "noisy_imu")},
+    "domain randomization": {"domain_randomization": True},
+    "trot in place (0 m/s)": {"forward_speed": 0.0},
+    "0.2 m/s (1 s trot)": {"forward_speed": 0.2},
+    "-0.2 m/s (1 s trot)": {"forward_speed": -0.2},
+}
+"""``--false-alarms``' undisturbed cases (env kwargs): every slow straight trot the trigger is armed on."""
+FALSE_ALARM_CONFIGS = {
+    "defaults": FootPlacementConfig(),
+    "armed all through the half period": FootPlacementConfig(push_speed_window=1.0),
+    "without the odometry trigger": FootPlacementConfig(push_speed=0.0),
+}
+"""``--false-alarms``' controllers: the defaults, the trigger without its window, and without the trigger."""
 CADENCE_PERIODS = (2.0, 1.0, 0.6, 0.45)
 """``--cadence``'s trot periods (s): the paper's 2 s, then faster, down to the 1 m/s trot's 0.45 s."""
 CADENCE_CONFIG = FootPlacementConfig(quick_steps=1)
@@ -77,18 +98,26 @@ DOMINANT = 2.0
 
 
 class WideningRecorder:
-    """FootPlacementPI, recording after each step whether each robot's stance widening is on, and
+    """FootPlacementPI, recording after each step whether each robot's stance widening is on, which
+    robots the odometry trigger has fired on and which the push recovery has started on so far, and
     keeping the step's action and state (for ``--trace``)."""
 
     def __init__(self, policy: FootPlacementPI) -> None:
         self.policy = policy
         self.widened: list[np.ndarray] = []
+        self.kicked: np.ndarray | None = None
+        self.recovering: np.ndarray | None = None
         self.action: np.ndarray | None = None
         self.state: np.ndarray | None = None
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-        self.widened.append(state[:, PLACEMENT["widened"]][:, 0] > 0)
+        widened = state[:, PLACEMENT["widened"]][:, 0] > 0
+        kicked = state[:, PLACEMENT["kick"]][:, 0] >= self.policy._kick_steps
+        recovering = widened | (state[:, PLACEMENT["pushed"]][:, 0] > 0) | (state[:, PLACEMENT["quick"]][:, 0] > 0)
+        self.widened.append(widened)
+        self.kicked = kicked if self.kicked is None else self.kicked | kicked
+        self.recovering = recovering if self.recovering is None else self.recovering | recovering
         self.action, self.state = action, state
         return action, state
 
@@ -257,6 +286,60 @@ def cadence_report(result: dict[str, Any]) -> list[str]:
     return md
 
 
+def false_alarms(first_seed: int, seeds: int) -> None:
+    """``--false-alarms``: each config of :data:`FALSE_ALARM_CONFIGS` on every undisturbed case of
+    :data:`FALSE_ALARM_CASES`, the same robots throughout."""
+    rows = []
+    for case, kwargs in tqdm(FALSE_ALARM_CASES.items(), desc="push_falls false alarms"):
+        row: dict[str, Any] = {"case": case, "env_kwargs": kwargs}
+        for name, config in FALSE_ALARM_CONFIGS.items():
+            env = QuadTrotVectorEnv(num_envs=seeds, **kwargs)
+            recorder = WideningRecorder(FootPlacementPI(env, config))
+            obs, _ = env.reset(seed=first_seed)
+            fell = np.zeros(seeds, dtype=bool)
+            for alive, _, terminated, _ in vector_episode(env, recorder, obs):
+                fell |= alive & terminated
+            env.close()
+            row[name] = {
+                "trigger_fired": int(recorder.kicked.sum()),
+                "recovery_started": int(recorder.recovering.sum()),
+                "falls": int(fell.sum()),
+            }
+        rows.append(row)
+    result = {**_header("push_falls_false_alarms", first_seed, seeds), "push": None, "rows": rows}
+    write_results("push_falls_false_alarms", result, false_alarm_report(result))
+
+
+def false_alarm_report(result: dict[str, Any]) -> list[str]:
+    """The markdown of ``--false-alarms``' ``result``."""
+    first_seed, last = result["seeds"]
+    seeds = last - first_seed + 1
+    default = FootPlacementConfig()
+    md = [
+        "# FootPlacementPI's push triggers where no push comes",
+        "",
+        f"`python benchmarks/push_falls.py --false-alarms`, {seeds} undisturbed robots per case, seeds "
+        f"{first_seed}-{last}, the same robots in every cell. Per case: on how many robots the leg odometry's push "
+        f"trigger fired (every foot on the ground {default.push_speed:g} m/s off the plan for "
+        f"{default.push_speed_time:g} s, in the first {default.push_speed_window:.0%} of a half period), on how many the "
+        f"push recovery (lower lean limit, widening, quick steps) started from either trigger (the other: the IMU tilt "
+        f"past {default.push_tilt:g} rad), and how many fell; with the defaults, with the trigger armed all through "
+        "the half period (`push_speed_window=1`), and with the trigger off (`push_speed=0`).",
+        "",
+        "| case | trigger fired | recovery started | falls | armed throughout: fired | started | falls "
+        "| without the trigger: started | falls |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in result["rows"]:
+        d, wide, off = (r[name] for name in FALSE_ALARM_CONFIGS)
+        md.append(
+            f"| {r['case']} | {d['trigger_fired']}/{seeds} | {d['recovery_started']}/{seeds} | {d['falls']} "
+            f"| {wide['trigger_fired']}/{seeds} | {wide['recovery_started']}/{seeds} | {wide['falls']} "
+            f"| {off['recovery_started']}/{seeds} | {off['falls']} |"
+        )
+    return md
+
+
 def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
     """``--trace``: one robot of the push case, step by step (module doc), FootPlacementConfig's
     ``changes`` applied; the result and its report."""
@@ -319,6 +402,46 @@ def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, A
     return result, md
 
 
+def falls_report(result: dict[str, Any], half_period: float) -> list[str]:
+    """The markdown of a plain run's ``result`` (``half_period``: the gait's, s)."""
+    first_seed, last = result["seeds"]
+    stats, changes = result["summary"], result["config_changes"]
+    k, n = stats["falls"], last - first_seed + 1
+    lo, hi = stats["fall_rate_ci95"]
+    md = [
+        "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s (paper's gait)",
+        "",
+        f"`python benchmarks/push_falls.py`, seeds {first_seed}-{last}"
+        + (f", FootPlacementConfig changes {changes}" if changes else ", FootPlacementConfig's defaults")
+        + f": {k} falls of {n} ({k / n:.1%}; 95 % Wilson interval {lo:.1%} to {hi:.1%})."
+        + (" Of the falls:" if k else ""),
+    ]
+    if not k:
+        return md
+    md += [
+        "",
+        f"* {stats['not_widened_at_push']} came from a push that found the stance not widened "
+        f"({stats['first_push']} from the episode's first push);",
+        f"* {stats['close_to_previous_push']} from a push less than {CLOSE_PUSHES} s after the one before;",
+        f"* {stats['early_in_swing']} from a push within {EARLY_PUSH} s of a switch of the diagonal pairs "
+        f"(the hand-over and the early swing, {EARLY_PUSH / half_period:.0%} of the half period);",
+        "* by how the robot went over (final roll against pitch): "
+        + ", ".join(f"{m} {c}" for m, c in stats["modes"].items())
+        + f"; {stats['push_to_fall_s'][0]}-{stats['push_to_fall_s'][1]} s after the push.",
+        "",
+        "| seed | push | at (s) | since switch (s) | direction (deg) | widened | since previous (s) | to fall (s) | roll, pitch at the end (deg) | mode |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for f in result["falls"]:
+        gap = "-" if f["since_previous_push_s"] is None else f"{f['since_previous_push_s']:.2f}"
+        md.append(
+            f"| {f['seed']} | {f['push']} | {f['push_s']:.2f} | {f['push_since_switch_s']:.2f} | "
+            f"{f['push_direction_deg']} | {'yes' if f['widened_at_push'] else 'no'} | {gap} | "
+            f"{f['push_to_fall_s']:.2f} | {f['final_roll_deg']}, {f['final_pitch_deg']} | {f['mode']} |"
+        )
+    return md
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first-seed", type=int, default=20000)
@@ -327,6 +450,7 @@ def main() -> None:
     parser.add_argument("--name", default="push_falls", help="results file name")
     parser.add_argument("--sweep", action="store_true", help="run the variants of SWEEP instead")
     parser.add_argument("--cadence", action="store_true", help="run both controllers at every trot period")
+    parser.add_argument("--false-alarms", action="store_true", help="count the push triggers on undisturbed robots")
     parser.add_argument("--trace", type=int, default=None, metavar="SEED", help="follow one robot step by step")
     parser.add_argument("--start", type=float, default=0.0, help="--trace: run time (s) to start writing at")
     args = parser.parse_args()
@@ -339,45 +463,18 @@ def main() -> None:
     if args.cadence:
         cadence(args.first_seed, args.seeds)
         return
+    if args.false_alarms:
+        false_alarms(args.first_seed, args.seeds)
+        return
     out = run(args.first_seed, args.seeds, FootPlacementConfig(**args.config))
     stats = summary(out["falls"], args.seeds)
-    last = args.first_seed + args.seeds - 1
     result = {
         **_header("push_falls", args.first_seed, args.seeds),
         "config_changes": args.config,
         "summary": stats,
         "falls": out["falls"],
     }
-    k, n = stats["falls"], args.seeds
-    lo, hi = stats["fall_rate_ci95"]
-    md = [
-        "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s (paper's gait)",
-        "",
-        f"`python benchmarks/push_falls.py`, seeds {args.first_seed}-{last}"
-        + (f", FootPlacementConfig changes {args.config}" if args.config else ", FootPlacementConfig's defaults")
-        + f": {k} falls of {n} "
-        f"({k / n:.1%}; 95 % Wilson interval {lo:.1%} to {hi:.1%}). Of the falls:",
-        "",
-        f"* {stats['not_widened_at_push']} came from a push that found the stance not widened "
-        f"({stats['first_push']} from the episode's first push);",
-        f"* {stats['close_to_previous_push']} from a push less than {CLOSE_PUSHES} s after the one before;",
-        f"* {stats['early_in_swing']} from a push within {EARLY_PUSH} s of a switch of the diagonal pairs "
-        f"(the hand-over and the early swing, {EARLY_PUSH / out['half_period_s']:.0%} of the half period);",
-        "* by how the robot went over (final roll against pitch): "
-        + ", ".join(f"{m} {c}" for m, c in stats["modes"].items())
-        + f"; {stats['push_to_fall_s'][0]}-{stats['push_to_fall_s'][1]} s after the push.",
-        "",
-        "| seed | push | at (s) | since switch (s) | direction (deg) | widened | since previous (s) | to fall (s) | roll, pitch at the end (deg) | mode |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for f in out["falls"]:
-        gap = "-" if f["since_previous_push_s"] is None else f"{f['since_previous_push_s']:.2f}"
-        md.append(
-            f"| {f['seed']} | {f['push']} | {f['push_s']:.2f} | {f['push_since_switch_s']:.2f} | "
-            f"{f['push_direction_deg']} | {'yes' if f['widened_at_push'] else 'no'} | {gap} | "
-            f"{f['push_to_fall_s']:.2f} | {f['final_roll_deg']}, {f['final_pitch_deg']} | {f['mode']} |"
-        )
-    write_results(args.name, result, md)
+    write_results(args.name, result, falls_report(result, out["half_period_s"]))
 
 
 if __name__ == "__main__":

@@ -11,13 +11,15 @@ limit of the PI underneath (``PIConfig.max_correction``, the reference's 0.17 ra
 limit after a push (``FootPlacementConfig.pushed_lean_limit``, held ``push_hold`` s after the
 IMU tilt passes ``push_tilt``; equal to the first, no change), with and without the brace
 (``brace_drop = 0`` switches it off), the stance widening (``stance_widening_x``, ``_y``), the
-brace's step-out (``brace_step_out``), the quick steps (``quick_steps``, 1 = off) and the softer
-integral after a push (``pushed_ki_scale``, 1 = off).
+brace's step-out (``brace_step_out``), the quick steps (``quick_steps``, 1 = off), the softer
+integral after a push (``pushed_ki_scale``, 1 = off) and the leg odometry's push trigger
+(``push_speed``, 0 = off: a push is then seen only once the IMU tilt passes ``push_tilt``).
 For every fall it also records when, in the gait, the last push before it came: the time since
 the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1
 s after its switch). It also gives the centre of mass's lift over the support's side and front
 edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
-runs the settings before the widening, before the quick steps, before the softer integral, now,
+runs the settings before the widening, before the quick steps, before the softer integral, before
+the odometry trigger, now,
 and before the quick steps with the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots
 (12000 on), with the fall rate's 95 % Wilson interval and how much of the time the robots rocked
 (tilted past :data:`ROCKING_TILT`, or had no foot on the ground), and the defaults on them under
@@ -36,7 +38,7 @@ import numpy as np
 from common import machine, wilson, write_results
 
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
-from controllers.foot_placement import PUSHED_KI_SCALE, QUICK_STEPS, STANCE_WIDENING, tip_over_lift
+from controllers.foot_placement import PUSH_SPEED, PUSHED_KI_SCALE, QUICK_STEPS, STANCE_WIDENING, tip_over_lift
 from quadtrot_env.evaluation import vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
@@ -50,13 +52,16 @@ BEFORE_WIDENING: dict[str, Any] = {
     "step_out": 0.0,
     "quick": 1,
     "ki_scale": 1.0,
+    "kick": 0.0,
 }
-"""The settings before the stance widening (and the quick steps, and the softer integral)."""
+"""The settings before the stance widening (and everything after it)."""
 BEFORE_QUICK: dict[str, Any] = {**BEFORE_WIDENING, "widening": STANCE_WIDENING}
 """The settings before the quick steps."""
 BEFORE_SOFTER: dict[str, Any] = {**BEFORE_QUICK, "quick": QUICK_STEPS}
 """The settings before the softer integral after a push."""
-DEFAULTS: dict[str, Any] = {**BEFORE_SOFTER, "ki_scale": PUSHED_KI_SCALE}
+BEFORE_KICK: dict[str, Any] = {**BEFORE_SOFTER, "ki_scale": PUSHED_KI_SCALE}
+"""The settings before the leg odometry's push trigger."""
+DEFAULTS: dict[str, Any] = {**BEFORE_KICK, "kick": PUSH_SPEED}
 """:class:`~controllers.FootPlacementConfig`'s defaults."""
 LOW_KI = PUSHED_KI_SCALE * PIConfig().ki
 """The softer integral's gain (1/s), in one row all the time instead of only after a push."""
@@ -73,16 +78,18 @@ VARIANTS: tuple[dict[str, Any], ...] = (
     STEP_OUT,
     BEFORE_SOFTER,
     {**BEFORE_SOFTER, "ki": LOW_KI},
+    BEFORE_KICK,
     DEFAULTS,
 )
 """Rows of the table: lean limit, lean limit after a push, brace, stance widening (x, y) (m), the
 brace's step-out (m), the quick steps (times the cadence; 1 = off), the share of the integral gain
-left after a push (1 = off), and ``push_hold`` (s) and the PI's own integral gain ``ki`` (1/s)
+left after a push (1 = off), the odometry trigger's speed (m/s; 0 = off), and ``push_hold`` (s) and the PI's own integral gain ``ki`` (1/s)
 where not the default."""
 FRESH = {
     "the settings before the widening": BEFORE_WIDENING,
     "the settings before the quick steps": BEFORE_QUICK,
     "the settings before the softer integral": BEFORE_SOFTER,
+    "the settings before the odometry trigger": BEFORE_KICK,
     "the defaults": DEFAULTS,
     "the settings before the quick steps with the step-out": STEP_OUT,
 }
@@ -117,6 +124,7 @@ def _config(variant: dict[str, Any]) -> FootPlacementConfig:
         brace_step_out=variant["step_out"],
         quick_steps=variant["quick"],
         pushed_ki_scale=variant["ki_scale"],
+        push_speed=variant["kick"],
     )
 
 
@@ -271,6 +279,9 @@ def main() -> None:
             "quick_steps": default.quick_steps,
             "quick_hold": default.quick_hold,
             "pushed_ki_scale": default.pushed_ki_scale,
+            "push_speed": default.push_speed,
+            "push_speed_time": default.push_speed_time,
+            "push_speed_window": default.push_speed_window,
         },
         "tip_over_lift_m": tip_over_lifts(),
         "early_push_s": EARLY_PUSH,
@@ -298,7 +309,10 @@ def main() -> None:
         f"foot set down {STEP_OUT['step_out']} m further out to the side than where it lifted), "
         f"{default.quick_steps} times the cadence for {default.quick_hold:g} s after the IMU tilt passes "
         f"{default.push_tilt} rad (the quick steps; 1 = off), the attitude PI's integral gain at "
-        f"{default.pushed_ki_scale:g} of its {default.pi.ki:g} /s while the quick steps run (the softer integral; 1 = off).",
+        f"{default.pushed_ki_scale:g} of its {default.pi.ki:g} /s while the quick steps run (the softer integral; 1 = off), "
+        f"and a push seen also where every foot on the ground reads the body more than {default.push_speed:g} m/s off "
+        f"its planned velocity for {default.push_speed_time:g} s, in the first {default.push_speed_window:.0%} of a half "
+        "period (the odometry trigger; 0 = off).",
         "",
         "The centre of mass's lift over the edge of the support, the energy per unit weight a push must "
         "bring to tip the robot over it: "
@@ -313,8 +327,10 @@ def main() -> None:
         f"(seeds {args.tune_seed}-{args.tune_seed + SLOW_SEEDS - 1}; the ladder's floor is 2°).",
         "",
         "| lean limit (rad) | after a push (rad) | hold (s) | brace | widening x, y (m) | step-out (m) | quick steps "
-        "| integral after a push | " + " | ".join(f"falls, {k}" for k in sets) + " | 0.1 m/s worst RMS tilt |",
-        "|---|---|---|---|---|---|---|---|" + "---|" * len(sets) + "---|",
+        "| integral after a push | odometry trigger (m/s) | "
+        + " | ".join(f"falls, {k}" for k in sets)
+        + " | 0.1 m/s worst RMS tilt |",
+        "|---|---|---|---|---|---|---|---|---|" + "---|" * len(sets) + "---|",
     ]
     for r in rows:
         cells = []
@@ -329,14 +345,16 @@ def main() -> None:
         always = f" (ki {r['ki']:g} /s throughout)" if "ki" in r else ""
         head = (
             f"| {r['lean_limit']:g} | {r['pushed_lean_limit']:g} | {hold} | {'on' if r['brace'] else 'off'} "
-            f"| {widening} | {r['step_out']:g} | {r['quick']} | {r['ki_scale']:g}{always} | "
+            f"| {widening} | {r['step_out']:g} | {r['quick']} | {r['ki_scale']:g}{always} "
+            f"| {r['kick']:g} | "
         )
         md.append(head + " | ".join(cells) + " |")
     last = args.fresh_seed + args.fresh_seeds - 1
     md += [
         "",
-        f"Fresh seeds {args.fresh_seed}-{last}, never tuned on (the step-out, the quick steps and the softer integral were tried first on "
-        "push_falls.py's seeds 20000-20959, the softer integral also on 40000-40959): "
+        f"Fresh seeds {args.fresh_seed}-{last}, never tuned on (the step-out, the quick steps, the softer integral and the odometry "
+        "trigger were tried first on push_falls.py's seeds 20000-20959, the softer integral also on 40000-40959, the trigger's "
+        "threshold set on undisturbed seeds 20000-20239): "
         + "; ".join(
             f"{name}, {r['falls']}/{args.fresh_seeds} falls ({r['falls'] / args.fresh_seeds:.1%}; {_interval(r)}; "
             f"tilted past {ROCKING_TILT:g}° {r['tilted_share']:.2%} of the time, no foot down {r['airborne_share']:.2%})"

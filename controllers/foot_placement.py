@@ -44,7 +44,7 @@ command in the observation. It never reads the simulator's base state.
 5. **Push recovery** (slow trots, the paper's 2 s one; ``benchmarks/tune_push.py``). Under the
    ladder's 600 N × 0.1 s pushes the falls come mostly from pushes in the hand-over or the early
    swing, towards the side of a foot that is lifting: the body tips about the support diagonal onto
-   a leg that is rising away from the ground. Five changes:
+   a leg that is rising away from the ground. Five changes, and two ways to see a push:
 
    * **Brace** (``brace_drop``): a foot in the first ``brace_progress`` of its airborne time whose
      corner of the body has sunk by more than ``brace_drop`` (from the IMU: ``pitch·x - roll·y``
@@ -121,28 +121,50 @@ command in the observation. It never reads the simulator's base state.
      instead, which also starts under a turn and, tilted past ``push_tilt`` from the stand-up on, on
      a slope, it doubled the mean max roll of the robustness table's 0.3 rad/s turn and 5° slope
      (probe run); hence only with the quick steps, and off with them (``quick_steps=1``).
+   * **Seeing a push**: from the IMU, once its tilt passes ``push_tilt``; and from the leg odometry
+     (``push_speed``, :data:`PUSH_SPEED`, 0.45 m/s), once every foot on the ground has read the body
+     more than ``push_speed`` off its planned velocity (the command plus the sway's weave) for
+     ``push_speed_time`` (0.02 s, three steps in a row at 100 Hz) within the first
+     ``push_speed_window`` (55 %) of a half period after a switch of the pairs, on the slow
+     trots that get the quick steps (off with them; under a turn it starts the lower lean limit and
+     the widening, not the quick steps, which are for straight-ahead commands). Each foot's own estimate
+     (:func:`~controllers.odometry.foot_velocities`), not their mean: a foot that lands or slips
+     reads a speed of its own, a push moves the body over all of them. The tilt comes late: a
+     push at the first switch of the pairs tipped the body past 4° only 0.3 s after it began (seed
+     20740, ``push_falls.py --trace 20740 --start 2 --config '{"push_speed": 0}'``), too late for the
+     rest to start; the odometry sees it 0.08 s after it began, before it is over, and the robot
+     stays up. Why the window: late in the swing, where the swing feet come down, the body rocks on
+     its feet and every foot reads large errors at once. The threshold and the window were set on
+     the undisturbed trots of seeds 20000-20239 and 22000-22239 and the pushes of
+     ``push_falls.py``'s seeds. What it costs where no push comes
+     (``benchmarks/push_falls.py --false-alarms``, 50 undisturbed robots a case): it never fires on
+     the paper's trot, with the payload, on rough ground or at 0 and 0.2 m/s (armed all through the
+     half period it fires on 3, 23 and 5 of 50 of the first three); it fires on every robot on low
+     friction (the feet slip), on 16 of 50 with the noisy IMU and 24 of 50 under domain
+     randomisation, where the push recovery then starts on robots that were not pushed. No robot
+     falls from it, but on low friction the quick steps that follow break the robustness table's
+     trot floors (0 of 20 episodes trot against 13).
 
    Falls of 160 robots on tuning seeds 5000-5159 / 6000-6159 / unseen seeds 7000-7159, and the
    worst RMS tilt of the undisturbed 0.1 m/s command (``benchmarks/results/tune_push.md``, which
    also has the variants not listed here): the PI's own limits without the brace or the
    widening, 43 / 35 / 38 (0.79°); the brace and the lower limit after a push, 5 / 10 / 3 (0.76°);
    the widening alone, 22 / 20 / 28; the brace, the limit and the widening, 2 / 2 / 0 (0.76°);
-   with the quick steps as well, 3 / 1 / 2 (0.76°); **with the softer integral too, 1 / 1 / 1
-   (0.76°)**. On 480 fresh robots (seeds 12000-12479) 1 fall, against 2 before the softer integral,
-   8 before the quick steps and 27 before the widening; on 960 more (``benchmarks/push_falls.py
-   --first-seed 30000``) 5 against 9 and 19, and on the 960 the quick steps and the softer integral
-   were tried on first (``push_falls.py``, seeds 20000-20959) 6 against 7 and 19. The brace's
+   with the quick steps as well, 3 / 1 / 2 (0.76°); with the softer integral too, 1 / 1 / 1
+   (0.76°); **with the odometry trigger too, 1 / 0 / 1 (0.76°)**. On 480 fresh robots (seeds
+   12000-12479) 1 fall, as before the trigger (another robot), against 2 before the softer integral, 8 before the
+   quick steps and 27 before the widening; on 960 more (``benchmarks/push_falls.py --first-seed
+   30000``) 0 against 5, 9 and 19, and on the 960 the quick steps, the softer integral and the
+   trigger were tried on first (``push_falls.py``, seeds 20000-20959) 2 against 6, 7 and 19. The brace's
    step-out, ``brace_step_out``, measured before the quick steps: 21 falls in 1,920 robots it was
    not tried on first against 31, within the noise, at a cost in attitude under the milder
    disturbances (``benchmarks/results/robustness_step_out.md``): a braced foot 8 cm out is a
    disturbance of its own where the brace acts on a small tilt; it stays off.
 
-   Not 0: of the 11 falls left on those two sets of 960 (``benchmarks/push_falls.py`` lists them),
-   5 are one case, the episode's first push just after the first switch of the pairs (2.05-2.08 s)
-   towards the front right, which tips the robot diagonally over its front-right foot as it lifts:
-   the brace lets go of it halfway through its swing, and the quick steps, the widening and the
-   lower limit have not started (they wait for the tilt to pass ``push_tilt``, 0.3 s after the
-   push). 3 came from two pushes 0.16-0.30 s apart, 2 from a push that found the stance not widened.
+   Not 0 on every robot: 3 falls in the 1,920 the trigger was not tried on (9 before it; it keeps
+   up 8 of those 9 and tips 2 that stood before), 5 in all 2,880. The 2 on ``push_falls.py``'s 960: two pushes 0.16 s apart (up to twice the impulse), and
+   a push late in the half period (0.63 of it, where the trigger is not armed) that found the stance
+   not widened, because the push before had not tilted the body past ``push_tilt``.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -158,7 +180,7 @@ import numpy as np
 
 from controllers import terrain
 from controllers.common import check_fields
-from controllers.odometry import heading_frame, stance_velocity
+from controllers.odometry import contact_mean, foot_velocities, heading_frame
 from controllers.pi_attitude import STATE, STATE_SIZE, PIAttitudeController, PIConfig, _blend
 from quadtrot_env import constants as C
 from quadtrot_env.gait import TrotGait
@@ -182,8 +204,11 @@ PLACEMENT_FIELDS: dict[str, int] = {
     "widened": 1,  # time left (s) on the wider stance after the IMU tilt last passed ``push_tilt``
     "quick": 1,  # time left (s) on the quick steps after the IMU tilt last passed ``push_tilt``
     "quick_weight": 1,  # how far (0-1) the plan has gone over to the quick steps
+    "kick": 1,  # steps in a row every foot on the ground has read the body ``push_speed`` off its plan
 }
 """Columns this controller appends to the PI's state, by name."""
+PUSH_SPEED = 0.45
+"""Leg-odometry error (m/s) every foot on the ground must read to mark a push: see the module doc, 5."""
 PUSHED_KI_SCALE = 0.25
 """The share of the attitude PI's integral gain left just after a push: see the module doc, 5."""
 PUSHED_LEAN_LIMIT = 0.10
@@ -210,7 +235,9 @@ class FootPlacementConfig:
     ``push_tilt`` (rad), ``push_hold`` (s): the lean limit after a push; ``quick_steps`` (an odd
     whole number, times the cadence; 1 switches them off), ``quick_hold`` (s), ``quick_ramp`` (s,
     > 0): the quick steps after a push; ``pushed_ki_scale`` (in [0, 1]; 1 switches it off): the
-    share of ``pi.ki`` left while the quick steps are wanted (module doc, 5)."""
+    share of ``pi.ki`` left while the quick steps are wanted; ``push_speed`` (m/s; 0 switches it
+    off), ``push_speed_time`` (s), ``push_speed_window`` (in [0, 1], of the half period): the leg
+    odometry's push trigger (module doc, 5)."""
 
     pi: PIConfig = field(default_factory=PIConfig)
     velocity_filter: float = 0.15
@@ -236,6 +263,9 @@ class FootPlacementConfig:
     pushed_lean_limit: float = PUSHED_LEAN_LIMIT
     pushed_ki_scale: float = PUSHED_KI_SCALE
     push_tilt: float = 0.07
+    push_speed: float = PUSH_SPEED
+    push_speed_time: float = 0.02
+    push_speed_window: float = 0.55
     push_hold: float = 0.6
     widen_hold: float = 4.0
     quick_steps: int = QUICK_STEPS
@@ -249,7 +279,7 @@ class FootPlacementConfig:
         for name in ("velocity_filter", "terrain_filter"):
             if getattr(self, name) == 0:
                 raise ValueError(f"FootPlacementConfig.{name} must be > 0 s")
-        for name in ("brace_release", "brace_progress", "brace_until", "pushed_ki_scale"):
+        for name in ("brace_release", "brace_progress", "brace_until", "pushed_ki_scale", "push_speed_window"):
             if getattr(self, name) > 1:
                 raise ValueError(f"FootPlacementConfig.{name} must be in [0, 1]; got {getattr(self, name)!r}")
         if not isinstance(self.quick_steps, int) or self.quick_steps % 2 == 0:
@@ -311,12 +341,16 @@ class FootPlacementPI(PIAttitudeController):
         quick_gait = replace(self.gait, period=self.gait.period / k, step_length=self.gait.step_length / k)
         self._quick_planner = replace(self.planner, gait=quick_gait)
         self._softer_integral = self._quick and cfg.pushed_ki_scale < 1
+        self._kicking = self._quick and cfg.push_speed > 0
+        self._kick_steps = max(1, round(cfg.push_speed_time / self.dt) + 1) if self._kicking else math.inf
 
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
         was_in_air = state[:, STATE["in_air"]] > 0.5
+        legs = self._legs(obs)
+        self._update_kick(obs, state, t, legs)
         now = self._now(t, state, self._update_quick(obs, state, t))
-        extra = self._placement_offsets(obs, state, t, was_in_air, now)
+        extra = self._placement_offsets(obs, state, t, was_in_air, now, legs)
         was_braced = state[:, PLACEMENT["brace"]] > 0.5
         offset = super()._offsets(obs, state, now)  # calls _kept_down, which updates the brace
         braced = state[:, PLACEMENT["brace"]] > 0.5
@@ -336,7 +370,7 @@ class FootPlacementPI(PIAttitudeController):
         tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
         # Straight ahead only: the env times the commanded sideways and turning strides to the plan.
         straight = (obs[:, OBS_SLICES["command"]][:, 1:] == 0).all(axis=1)
-        pushed = (np.abs(tilt).max(axis=1) > cfg.push_tilt) & (t > self.stand_duration) & straight
+        pushed = self._push_seen(state, tilt) & (t > self.stand_duration) & straight
         wanted = self._hold_after_push(state, "quick", pushed, cfg.quick_hold) > 0
         weight = state[:, PLACEMENT["quick_weight"]][:, 0]
         if not (wanted.any() or weight.any()):
@@ -389,10 +423,40 @@ class FootPlacementPI(PIAttitudeController):
         the step's one look at that trigger, so it also restarts the stance widening's ``widen_hold``
         (read by :meth:`_placement` next step); updates ``state``."""
         cfg = self.placement_config
-        pushed = np.abs(tilt).max(axis=1) > cfg.push_tilt
+        pushed = self._push_seen(state, tilt)
         self._hold_after_push(state, "widened", pushed, cfg.widen_hold)
         left = self._hold_after_push(state, "pushed", pushed, cfg.push_hold)
         return np.where(left > 0, cfg.pushed_lean_limit, cfg.pi.max_correction)
+
+    def _push_seen(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
+        """Robots ``(n,)`` a push is seen on this step (module doc, 5): the IMU tilt ``(n, 2)`` past
+        ``push_tilt``, or the leg odometry's kick (:meth:`_update_kick`, already run this step)."""
+        cfg = self.placement_config
+        kicked = state[:, PLACEMENT["kick"]][:, 0] >= self._kick_steps
+        return (np.abs(tilt).max(axis=1) > cfg.push_tilt) | kicked
+
+    def _update_kick(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, legs: dict[str, np.ndarray]) -> None:
+        """Counts in ``state`` the steps in a row on which every foot in contact has read the body
+        more than ``push_speed`` off its planned velocity (module doc, 5), in the first
+        ``push_speed_window`` of each half period of a slow trot; 0 elsewhere."""
+        cfg, n = self.placement_config, len(obs)
+        if not self._kicking:
+            return
+        run_time = t - self.dt
+        half = self.gait.swing_duration
+        armed = (run_time > self.stand_duration) & (
+            (run_time - self.stand_duration) % half < cfg.push_speed_window * half
+        )
+        contact = obs[:, OBS_SLICES["foot_contact"]] > 0.5
+        tilt = np.repeat(legs["tilt"], C.N_LEGS, axis=0)
+        heading = np.repeat(obs[:, OBS_SLICES["heading_error"]][:, 0], C.N_LEGS)
+        measured = heading_frame(legs["foot_velocity"].reshape(-1, 3), tilt, heading).reshape(n, C.N_LEGS, 2)
+        planned = obs[:, OBS_SLICES["command"]][:, :2] + self._sway_rate(run_time)
+        error = np.linalg.norm(planned[:, None, :] - measured, axis=-1)  # (n, 4) m/s
+        least = np.where(contact, error, np.inf).min(axis=1)  # over the feet on the ground
+        kicked = np.isfinite(least) & (least > cfg.push_speed) & armed
+        streak = state[:, PLACEMENT["kick"]][:, 0]
+        state[:, PLACEMENT["kick"]] = np.where(kicked, streak + 1, 0.0)[:, None]
 
     def _hold_after_push(self, state: np.ndarray, column: str, pushed: np.ndarray, hold: float) -> np.ndarray:
         """Time left ``(n,)`` (s) in the :data:`PLACEMENT` ``column``: ``hold`` where ``pushed (n,)``,
@@ -447,10 +511,16 @@ class FootPlacementPI(PIAttitudeController):
         return offset
 
     def _placement_offsets(
-        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, was_in_air: np.ndarray, now: dict[str, np.ndarray]
+        self,
+        obs: np.ndarray,
+        state: np.ndarray,
+        t: np.ndarray,
+        was_in_air: np.ndarray,
+        now: dict[str, np.ndarray],
+        legs: dict[str, np.ndarray],
     ) -> np.ndarray:
         """Stride correction plus Raibert placement, ``(n, 4, 3)``, with ``now`` this step's time-only
-        terms (:meth:`_at`); updates ``state``."""
+        terms (:meth:`_at`) and ``legs`` its :meth:`_legs`; updates ``state``."""
         cfg = self.placement_config
         trot_time = t - self.dt - self.stand_duration
         trotting = trot_time >= 0
@@ -458,7 +528,7 @@ class FootPlacementPI(PIAttitudeController):
         command = obs[:, OBS_SLICES["command"]][:, :2]
         accel_time = np.maximum(np.linalg.norm(command, axis=-1) / max(cfg.max_accel, 1e-9), 1e-9)
         accel = _blend(trot_time / accel_time)[:, None]
-        legs = self._legs(obs, t, state)
+        legs = {**legs, "contact": self._feet_down(obs, t, state)}
         error = ramp * self._velocity_error(
             obs, state, t, accel * command, trotting, legs
         )  # (n, 2), planned - measured
@@ -478,16 +548,21 @@ class FootPlacementPI(PIAttitudeController):
             offset[..., 2] += self._terrain_shear(state, now["feet"], legs)
         return offset
 
-    def _legs(self, obs: np.ndarray, t: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
-        """What this step's odometry and slope estimate both read, computed once: joint angles
-        ``q (n, 4, 3)``, the feet by forward kinematics ``(n, 4, 3)`` (m, {B}), the IMU's roll and
-        pitch ``(n, 2)`` and the feet down (:meth:`_feet_down`) ``(n, 4)``."""
-        q = obs[:, OBS_SLICES["joint_pos"]].reshape(len(obs), C.N_LEGS, 3)
+    def _legs(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """What this step's odometry, push trigger and slope estimate read, computed once: joint
+        angles ``q (n, 4, 3)``, the feet by forward kinematics ``(n, 4, 3)`` (m, {B}), the IMU's
+        roll and pitch ``(n, 2)`` and each foot's odometry (:func:`~controllers.odometry.foot_velocities`,
+        ``(n, 4, 3)``, m/s, {B})."""
+        n = len(obs)
+        q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)
+        qd = obs[:, OBS_SLICES["joint_vel"]].reshape(n, C.N_LEGS, 3)
+        feet = self.kinematics.foot_positions(q)
+        gyro, gravity = obs[:, OBS_SLICES["gyro"]], obs[:, OBS_SLICES["gravity"]]
         return {
             "q": q,
-            "feet": self.kinematics.foot_positions(q),
-            "tilt": gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]]),
-            "contact": self._feet_down(obs, t, state),
+            "feet": feet,
+            "tilt": gravity_to_roll_pitch(gravity),
+            "foot_velocity": foot_velocities(self.kinematics, q, qd, gyro, gravity, feet=feet),
         }
 
     def _terrain_shear(self, state: np.ndarray, feet: np.ndarray, legs: dict[str, np.ndarray]) -> np.ndarray:
@@ -527,11 +602,7 @@ class FootPlacementPI(PIAttitudeController):
     ) -> np.ndarray:
         """Planned (``command`` plus the sway's weave) minus measured body velocity along the
         commanded heading ``(n, 2)`` (m/s); 0 while standing up. Updates the filtered estimate."""
-        qd = obs[:, OBS_SLICES["joint_vel"]].reshape(len(obs), C.N_LEGS, 3)
-        gyro, gravity = obs[:, OBS_SLICES["gyro"]], obs[:, OBS_SLICES["gravity"]]
-        v_body, valid = stance_velocity(
-            self.kinematics, legs["q"], qd, gyro, gravity, legs["contact"], feet=legs["feet"]
-        )
+        v_body, valid = contact_mean(legs["foot_velocity"], legs["contact"])
         measured = heading_frame(v_body, legs["tilt"], obs[:, OBS_SLICES["heading_error"]][:, 0])
         alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
         velocity = state[:, PLACEMENT["velocity"]]

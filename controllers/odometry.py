@@ -28,6 +28,41 @@ ROLLING_FRACTION = 0.5
 """Fraction of pure rolling a stance foot does (see the module doc)."""
 
 
+def foot_velocities(
+    kinematics: RobotKinematics,
+    q: np.ndarray,
+    qd: np.ndarray,
+    gyro: np.ndarray,
+    gravity: np.ndarray,
+    rolling: float = ROLLING_FRACTION,
+    feet: np.ndarray | None = None,
+) -> np.ndarray:
+    """Base velocity in {B} (m/s, ``(n, 4, 3)``) each foot gives if it is on the ground (module doc).
+
+    Args:
+        kinematics: the robot's legs.
+        q, qd: joint angles (rad) and velocities (rad/s), ``(n, 4, 3)``.
+        gyro: base angular velocity in {B} (rad/s), ``(n, 3)``.
+        gravity: unit gravity direction in {B}, ``(n, 3)`` (the observation's).
+        rolling: the rolling fraction ``ρ``.
+        feet: ``kinematics.foot_positions(q)`` ``(n, 4, 3)`` when the caller has it already.
+    """
+    p = kinematics.foot_positions(q) if feet is None else feet  # (n, 4, 3)
+    foot_v = np.einsum("nlij,nlj->nli", kinematics.jacobian(q), qd)
+    spin = gyro[:, None, :] + kinematics.shank_angular_velocity(q, qd)  # (n, 4, 3)
+    radius = np.asarray(kinematics.foot_radius, dtype=np.float64)[..., None]  # (4, 1) or scalar
+    roll = rolling * np.cross(spin, -radius * gravity[:, None, :])
+    return roll - foot_v - np.cross(gyro[:, None, :], p)
+
+
+def contact_mean(per_foot: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean ``(n, 3)`` of :func:`foot_velocities`' ``per_foot (n, 4, 3)`` over the feet in
+    ``contact (n, 4)``, and whether any was; rows with none get a zero velocity and ``False``."""
+    weight = contact.astype(np.float64)[..., None]
+    count = weight.sum(axis=1)  # (n, 1)
+    return (per_foot * weight).sum(axis=1) / np.maximum(count, 1.0), count[:, 0] > 0
+
+
 def stance_velocity(
     kinematics: RobotKinematics,
     q: np.ndarray,
@@ -38,30 +73,9 @@ def stance_velocity(
     rolling: float = ROLLING_FRACTION,
     feet: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Base velocity in {B} (m/s, ``(n, 3)``) from the feet in contact, and whether any was.
-
-    Args:
-        kinematics: the robot's legs.
-        q, qd: joint angles (rad) and velocities (rad/s), ``(n, 4, 3)``.
-        gyro: base angular velocity in {B} (rad/s), ``(n, 3)``.
-        gravity: unit gravity direction in {B}, ``(n, 3)`` (the observation's).
-        contact: ``(n, 4)`` bool, the feet on the ground.
-        rolling: the rolling fraction ``ρ``.
-        feet: ``kinematics.foot_positions(q)`` ``(n, 4, 3)`` when the caller has it already.
-
-    Rows with no foot in contact get a zero velocity and ``False``.
-    """
-    p = kinematics.foot_positions(q) if feet is None else feet  # (n, 4, 3)
-    foot_v = np.einsum("nlij,nlj->nli", kinematics.jacobian(q), qd)
-    spin = gyro[:, None, :] + kinematics.shank_angular_velocity(q, qd)  # (n, 4, 3)
-    radius = np.asarray(kinematics.foot_radius, dtype=np.float64)[..., None]  # (4, 1) or scalar
-    roll = rolling * np.cross(spin, -radius * gravity[:, None, :])
-    per_foot = roll - foot_v - np.cross(gyro[:, None, :], p)
-    weight = contact.astype(np.float64)[..., None]
-    count = weight.sum(axis=1)  # (n, 1)
-    valid = count[:, 0] > 0
-    velocity = (per_foot * weight).sum(axis=1) / np.maximum(count, 1.0)
-    return velocity, valid
+    """Base velocity in {B} (m/s, ``(n, 3)``) from the feet in ``contact (n, 4)`` (bool), and
+    whether any was: the :func:`contact_mean` of :func:`foot_velocities` (same arguments)."""
+    return contact_mean(foot_velocities(kinematics, q, qd, gyro, gravity, rolling, feet), contact)
 
 
 def heading_frame(velocity: np.ndarray, roll_pitch: np.ndarray, heading_error: np.ndarray) -> np.ndarray:

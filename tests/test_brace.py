@@ -1,6 +1,7 @@
 """FootPlacementPI's push recovery: a lifting foot stays on the ground while the body falls towards
 it (the brace), the stance legs lean less and the attitude loop integrates more softly for a while
-after a push, and slow trots stand wider and step faster."""
+after a push, and slow trots stand wider and step faster; a push is seen from the IMU's tilt or
+from the leg odometry."""
 
 from __future__ import annotations
 
@@ -17,14 +18,19 @@ from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeControll
 from controllers.foot_placement import PLACEMENT, tip_over_lift
 from controllers.pi_attitude import STATE
 from quadtrot_env import constants as C
-from quadtrot_env.evaluation import fall_times
+from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.rotations import gravity_to_roll_pitch
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 RF, LH = C.LEG_NAMES.index("RF"), C.LEG_NAMES.index("LH")
-BEFORE_QUICK = {"quick_steps": 1, "pushed_ki_scale": 1.0}
+BEFORE_QUICK = {"quick_steps": 1, "pushed_ki_scale": 1.0, "push_speed": 0.0}
 """FootPlacementConfig changes that give the controller from before the quick steps (and the softer
-integral after a push), bit for bit."""
+integral after a push, and the odometry trigger, which both need them), bit for bit."""
+BEFORE_KICK = {"push_speed": 0.0}
+"""FootPlacementConfig changes that give the controller from before the leg odometry's push trigger."""
+PUSHES = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
+"""The ladder's push case at the paper's gait."""
 
 
 def _tilted(obs: np.ndarray, roll: float, pitch: float) -> np.ndarray:
@@ -251,7 +257,7 @@ def test_a_wider_stance_raises_the_tip_over_lift():
 def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
     """Which of ``n`` robots (seeds ``first_seed`` on) fall in the ladder's push case: the paper's
     gait, 600 N × 0.1 s pushes every 2 s, 9 s."""
-    env = QuadTrotVectorEnv(num_envs=n, push_force=600.0, push_duration=0.1, push_interval=2.0)
+    env = QuadTrotVectorEnv(num_envs=n, **PUSHES)
     policy = FootPlacementPI(env, config)
     obs, _ = env.reset(seed=first_seed)
     fell = np.isfinite(fall_times(env, policy, obs))
@@ -278,15 +284,96 @@ def test_quick_steps_keep_up_a_robot_that_falls_without_them():
     """Seed 5043 goes over sideways after two pushes 0.32 s apart (below) with every other part of
     the push recovery; stepping three times as fast after a push it stays up."""
     assert _falls(FootPlacementConfig(**BEFORE_QUICK), 5043, 1).tolist() == [True]
-    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0), 5043, 1).tolist() == [False]
+    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0, **BEFORE_KICK), 5043, 1).tolist() == [False]
 
 
 def test_softer_integral_keeps_up_a_robot_that_falls_without_it():
     """Seed 40171 (one of those the softer integral was tried on) goes over with every other part of
     the push recovery; with the attitude loop integrating at a quarter of its gain for a while after
     each push it stays up."""
-    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0), 40171, 1).tolist() == [True]
-    assert _falls(FootPlacementConfig(), 40171, 1).tolist() == [False]
+    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0, **BEFORE_KICK), 40171, 1).tolist() == [True]
+    assert _falls(FootPlacementConfig(**BEFORE_KICK), 40171, 1).tolist() == [False]
+
+
+def test_odometry_trigger_keeps_up_robots_that_fall_without_it():
+    """Seeds 20373 and 20740 (``push_falls.py``'s set, where the trigger was tried) go over after
+    the episode's first push, just after the first switch of the pairs, with every other part of the
+    push recovery: seen from the tilt only, 0.3 s late. Seen from the leg odometry they stay up."""
+    for seed in (20373, 20740):
+        assert _falls(FootPlacementConfig(**BEFORE_KICK), seed, 1).tolist() == [True]
+        assert _falls(FootPlacementConfig(), seed, 1).tolist() == [False]
+
+
+class _PushSeen:
+    """FootPlacementPI, recording after each step's action the run time and whether a push was seen
+    by the odometry trigger and by the tilt."""
+
+    def __init__(self, policy: FootPlacementPI) -> None:
+        self.policy, self.rows = policy, []
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        action, state = self.policy.predict(obs, state=state, episode_start=episode_start)
+        kicked = state[:, PLACEMENT["kick"]][:, 0] >= self.policy._kick_steps
+        tilt = np.abs(_roll_pitch(obs)).max(axis=1) > self.policy.placement_config.push_tilt
+        self.rows.append((state[:, STATE["time"]][:, 0].copy(), kicked, tilt))
+        return action, state
+
+
+def _roll_pitch(obs: np.ndarray) -> np.ndarray:
+    return gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
+
+
+def _first_seen(config: FootPlacementConfig, seed: int) -> tuple[float, float, float]:
+    """The episode's first push (s) on robot ``seed`` of the push case, and the first run times (s)
+    the odometry trigger and the tilt saw a push (inf where they did not) within 0.5 s of it."""
+    env = QuadTrotVectorEnv(num_envs=1, **PUSHES)
+    seen = _PushSeen(FootPlacementPI(env, config))
+    obs, _ = env.reset(seed=seed)
+    push = float(env.pipeline.push_starts[0, 0])
+    for _, info, _, _ in vector_episode(env, seen, obs):
+        if info["time"][0] > push + 0.5:
+            break
+    env.close()
+    t = np.array([r[0][0] for r in seen.rows])
+    kicked, tilted = np.array([r[1][0] for r in seen.rows]), np.array([r[2][0] for r in seen.rows])
+    return push, float(t[kicked.argmax()]) if kicked.any() else math.inf, float(t[tilted.argmax()])
+
+
+def test_odometry_trigger_sees_a_push_before_the_tilt_does():
+    """Seed 20740's first push (2.05 s, 600 N × 0.1 s towards the front right, the one it falls
+    from without the trigger): every foot on the ground reads the body ``push_speed`` off its plan
+    before the push is over; without the trigger the tilt passes ``push_tilt`` only 0.25 s or more
+    after the push began."""
+    push, first_kick, _ = _first_seen(FootPlacementConfig(), 20740)
+    assert push == pytest.approx(2.05, abs=0.005)
+    assert push <= first_kick <= push + 0.1
+    _, never, first_tilt = _first_seen(FootPlacementConfig(**BEFORE_KICK), 20740)
+    assert never == math.inf and first_tilt >= push + 0.25
+
+
+def test_odometry_trigger_stays_quiet_on_the_undisturbed_paper_trot():
+    """Eight undisturbed robots at the paper's protocol, whole episodes: the trigger never fires,
+    so nothing of the push recovery starts (the tilt stays under ``push_tilt`` too)."""
+    env = QuadTrotVectorEnv(num_envs=8)
+    seen = _PushSeen(FootPlacementPI(env))
+    obs, _ = env.reset(seed=23000)
+    for _ in vector_episode(env, seen, obs):
+        pass
+    env.close()
+    assert len(seen.rows) >= env.max_episode_steps - 1
+    assert not any(r[1].any() or r[2].any() for r in seen.rows)
+
+
+def test_odometry_trigger_is_checked_and_stays_off_where_the_quick_steps_are():
+    with pytest.raises(ValueError, match=r"push_speed_window must be in \[0, 1\]; got 1.5"):
+        FootPlacementConfig(push_speed_window=1.5)
+    with pytest.raises(ValueError, match=r"push_speed must be a finite number >= 0; got -0.1"):
+        FootPlacementConfig(push_speed=-0.1)
+    slow = gym.make("QuadTrot-v0")
+    assert FootPlacementPI(slow)._kicking
+    assert not FootPlacementPI(slow, FootPlacementConfig(quick_steps=1))._kicking
+    assert not FootPlacementPI(slow, FootPlacementConfig(**BEFORE_KICK))._kicking
+    assert not FootPlacementPI(gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0))._kicking
 
 
 def test_a_push_softens_the_attitude_integral_for_a_while():
@@ -391,10 +478,12 @@ def test_tune_push_names_the_controllers_defaults():
     """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, its
     ``BEFORE_QUICK`` row differs from them only by the quick steps, ``BEFORE_WIDENING`` by the stance
     widening as well and its ``STEP_OUT`` row from ``BEFORE_QUICK`` only by the brace's step-out;
-    ``BEFORE_SOFTER`` is the defaults without the softer integral after a push."""
+    ``BEFORE_SOFTER`` is the defaults without the softer integral after a push and the odometry
+    trigger, ``BEFORE_KICK`` without the trigger alone."""
     module = load_benchmark("tune_push")
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
-    assert module._config(module.BEFORE_SOFTER) == replace(FootPlacementConfig(), pushed_ki_scale=1.0)
+    assert module._config(module.BEFORE_SOFTER) == replace(FootPlacementConfig(), pushed_ki_scale=1.0, **BEFORE_KICK)
+    assert module._config(module.BEFORE_KICK) == replace(FootPlacementConfig(), **BEFORE_KICK)
     before_quick = module._config(module.BEFORE_QUICK)
     assert before_quick == replace(FootPlacementConfig(), **BEFORE_QUICK)
     before = module._config(module.BEFORE_WIDENING)
@@ -429,14 +518,24 @@ def test_push_falls_sweep_variants_are_valid_settings():
 
 
 def test_push_falls_trace_follows_one_robot_to_its_fall():
-    """``push_falls.py --trace``: seed 5007 (it falls, above), written every other step from 2 s on
-    and at the fall, each foot's contact, plan, brace, height and offset."""
+    """``push_falls.py --trace``: seed 5007 without the quick steps (it falls, above), written every
+    other step from 2 s on and at the fall, each foot's contact, plan, brace, height and offset."""
     module = load_benchmark("push_falls")
-    result, md = module.trace(5007, 2.0, {})
+    result, md = module.trace(5007, 2.0, BEFORE_QUICK)
     rows = result["rows"]
     assert result["fell"] and result["pushes"][0]["at_s"] < rows[-1]["t_s"]
     assert rows[0]["t_s"] >= 2.0 and np.allclose(np.diff([r["t_s"] for r in rows[:-1]]), 0.02)
     assert all(len(r[k]) == C.N_LEGS for r in rows for k in ("contact", "planned_stance", "braced", "foot_z_cm"))
     assert math.hypot(rows[-1]["roll_deg"], rows[-1]["pitch_deg"]) > 30  # the fall's step, written too
     assert len(md) == 6 + len(rows)
-    assert result["config_changes"] == {} and "FootPlacementConfig changes" not in md[2]
+    assert result["config_changes"] == BEFORE_QUICK and "FootPlacementConfig changes" in md[2]
+
+
+def test_push_falls_report_of_a_run_without_falls_says_so():
+    """A plain ``push_falls.py`` run in which no robot fell reports the count and its interval, and
+    no breakdown of falls that did not happen."""
+    module = load_benchmark("push_falls")
+    result = {"seeds": [30000, 30959], "config_changes": {}, "summary": module.summary([], 960), "falls": []}
+    md = module.falls_report(result, 1.0)
+    assert md[-1].endswith("0 falls of 960 (0.0%; 95 % Wilson interval 0.0% to 0.4%).")
+    assert not any("None" in line or "Of the falls" in line for line in md)

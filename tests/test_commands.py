@@ -13,7 +13,7 @@ import pytest
 import quadtrot_env
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
 from controllers.foot_placement import PLACEMENT
-from controllers.odometry import heading_frame, stance_velocity
+from controllers.odometry import contact_mean, foot_velocities, heading_frame, stance_velocity
 from quadtrot_env import rewards
 from quadtrot_env.gait import cadence_period, command_speed, gait_for_command, linear_stride
 from quadtrot_env.joystick import CommandSampler
@@ -134,6 +134,23 @@ def test_odometry_of_a_still_foot_is_minus_its_relative_velocity(our_kin):
     assert valid.tolist() == [True, False] and np.all(est[1] == 0.0)
     turned = heading_frame(np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 2)), np.array([0.5]))
     np.testing.assert_allclose(turned, [[math.cos(0.5), math.sin(0.5)]])
+
+
+def test_each_foot_gives_its_own_estimate_and_the_stance_estimate_is_their_mean(our_kin):
+    """``foot_velocities`` (n, 4, 3): one foot swept back at -v reads v, the others their own;
+    ``stance_velocity`` is the mean over the feet in contact."""
+    rng = np.random.default_rng(2)
+    q = np.tile([0.0, 0.6, -1.2], (1, 4, 1)) + rng.normal(0, 0.05, (1, 4, 3))
+    qd = rng.normal(0, 0.5, (1, 4, 3))
+    gyro, gravity = rng.normal(0, 0.3, (1, 3)), np.array([[0.0, 0.0, -1.0]])
+    per_foot = foot_velocities(our_kin, q, qd, gyro, gravity)
+    assert per_foot.shape == (1, 4, 3)
+    contact = np.array([[True, False, True, True]])
+    est, valid = stance_velocity(our_kin, q, qd, gyro, gravity, contact)
+    assert valid[0]
+    np.testing.assert_allclose(est[0], per_foot[0, [0, 2, 3]].mean(axis=0), atol=1e-12)
+    mean, any_down = contact_mean(per_foot, np.zeros((1, 4), bool))
+    assert not any_down[0] and np.all(mean == 0.0)
 
 
 def test_odometry_tracks_the_true_velocity_of_a_fast_trot():
