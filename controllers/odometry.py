@@ -63,21 +63,6 @@ def contact_mean(per_foot: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray,
     return (per_foot * weight).sum(axis=1) / np.maximum(count, 1.0), count[:, 0] > 0
 
 
-def stance_velocity(
-    kinematics: RobotKinematics,
-    q: np.ndarray,
-    qd: np.ndarray,
-    gyro: np.ndarray,
-    gravity: np.ndarray,
-    contact: np.ndarray,
-    rolling: float = ROLLING_FRACTION,
-    feet: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Base velocity in {B} (m/s, ``(n, 3)``) from the feet in ``contact (n, 4)`` (bool), and
-    whether any was: the :func:`contact_mean` of :func:`foot_velocities` (same arguments)."""
-    return contact_mean(foot_velocities(kinematics, q, qd, gyro, gravity, rolling, feet), contact)
-
-
 def heading_frame(velocity: np.ndarray, roll_pitch: np.ndarray, heading_error: np.ndarray) -> np.ndarray:
     """Horizontal velocity ``(n, 2)`` (m/s) along the commanded heading: ``velocity`` in {B}
     ``(n, 3)`` turned level by the IMU's roll and pitch ``(n, 2)`` (z-y-x Euler,

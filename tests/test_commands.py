@@ -13,7 +13,7 @@ import pytest
 import quadtrot_env
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
 from controllers.foot_placement import PLACEMENT
-from controllers.odometry import contact_mean, foot_velocities, heading_frame, stance_velocity
+from controllers.odometry import contact_mean, foot_velocities, heading_frame
 from quadtrot_env import rewards
 from quadtrot_env.gait import cadence_period, command_speed, gait_for_command, linear_stride
 from quadtrot_env.joystick import CommandSampler
@@ -122,12 +122,13 @@ def test_odometry_of_a_still_foot_is_minus_its_relative_velocity(our_kin):
     J = our_kin.jacobian(q)
     qd = np.linalg.solve(J, -np.broadcast_to(v[:, None, :], (2, 4, 3))[..., None])[..., 0]
     gravity = np.tile([0.0, 0.0, -1.0], (2, 1))
-    est, valid = stance_velocity(our_kin, q, qd, np.zeros((2, 3)), gravity, np.ones((2, 4), bool), rolling=0.0)
+    still = foot_velocities(our_kin, q, qd, np.zeros((2, 3)), gravity, rolling=0.0)
+    est, valid = contact_mean(still, np.ones((2, 4), bool))
     np.testing.assert_allclose(est, v, atol=1e-9)
     assert valid.all()
     # The rolling term adds ρ·Ω × (r·up) per foot; a foot in the air does not count.
     contact = np.array([[True, False, False, False], [False, False, False, False]])
-    est, valid = stance_velocity(our_kin, q, qd, np.zeros((2, 3)), gravity, contact, rolling=1.0)
+    est, valid = contact_mean(foot_velocities(our_kin, q, qd, np.zeros((2, 3)), gravity, rolling=1.0), contact)
     spin = our_kin.shank_angular_velocity(q, qd)[0, 0]
     r = np.atleast_1d(our_kin.foot_radius)[0]
     np.testing.assert_allclose(est[0], v[0] + np.cross(spin, [0.0, 0.0, r]), atol=1e-9)
@@ -137,8 +138,8 @@ def test_odometry_of_a_still_foot_is_minus_its_relative_velocity(our_kin):
 
 
 def test_each_foot_gives_its_own_estimate_and_the_stance_estimate_is_their_mean(our_kin):
-    """``foot_velocities`` (n, 4, 3): one foot swept back at -v reads v, the others their own;
-    ``stance_velocity`` is the mean over the feet in contact."""
+    """``foot_velocities`` (n, 4, 3) gives each foot's estimate; ``contact_mean`` averages those of
+    the feet in contact, and gives zero and ``False`` where none is."""
     rng = np.random.default_rng(2)
     q = np.tile([0.0, 0.6, -1.2], (1, 4, 1)) + rng.normal(0, 0.05, (1, 4, 3))
     qd = rng.normal(0, 0.5, (1, 4, 3))
@@ -146,9 +147,12 @@ def test_each_foot_gives_its_own_estimate_and_the_stance_estimate_is_their_mean(
     per_foot = foot_velocities(our_kin, q, qd, gyro, gravity)
     assert per_foot.shape == (1, 4, 3)
     contact = np.array([[True, False, True, True]])
-    est, valid = stance_velocity(our_kin, q, qd, gyro, gravity, contact)
+    est, valid = contact_mean(per_foot, contact)
     assert valid[0]
     np.testing.assert_allclose(est[0], per_foot[0, [0, 2, 3]].mean(axis=0), atol=1e-12)
+    np.testing.assert_array_equal(
+        per_foot, foot_velocities(our_kin, q, qd, gyro, gravity, feet=our_kin.foot_positions(q))
+    )
     mean, any_down = contact_mean(per_foot, np.zeros((1, 4), bool))
     assert not any_down[0] and np.all(mean == 0.0)
 
