@@ -49,7 +49,7 @@ from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, push_b
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
 from controllers.foot_placement import PLACEMENT
 from quadtrot_env import constants as C
-from quadtrot_env.evaluation import vector_episode
+from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.gait import stance_depth_for_period
 from quadtrot_env.vector import QuadTrotVectorEnv
 
@@ -113,7 +113,7 @@ class WideningRecorder:
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
         widened = state[:, PLACEMENT["widened"]][:, 0] > 0
-        kicked = state[:, PLACEMENT["kick"]][:, 0] >= self.policy._kick_steps
+        kicked = self.policy._kicked(state)
         recovering = widened | (state[:, PLACEMENT["pushed"]][:, 0] > 0) | (state[:, PLACEMENT["quick"]][:, 0] > 0)
         self.widened.append(widened)
         self.kicked = kicked if self.kicked is None else self.kicked | kicked
@@ -296,9 +296,7 @@ def false_alarms(first_seed: int, seeds: int) -> None:
             env = QuadTrotVectorEnv(num_envs=seeds, **kwargs)
             recorder = WideningRecorder(FootPlacementPI(env, config))
             obs, _ = env.reset(seed=first_seed)
-            fell = np.zeros(seeds, dtype=bool)
-            for alive, _, terminated, _ in vector_episode(env, recorder, obs):
-                fell |= alive & terminated
+            fell = np.isfinite(fall_times(env, recorder, obs))
             env.close()
             row[name] = {
                 "trigger_fired": int(recorder.kicked.sum()),

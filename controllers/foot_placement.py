@@ -349,7 +349,7 @@ class FootPlacementPI(PIAttitudeController):
         was_in_air = state[:, STATE["in_air"]] > 0.5
         legs = self._legs(obs)
         self._update_kick(obs, state, t, legs)
-        now = self._now(t, state, self._update_quick(obs, state, t))
+        now = self._now(t, state, self._update_quick(obs, state, t, legs["tilt"]))
         extra = self._placement_offsets(obs, state, t, was_in_air, now, legs)
         was_braced = state[:, PLACEMENT["brace"]] > 0.5
         offset = super()._offsets(obs, state, now)  # calls _kept_down, which updates the brace
@@ -358,16 +358,18 @@ class FootPlacementPI(PIAttitudeController):
         offset = self._fade_release(state, offset + extra, was_braced & ~braced, now)
         return offset + now["shift"]  # the quick trot's feet against the env's plan (0 off it)
 
-    def _update_quick(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray] | None:
-        """The quick steps (module doc, 5): ``quick_hold`` s after the IMU tilt last passed
-        ``push_tilt`` the plan goes over to the quick trot, and then back, each over ``quick_ramp`` s,
-        starting only where both trots have the same feet in the air; updates ``state``. Returns the
+    def _update_quick(
+        self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, tilt: np.ndarray
+    ) -> dict[str, np.ndarray] | None:
+        """The quick steps (module doc, 5): ``quick_hold`` s after a push was last seen
+        (:meth:`_push_seen`; ``tilt``: the IMU's roll and pitch ``(n, 2)``) the plan goes over to the
+        quick trot, and then back, each over ``quick_ramp`` s, starting only where both trots have
+        the same feet in the air; updates ``state``. Returns the
         quick trot's time-only terms at ``t`` where it needed them (any robot on or going over),
         else ``None``."""
         if not self._quick:
             return None
         cfg = self.placement_config
-        tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])
         # Straight ahead only: the env times the commanded sideways and turning strides to the plan.
         straight = (obs[:, OBS_SLICES["command"]][:, 1:] == 0).all(axis=1)
         pushed = self._push_seen(state, tilt) & (t > self.stand_duration) & straight
@@ -431,15 +433,18 @@ class FootPlacementPI(PIAttitudeController):
     def _push_seen(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
         """Robots ``(n,)`` a push is seen on this step (module doc, 5): the IMU tilt ``(n, 2)`` past
         ``push_tilt``, or the leg odometry's kick (:meth:`_update_kick`, already run this step)."""
-        cfg = self.placement_config
-        kicked = state[:, PLACEMENT["kick"]][:, 0] >= self._kick_steps
-        return (np.abs(tilt).max(axis=1) > cfg.push_tilt) | kicked
+        return (np.abs(tilt).max(axis=1) > self.placement_config.push_tilt) | self._kicked(state)
+
+    def _kicked(self, state: np.ndarray) -> np.ndarray:
+        """Robots ``(n,)`` on which the leg odometry's push trigger fires this step (its count of
+        steps in a row, :meth:`_update_kick`, has reached ``push_speed_time``)."""
+        return state[:, PLACEMENT["kick"]][:, 0] >= self._kick_steps
 
     def _update_kick(self, obs: np.ndarray, state: np.ndarray, t: np.ndarray, legs: dict[str, np.ndarray]) -> None:
         """Counts in ``state`` the steps in a row on which every foot in contact has read the body
         more than ``push_speed`` off its planned velocity (module doc, 5), in the first
         ``push_speed_window`` of each half period of a slow trot; 0 elsewhere."""
-        cfg, n = self.placement_config, len(obs)
+        cfg = self.placement_config
         if not self._kicking:
             return
         run_time = t - self.dt
@@ -448,9 +453,8 @@ class FootPlacementPI(PIAttitudeController):
             (run_time - self.stand_duration) % half < cfg.push_speed_window * half
         )
         contact = obs[:, OBS_SLICES["foot_contact"]] > 0.5
-        tilt = np.repeat(legs["tilt"], C.N_LEGS, axis=0)
-        heading = np.repeat(obs[:, OBS_SLICES["heading_error"]][:, 0], C.N_LEGS)
-        measured = heading_frame(legs["foot_velocity"].reshape(-1, 3), tilt, heading).reshape(n, C.N_LEGS, 2)
+        heading = obs[:, OBS_SLICES["heading_error"]]  # (n, 1), against the feet
+        measured = heading_frame(legs["foot_velocity"], legs["tilt"][:, None, :], heading)  # (n, 4, 2)
         planned = obs[:, OBS_SLICES["command"]][:, :2] + self._sway_rate(run_time)
         error = np.linalg.norm(planned[:, None, :] - measured, axis=-1)  # (n, 4) m/s
         least = np.where(contact, error, np.inf).min(axis=1)  # over the feet on the ground

@@ -64,9 +64,10 @@ def contact_mean(per_foot: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray,
 
 
 def heading_frame(velocity: np.ndarray, roll_pitch: np.ndarray, heading_error: np.ndarray) -> np.ndarray:
-    """Horizontal velocity ``(n, 2)`` (m/s) along the commanded heading: ``velocity`` in {B}
-    ``(n, 3)`` turned level by the IMU's roll and pitch ``(n, 2)`` (z-y-x Euler,
-    ``Ry(pitch)·Rx(roll)·v``), then by ``heading_error (n,)`` (yaw minus the commanded heading, rad)."""
-    level = turn_back(-roll_pitch[:, 0], -roll_pitch[:, 1], velocity)
+    """Horizontal velocity ``(..., 2)`` (m/s) along the commanded heading: ``velocity`` in {B}
+    ``(..., 3)`` turned level by the IMU's roll and pitch ``(..., 2)`` (z-y-x Euler,
+    ``Ry(pitch)·Rx(roll)·v``), then by ``heading_error (...)`` (yaw minus the commanded heading, rad);
+    the leading dimensions broadcast (e.g. ``(n, 4, 3)`` per-foot velocities against ``(n, 1, 2)``)."""
+    level = turn_back(-roll_pitch[..., 0], -roll_pitch[..., 1], velocity)
     c, s = np.cos(heading_error), np.sin(heading_error)
-    return np.stack([c * level[:, 0] - s * level[:, 1], s * level[:, 0] + c * level[:, 1]], axis=-1)
+    return np.stack([c * level[..., 0] - s * level[..., 1], s * level[..., 0] + c * level[..., 1]], axis=-1)

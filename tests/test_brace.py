@@ -313,7 +313,7 @@ class _PushSeen:
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.policy.predict(obs, state=state, episode_start=episode_start)
-        kicked = state[:, PLACEMENT["kick"]][:, 0] >= self.policy._kick_steps
+        kicked = self.policy._kicked(state)
         tilt = np.abs(_roll_pitch(obs)).max(axis=1) > self.policy.placement_config.push_tilt
         self.rows.append((state[:, STATE["time"]][:, 0].copy(), kicked, tilt))
         return action, state
