@@ -1,7 +1,7 @@
 """FootPlacementPI under the ladder's pushes: how its lean limits and brace were chosen. Prints JSON; writes results.
 
 Usage: python benchmarks/tune_push.py [--seeds 160] [--tune-seed 5000] [--tune-seed-2 6000] [--check-seed 7000]
-[--fresh-seed 12000] [--fresh-seeds 480]
+[--fresh-seed 12000] [--fresh-seeds 480] [--reuse benchmarks/results/tune_push.json]
 
 The paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal direction (the
 ladder's push case, 9 s episodes), one native vector env of ``--seeds`` robots per variant, on
@@ -19,19 +19,22 @@ the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pai
 s after its switch). It also gives the centre of mass's lift over the support's side and front
 edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
 runs the settings before the widening, before the quick steps, before the softer integral, before
-the odometry trigger, now,
+the odometry trigger, before the quick steps went from three- to five-fold, now,
 and before the quick steps with the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots
 (12000 on), with the fall rate's 95 % Wilson interval and how much of the time the robots rocked
 (tilted past :data:`ROCKING_TILT`, or had no foot on the ground), and the defaults on them under
-weaker pushes too (:data:`WEAKER_PUSHES`).
+weaker pushes too (:data:`WEAKER_PUSHES`). ``--reuse`` takes the rows and fresh runs of an earlier
+results file whose settings and seeds are unchanged (:class:`Earlier`) instead of running them again.
 Writes ``benchmarks/results/tune_push.{json,md}``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -57,11 +60,15 @@ BEFORE_WIDENING: dict[str, Any] = {
 """The settings before the stance widening (and everything after it)."""
 BEFORE_QUICK: dict[str, Any] = {**BEFORE_WIDENING, "widening": STANCE_WIDENING}
 """The settings before the quick steps."""
-BEFORE_SOFTER: dict[str, Any] = {**BEFORE_QUICK, "quick": QUICK_STEPS}
+FIRST_QUICK_STEPS = 3
+"""The quick steps' cadence (times the plan's) until they went to :data:`QUICK_STEPS`."""
+BEFORE_SOFTER: dict[str, Any] = {**BEFORE_QUICK, "quick": FIRST_QUICK_STEPS}
 """The settings before the softer integral after a push."""
 BEFORE_KICK: dict[str, Any] = {**BEFORE_SOFTER, "ki_scale": PUSHED_KI_SCALE}
 """The settings before the leg odometry's push trigger."""
-DEFAULTS: dict[str, Any] = {**BEFORE_KICK, "kick": PUSH_SPEED}
+BEFORE_FIVE: dict[str, Any] = {**BEFORE_KICK, "kick": PUSH_SPEED}
+"""The settings before the quick steps went from three to five times the cadence."""
+DEFAULTS: dict[str, Any] = {**BEFORE_FIVE, "quick": QUICK_STEPS}
 """:class:`~controllers.FootPlacementConfig`'s defaults."""
 LOW_KI = PUSHED_KI_SCALE * PIConfig().ki
 """The softer integral's gain (1/s), in one row all the time instead of only after a push."""
@@ -79,6 +86,7 @@ VARIANTS: tuple[dict[str, Any], ...] = (
     BEFORE_SOFTER,
     {**BEFORE_SOFTER, "ki": LOW_KI},
     BEFORE_KICK,
+    BEFORE_FIVE,
     DEFAULTS,
 )
 """Rows of the table: lean limit, lean limit after a push, brace, stance widening (x, y) (m), the
@@ -90,6 +98,7 @@ FRESH = {
     "the settings before the quick steps": BEFORE_QUICK,
     "the settings before the softer integral": BEFORE_SOFTER,
     "the settings before the odometry trigger": BEFORE_KICK,
+    f"the settings before the quick steps went to {QUICK_STEPS}": BEFORE_FIVE,
     "the defaults": DEFAULTS,
     "the settings before the quick steps with the step-out": STEP_OUT,
 }
@@ -228,6 +237,50 @@ def run_fresh(
     return out
 
 
+SETTINGS = frozenset(k for v in VARIANTS for k in v) | {"push_hold"}
+"""The keys of a row (and of a fresh run's ``settings``) that say how the controller was set."""
+
+
+def _settings(variant: dict[str, Any]) -> dict[str, Any]:
+    """``variant`` with its ``push_hold``, as the results JSON stores it (tuples as lists)."""
+    return json.loads(json.dumps({**variant, "push_hold": _config(variant).push_hold}))
+
+
+class Earlier:
+    """An earlier run's results (``--reuse``): its rows and fresh runs with the same settings on the
+    same seeds, taken over instead of run again (the controller is deterministic, and a setting
+    that stayed the same runs the same code; a row or run with other settings is run)."""
+
+    def __init__(self, path: Path | None, seeds: dict[str, list[int]], fresh_seeds: list[int]) -> None:
+        old = json.loads(path.read_text()) if path else {}
+        self.rows = old.get("rows", []) if old.get("seeds") == seeds else []
+        runs = old.get("fresh", {}) if old.get("fresh", {}).get("seeds") == fresh_seeds else {}
+        runs = [*(v for k, v in runs.items() if k != "seeds"), *old.get("fresh_weaker_pushes_N", {}).values()]
+        self.runs = [r for r in runs if "settings" in r] if runs else []
+        self.taken = 0
+
+    def row(self, settings: dict[str, Any]) -> dict[str, Any] | None:
+        for r in self.rows:
+            if {k: v for k, v in r.items() if k in SETTINGS} == settings:
+                self.taken += 1
+                return {**r, "reused": True}
+        return None
+
+    def run(self, settings: dict[str, Any], force: float) -> dict[str, Any] | None:
+        for r in self.runs:
+            if r["settings"] == settings and r["push_force_N"] == force:
+                self.taken += 1
+                return {**r, "reused": True}
+        return None
+
+
+def fresh_run(variant: dict[str, Any], earlier: Earlier, first_seed: int, seeds: int, force: float) -> dict[str, Any]:
+    """:func:`run_fresh` of ``variant`` pushed with ``force`` (N), or the earlier run of it; with its settings."""
+    settings = _settings(variant)
+    out = earlier.run(settings, force) or run_fresh(_config(variant), first_seed, seeds, force)
+    return {**out, "settings": settings, "push_force_N": force}
+
+
 def _interval(r: dict[str, Any]) -> str:
     return "95 % Wilson interval {:.1%} to {:.1%}".format(*r["fall_rate_ci95"])
 
@@ -240,28 +293,36 @@ def main() -> None:
     parser.add_argument("--check-seed", type=int, default=7000)
     parser.add_argument("--fresh-seed", type=int, default=12000)
     parser.add_argument("--fresh-seeds", type=int, default=480)
+    parser.add_argument(
+        "--reuse", type=Path, default=None, help="an earlier tune_push.json to take unchanged rows from"
+    )
     args = parser.parse_args()
     sets = {"tuning": args.tune_seed, "tuning 2": args.tune_seed_2, "unseen": args.check_seed}
+    fresh_seeds = [args.fresh_seed, args.fresh_seed + args.fresh_seeds - 1]
+    earlier = Earlier(args.reuse, {k: [v, v + args.seeds - 1] for k, v in sets.items()}, fresh_seeds)
     rows = []
     default = FootPlacementConfig()
     for variant in VARIANTS:
         began = time.perf_counter()
         config = _config(variant)
-        row: dict[str, Any] = {**variant, "push_hold": config.push_hold}
-        for name, first in sets.items():
-            row[name] = run(config, first, args.seeds)
-        row["slow_max_rms_tilt_deg"] = slow_tilt(config, args.tune_seed)
-        row["seconds"] = round(time.perf_counter() - began, 1)
+        row = earlier.row(_settings(variant))
+        if row is None:
+            row = _settings(variant)
+            for name, first in sets.items():
+                row[name] = run(config, first, args.seeds)
+            row["slow_max_rms_tilt_deg"] = slow_tilt(config, args.tune_seed)
+            row["seconds"] = round(time.perf_counter() - began, 1)
         falls = ", ".join(f"{k} {row[k]['falls']}" for k in sets)
         print(f"{variant}: falls {falls}; slow tilt {row['slow_max_rms_tilt_deg']:.2f}", flush=True)
         rows.append(row)
     fresh = {}
+    force = PUSH["push_force"]
     for name, variant in FRESH.items():
-        fresh[name] = run_fresh(_config(variant), args.fresh_seed, args.fresh_seeds)
+        fresh[name] = fresh_run(variant, earlier, args.fresh_seed, args.fresh_seeds, force)
         print(f"fresh seeds, {name}: {fresh[name]['falls']} falls of {args.fresh_seeds}", flush=True)
     weaker = {}
     for force in WEAKER_PUSHES:
-        r = weaker[f"{force:g}"] = run_fresh(_config(DEFAULTS), args.fresh_seed, args.fresh_seeds, force)
+        r = weaker[f"{force:g}"] = fresh_run(DEFAULTS, earlier, args.fresh_seed, args.fresh_seeds, force)
         print(f"fresh seeds, the defaults, {force:g} N: {r['falls']} falls", flush=True)
     result = {
         "benchmark": "tune_push",
@@ -286,7 +347,7 @@ def main() -> None:
         "tip_over_lift_m": tip_over_lifts(),
         "early_push_s": EARLY_PUSH,
         "rows": rows,
-        "fresh": {"seeds": [args.fresh_seed, args.fresh_seed + args.fresh_seeds - 1], **fresh},
+        "fresh": {"seeds": fresh_seeds, **fresh},
         "fresh_weaker_pushes_N": weaker,
     }
     n = args.seeds
@@ -367,6 +428,16 @@ def main() -> None:
         )
         + ".",
     ]
+    taken = (
+        sum(bool(r.get("reused")) for r in rows),
+        sum(bool(r.get("reused")) for r in [*fresh.values(), *weaker.values()]),
+    )
+    if any(taken):
+        md += [
+            "",
+            f"{taken[0]} of the {len(rows)} rows and {taken[1]} of the {len(fresh) + len(weaker)} fresh runs were taken over "
+            "from an earlier run's results (`--reuse`: the same settings on the same seeds), not run again.",
+        ]
     write_results("tune_push", result, md)
 
 

@@ -87,18 +87,20 @@ command in the observation. It never reads the simulator's base state.
      foot 7 cm out has 1 cm left outwards (and 15 inwards) for the lean and the placement.
    * **Quick steps** (``quick_steps``, ``quick_hold``, ``quick_ramp``): for ``quick_hold`` (4 s, as
      long as the widening) after the IMU tilt last passed ``push_tilt``, the controller steps
-     ``quick_steps`` (3) times as fast at the same speed: it follows the trot of period ``T0/k`` and
-     step length ``s/k`` instead of the plan's, through the offsets (a foot the plan has on the
-     ground is lifted, a swing foot set down early: at most the step height plus the stance depth,
-     6.2 cm of the ±8 cm, at the paper's gait). An odd ``k`` keeps the two trots in phase at every
-     switch of the pairs (``k`` half periods of the quick trot fit in one of the plan's, the last on
-     the same pair), so the controller goes over to it, and back, where both have the same feet in
+     ``quick_steps`` (:data:`QUICK_STEPS`, 5) times as fast at the same speed: it follows the trot
+     of period ``T0/k`` and step length ``s/k`` instead of the plan's, through the offsets (a foot
+     the plan has on the ground is lifted, a swing foot set down early: at most the step height plus
+     the stance depth, 6.2 cm of the ±8 cm, at the paper's gait). At the paper's 2 s trot that is a
+     0.4 s trot, each half period 0.1 s in the air and the plan's 0.1 s of hand-over. An odd ``k``
+     keeps the two trots in phase at every switch of the pairs (``k`` half periods of the quick trot
+     fit in one of the plan's, the last on the same pair), so the controller goes over to it, and
+     back, where both have the same feet in
      the air, blending over ``quick_ramp`` (0.1 s). Everything downstream follows the quick trot
      meanwhile: the PI's stance and swing legs, the stance feet of the odometry, the placement's
      swings and the brace. Only on straight-ahead commands: the env adds the commanded sideways and
      turning strides timed to the plan's stride, which the quick trot would cross (in a probe run of
      the robustness table's 0.3 rad/s turn the heading drifted 19° with them on, against 1.6°).
-     The stride correction keeps the plan's stance time meanwhile, so its gain is three times as
+     The stride correction keeps the plan's stance time meanwhile, so its gain is ``k`` times as
      high while the quick trot runs. Why: on the plan's 2 s trot a diagonal pair stands alone for
      0.9 s and a swing foot comes down to catch the body once a second. Without the quick steps and
      at the paper's 0.1 m/s, FootPlacementPI falls on 19 of 960 robots at the 2 s period, 4 at 1 s,
@@ -110,9 +112,10 @@ command in the observation. It never reads the simulator's base state.
      (:data:`PUSHED_KI_SCALE`, 0.25) of its gain, 10 /s instead of 40
      (:meth:`~controllers.pi_attitude.PIAttitudeController._integral_gain`). The reference's loop is
      integral-dominated (``ki`` 40 /s against ``kp`` 1), so its output lags the tilt; with the quick
-     trot's touch-downs three times as often, pushed robots went on rocking, by 10-20° with all four
-     feet off the ground at times, until the rocking or the next push tipped them over (seed 20908,
-     ``benchmarks/push_falls.py --trace 20908 --start 6.3`` with ``pushed_ki_scale=1``: between two
+     trot's touch-downs three times as often (it came with the three-fold quick steps), pushed
+     robots went on rocking, by 10-20° with all four feet off the ground at times, until the
+     rocking or the next push tipped them over (seed 20908, ``benchmarks/push_falls.py --trace 20908
+     --start 6.3`` with ``pushed_ki_scale=1``: between two
      pushes the roll swings from +10° to −20° at the quick trot's period). On ``tune_push.py``'s 480 fresh
      robots the share of the time tilted past 10° goes from 2.0 % to 1.4 %, with no foot down from
      1.2 % to 0.5 %. The same gain all
@@ -140,7 +143,7 @@ command in the observation. It never reads the simulator's base state.
      (``benchmarks/push_falls.py --false-alarms``, 50 undisturbed robots a case): it never fires on
      the paper's trot, with the payload, on rough ground or at 0 and 0.2 m/s (armed all through the
      half period it fires on 3, 23 and 5 of 50 of the first three); it fires on every robot on low
-     friction (the feet slip), on 16 of 50 with the noisy IMU and 24 of 50 under domain
+     friction (the feet slip), on 16 of 50 with the noisy IMU and 23 of 50 under domain
      randomisation, where the push recovery then starts on robots that were not pushed. No robot
      falls from it, but on low friction the quick steps that follow break the robustness table's
      trot floors (0 of 20 episodes trot against 13).
@@ -150,21 +153,26 @@ command in the observation. It never reads the simulator's base state.
    also has the variants not listed here): the PI's own limits without the brace or the
    widening, 43 / 35 / 38 (0.79°); the brace and the lower limit after a push, 5 / 10 / 3 (0.76°);
    the widening alone, 22 / 20 / 28; the brace, the limit and the widening, 2 / 2 / 0 (0.76°);
-   with the quick steps as well, 3 / 1 / 2 (0.76°); with the softer integral too, 1 / 1 / 1
-   (0.76°); **with the odometry trigger too, 1 / 0 / 1 (0.76°)**. On 480 fresh robots (seeds
-   12000-12479) 1 fall, as before the trigger (another robot), against 2 before the softer integral, 8 before the
-   quick steps and 27 before the widening; on 960 more (``benchmarks/push_falls.py --first-seed
-   30000``) 0 against 5, 9 and 19, and on the 960 the quick steps, the softer integral and the
-   trigger were tried on first (``push_falls.py``, seeds 20000-20959) 2 against 6, 7 and 19. The brace's
+   with the quick steps as well (three-fold), 3 / 1 / 2 (0.76°); with the softer integral too,
+   1 / 1 / 1 (0.76°); with the odometry trigger too, 1 / 0 / 1 (0.76°); **with five-fold quick
+   steps, 0 / 0 / 0 (0.76°)**. On 480 fresh robots (seeds 12000-12479) no fall, against 1 with
+   three-fold quick steps, 1 before the trigger, 2 before the softer integral, 8 before the quick
+   steps and 27 before the widening; on 960 more (``benchmarks/push_falls.py --first-seed 30000``)
+   0 against 0, 5, 9 and 19; on 960 run once, after the change (``--first-seed 50000``), 0; and on
+   the 960 the quick steps, the softer integral, the trigger and the five-fold cadence were tried on
+   first (``push_falls.py``, seeds 20000-20959) 0 against 2, 6, 7 and 19. The brace's
    step-out, ``brace_step_out``, measured before the quick steps: 21 falls in 1,920 robots it was
    not tried on first against 31, within the noise, at a cost in attitude under the milder
    disturbances (``benchmarks/results/robustness_step_out.md``): a braced foot 8 cm out is a
    disturbance of its own where the brace acts on a small tilt; it stays off.
 
-   Not 0 on every robot: 3 falls in the 1,920 the trigger was not tried on (9 before it; it keeps
-   up 8 of those 9 and tips 2 that stood before), 5 in all 2,880. The 2 on ``push_falls.py``'s 960: two pushes 0.16 s apart (up to twice the impulse), and
-   a push late in the half period (0.63 of it, where the trigger is not armed) that found the stance
-   not widened, because the push before had not tilted the body past ``push_tilt``.
+   Why five-fold: with three, 3 falls were left in the 1,920 robots the trigger was not tried on,
+   all over the side (the body rolled onto the feet of one side while the quick trot lifted one of
+   them, ``push_falls.py --trace 7018 --start 2.6 --config '{"quick_steps": 3}'``); five-fold a
+   lifted foot is down again 0.1 s later. Seven-fold (a 0.29 s trot, 0.04 s in the air) gives 2
+   falls on ``push_falls.py``'s 960 (``benchmarks/results/push_falls_quick7.md``), and keeping the
+   feet down longer instead (the brace through the whole swing: 14) or a doubled Raibert gain (2)
+   fall no less often than three-fold.
 
 Everything is in the same action space as the PI: foot offsets of at most ``max_foot_offset`` per
 axis (0.08 m), clipped.
@@ -214,7 +222,7 @@ PUSHED_KI_SCALE = 0.25
 PUSHED_LEAN_LIMIT = 0.10
 """The stance legs' lean limit (rad) just after a push (the PI's own ``max_correction`` is 0.17):
 see the module doc, 5."""
-QUICK_STEPS = 3
+QUICK_STEPS = 5
 """How many times as fast a slow trot steps for a while after a push (odd: see the module doc, 5)."""
 STANCE_WIDENING = (0.05, 0.07)
 """How far (m) every foot lands outside the plan's stance, along x and y: see the module doc, 5."""
@@ -421,9 +429,9 @@ class FootPlacementPI(PIAttitudeController):
 
     def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
         """The stance legs' lean limit ``(n,)`` (rad): ``pushed_lean_limit`` for ``push_hold`` s after
-        the IMU tilt ``(n, 2)`` last passed ``push_tilt`` (module doc, 5), else the PI's own. This is
-        the step's one look at that trigger, so it also restarts the stance widening's ``widen_hold``
-        (read by :meth:`_placement` next step); updates ``state``."""
+        a push was last seen (:meth:`_push_seen`, from the IMU tilt ``(n, 2)`` or the odometry; module
+        doc, 5), else the PI's own. It also restarts the stance widening's ``widen_hold`` (read by
+        :meth:`_placement` next step); updates ``state``."""
         cfg = self.placement_config
         pushed = self._push_seen(state, tilt)
         self._hold_after_push(state, "widened", pushed, cfg.widen_hold)

@@ -5,6 +5,7 @@ from the leg odometry."""
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 
@@ -27,7 +28,10 @@ RF, LH = C.LEG_NAMES.index("RF"), C.LEG_NAMES.index("LH")
 BEFORE_QUICK = {"quick_steps": 1, "pushed_ki_scale": 1.0, "push_speed": 0.0}
 """FootPlacementConfig changes that give the controller from before the quick steps (and the softer
 integral after a push, and the odometry trigger, which both need them), bit for bit."""
-BEFORE_KICK = {"push_speed": 0.0}
+BEFORE_FIVE = {"quick_steps": 3}
+"""FootPlacementConfig changes that give the controller from before the quick steps went from three to
+five times the cadence."""
+BEFORE_KICK = {**BEFORE_FIVE, "push_speed": 0.0}
 """FootPlacementConfig changes that give the controller from before the leg odometry's push trigger."""
 PUSHES = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
 """The ladder's push case at the paper's gait."""
@@ -136,14 +140,15 @@ def test_the_brace_stays_off_on_fast_trots():
 def test_the_stance_legs_lean_less_for_a_while_after_a_push():
     """A tilt past ``push_tilt`` holds the stance legs' lean (the PI's change since touch-down) within
     ``pushed_lean_limit`` instead of the PI's own limit, for ``push_hold`` s after the tilt is gone,
-    and the wider stance for ``widen_hold`` s."""
+    and the wider stance for ``widen_hold`` s. Without the quick steps, whose trot would hand the
+    body to the other pair within the 0.2 s held here."""
     env = gym.make("QuadTrot-v0")
-    policy = FootPlacementPI(env)
+    policy = FootPlacementPI(env, FootPlacementConfig(quick_steps=1))
     cfg, dt = policy.placement_config, env.unwrapped.dt
     obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
     assert acted == 0
     pushed = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
-    unlimited = FootPlacementPI(env, FootPlacementConfig(pushed_lean_limit=cfg.pi.max_correction))
+    unlimited = FootPlacementPI(env, replace(cfg, pushed_lean_limit=cfg.pi.max_correction))
     leans = {}
     for name, controller in (("pushed", policy), ("unlimited", unlimited)):
         s = state.copy()
@@ -282,7 +287,7 @@ def test_push_recovery_keeps_up_robots_that_fall_without_it():
 
 def test_quick_steps_keep_up_a_robot_that_falls_without_them():
     """Seed 5043 goes over sideways after two pushes 0.32 s apart (below) with every other part of
-    the push recovery; stepping three times as fast after a push it stays up."""
+    the push recovery; stepping three (or five) times as fast after a push it stays up."""
     assert _falls(FootPlacementConfig(**BEFORE_QUICK), 5043, 1).tolist() == [True]
     assert _falls(FootPlacementConfig(pushed_ki_scale=1.0, **BEFORE_KICK), 5043, 1).tolist() == [False]
 
@@ -301,6 +306,16 @@ def test_odometry_trigger_keeps_up_robots_that_fall_without_it():
     push recovery: seen from the tilt only, 0.3 s late. Seen from the leg odometry they stay up."""
     for seed in (20373, 20740):
         assert _falls(FootPlacementConfig(**BEFORE_KICK), seed, 1).tolist() == [True]
+        assert _falls(FootPlacementConfig(**BEFORE_FIVE), seed, 1).tolist() == [False]
+
+
+def test_five_fold_quick_steps_keep_up_robots_that_fall_with_three():
+    """Seeds 7018 (``tune_push.py``'s unseen set) and 20462 (``push_falls.py``'s) go over sideways
+    with every part of the push recovery stepping three times as fast after a push (7018 0.59 s after
+    a push 0.36 s into the half period, 20462 0.73 s after one 0.63 s into it, where the odometry
+    trigger is not armed); stepping five times as fast, they stay up."""
+    for seed in (7018, 20462):
+        assert _falls(FootPlacementConfig(**BEFORE_FIVE), seed, 1).tolist() == [True]
         assert _falls(FootPlacementConfig(), seed, 1).tolist() == [False]
 
 
@@ -479,16 +494,42 @@ def test_tune_push_names_the_controllers_defaults():
     ``BEFORE_QUICK`` row differs from them only by the quick steps, ``BEFORE_WIDENING`` by the stance
     widening as well and its ``STEP_OUT`` row from ``BEFORE_QUICK`` only by the brace's step-out;
     ``BEFORE_SOFTER`` is the defaults without the softer integral after a push and the odometry
-    trigger, ``BEFORE_KICK`` without the trigger alone."""
+    trigger, ``BEFORE_KICK`` without the trigger as well as the five-fold quick steps, ``BEFORE_FIVE``
+    without the five-fold quick steps alone."""
     module = load_benchmark("tune_push")
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
     assert module._config(module.BEFORE_SOFTER) == replace(FootPlacementConfig(), pushed_ki_scale=1.0, **BEFORE_KICK)
     assert module._config(module.BEFORE_KICK) == replace(FootPlacementConfig(), **BEFORE_KICK)
+    assert module._config(module.BEFORE_FIVE) == replace(FootPlacementConfig(), **BEFORE_FIVE)
+    assert module.FIRST_QUICK_STEPS == BEFORE_FIVE["quick_steps"] != FootPlacementConfig().quick_steps
     before_quick = module._config(module.BEFORE_QUICK)
     assert before_quick == replace(FootPlacementConfig(), **BEFORE_QUICK)
     before = module._config(module.BEFORE_WIDENING)
     assert before == replace(before_quick, stance_widening_x=0.0, stance_widening_y=0.0)
     assert module._config(module.STEP_OUT) == replace(before_quick, brace_step_out=0.08)
+
+
+def test_tune_push_reuses_only_rows_with_the_same_settings_and_seeds(tmp_path):
+    """``tune_push.py --reuse``: an earlier row is taken over where its settings and seed sets are
+    the same, never where one setting differs or the seeds do; a fresh run only with its settings
+    and push force recorded and equal."""
+    module = load_benchmark("tune_push")
+    seeds, fresh_seeds = {"tuning": [5000, 5159]}, [12000, 12479]
+    row = {**module._settings(module.DEFAULTS), "tuning": {"falls": 0}, "slow_max_rms_tilt_deg": 0.7}
+    run = {"falls": 1, "settings": module._settings(module.BEFORE_FIVE), "push_force_N": 600.0}
+    path = tmp_path / "tune_push.json"
+    path.write_text(json.dumps({"seeds": seeds, "rows": [row], "fresh": {"seeds": fresh_seeds, "x": run}}))
+    earlier = module.Earlier(path, seeds, fresh_seeds)
+    assert earlier.row(module._settings(module.DEFAULTS))["reused"]
+    assert earlier.row(module._settings(module.BEFORE_FIVE)) is None  # the quick steps differ
+    assert earlier.run(module._settings(module.BEFORE_FIVE), 600.0)["falls"] == 1
+    assert earlier.run(module._settings(module.BEFORE_FIVE), 500.0) is None
+    assert earlier.run(module._settings(module.DEFAULTS), 600.0) is None
+    assert earlier.taken == 2
+    other = module.Earlier(path, {"tuning": [5000, 5099]}, [12000, 12239])
+    assert other.row(module._settings(module.DEFAULTS)) is None
+    assert other.run(module._settings(module.BEFORE_FIVE), 600.0) is None
+    assert module.Earlier(None, seeds, fresh_seeds).row(module._settings(module.DEFAULTS)) is None
 
 
 def test_push_falls_reads_the_push_behind_each_fall():
