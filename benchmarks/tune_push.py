@@ -248,15 +248,21 @@ def _settings(variant: dict[str, Any]) -> dict[str, Any]:
 
 class Earlier:
     """An earlier run's results (``--reuse``): its rows and fresh runs with the same settings on the
-    same seeds, taken over instead of run again (the controller is deterministic, and a setting
-    that stayed the same runs the same code; a row or run with other settings is run)."""
+    same seeds, taken over instead of run again; a row or run with other settings is run. The
+    controller is deterministic, so this holds where the code those settings run has not changed
+    since the earlier run: a new default gets a row of its own, and the rows before it pin theirs."""
 
     def __init__(self, path: Path | None, seeds: dict[str, list[int]], fresh_seeds: list[int]) -> None:
         old = json.loads(path.read_text()) if path else {}
         self.rows = old.get("rows", []) if old.get("seeds") == seeds else []
-        runs = old.get("fresh", {}) if old.get("fresh", {}).get("seeds") == fresh_seeds else {}
-        runs = [*(v for k, v in runs.items() if k != "seeds"), *old.get("fresh_weaker_pushes_N", {}).values()]
-        self.runs = [r for r in runs if "settings" in r] if runs else []
+        self.runs = []
+        if old.get("fresh", {}).get("seeds") == fresh_seeds:
+            runs = [*old["fresh"].values(), *old.get("fresh_weaker_pushes_N", {}).values()]
+            self.runs = [r for r in runs if isinstance(r, dict) and "settings" in r]
+        if path:
+            print(
+                f"--reuse {path}: {len(self.rows)} rows and {len(self.runs)} fresh runs on the same seeds", flush=True
+            )
         self.taken = 0
 
     def row(self, settings: dict[str, Any]) -> dict[str, Any] | None:

@@ -511,24 +511,28 @@ def test_tune_push_names_the_controllers_defaults():
 
 def test_tune_push_reuses_only_rows_with_the_same_settings_and_seeds(tmp_path):
     """``tune_push.py --reuse``: an earlier row is taken over where its settings and seed sets are
-    the same, never where one setting differs or the seeds do; a fresh run only with its settings
-    and push force recorded and equal."""
+    the same, never where one setting differs or the seeds do; a fresh run (weaker pushes too) only
+    with its settings and push force recorded and equal, on the same fresh seeds."""
     module = load_benchmark("tune_push")
     seeds, fresh_seeds = {"tuning": [5000, 5159]}, [12000, 12479]
     row = {**module._settings(module.DEFAULTS), "tuning": {"falls": 0}, "slow_max_rms_tilt_deg": 0.7}
     run = {"falls": 1, "settings": module._settings(module.BEFORE_FIVE), "push_force_N": 600.0}
     path = tmp_path / "tune_push.json"
-    path.write_text(json.dumps({"seeds": seeds, "rows": [row], "fresh": {"seeds": fresh_seeds, "x": run}}))
+    weak = {**run, "push_force_N": 400.0}
+    fresh = {"seeds": fresh_seeds, "x": run}
+    path.write_text(json.dumps({"seeds": seeds, "rows": [row], "fresh": fresh, "fresh_weaker_pushes_N": {"400": weak}}))
     earlier = module.Earlier(path, seeds, fresh_seeds)
     assert earlier.row(module._settings(module.DEFAULTS))["reused"]
     assert earlier.row(module._settings(module.BEFORE_FIVE)) is None  # the quick steps differ
     assert earlier.run(module._settings(module.BEFORE_FIVE), 600.0)["falls"] == 1
     assert earlier.run(module._settings(module.BEFORE_FIVE), 500.0) is None
     assert earlier.run(module._settings(module.DEFAULTS), 600.0) is None
-    assert earlier.taken == 2
+    assert earlier.run(module._settings(module.BEFORE_FIVE), 400.0)["push_force_N"] == 400.0
+    assert earlier.taken == 3
     other = module.Earlier(path, {"tuning": [5000, 5099]}, [12000, 12239])
     assert other.row(module._settings(module.DEFAULTS)) is None
-    assert other.run(module._settings(module.BEFORE_FIVE), 600.0) is None
+    for force in (600.0, 400.0):
+        assert other.run(module._settings(module.BEFORE_FIVE), force) is None
     assert module.Earlier(None, seeds, fresh_seeds).row(module._settings(module.DEFAULTS)) is None
 
 
