@@ -311,9 +311,10 @@ def main() -> None:
     for variant in VARIANTS:
         began = time.perf_counter()
         config = _config(variant)
-        row = earlier.row(_settings(variant))
+        settings = _settings(variant)
+        row = earlier.row(settings)
         if row is None:
-            row = _settings(variant)
+            row = settings
             for name, first in sets.items():
                 row[name] = run(config, first, args.seeds)
             row["slow_max_rms_tilt_deg"] = slow_tilt(config, args.tune_seed)

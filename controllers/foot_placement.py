@@ -355,7 +355,7 @@ class FootPlacementPI(PIAttitudeController):
     def _offsets(self, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
         t = state[:, STATE["time"]][:, 0] + self.dt  # the step the action is for
         was_in_air = state[:, STATE["in_air"]] > 0.5
-        legs = self._legs(obs)
+        legs = {**self._legs(obs), "sway_rate": self._sway_rate(t - self.dt)}  # the plan's weave, m/s
         self._update_kick(obs, state, t, legs)
         now = self._now(t, state, self._update_quick(obs, state, t, legs["tilt"]))
         extra = self._placement_offsets(obs, state, t, was_in_air, now, legs)
@@ -463,7 +463,7 @@ class FootPlacementPI(PIAttitudeController):
         contact = obs[:, OBS_SLICES["foot_contact"]] > 0.5
         heading = obs[:, OBS_SLICES["heading_error"]]  # (n, 1), against the feet
         measured = heading_frame(legs["foot_velocity"], legs["tilt"][:, None, :], heading)  # (n, 4, 2)
-        planned = obs[:, OBS_SLICES["command"]][:, :2] + self._sway_rate(run_time)
+        planned = obs[:, OBS_SLICES["command"]][:, :2] + legs["sway_rate"]
         error = np.linalg.norm(planned[:, None, :] - measured, axis=-1)  # (n, 4) m/s
         least = np.where(contact, error, np.inf).min(axis=1)  # over the feet on the ground
         kicked = np.isfinite(least) & (least > cfg.push_speed) & armed
@@ -532,7 +532,7 @@ class FootPlacementPI(PIAttitudeController):
         legs: dict[str, np.ndarray],
     ) -> np.ndarray:
         """Stride correction plus Raibert placement, ``(n, 4, 3)``, with ``now`` this step's time-only
-        terms (:meth:`_at`) and ``legs`` its :meth:`_legs`; updates ``state``."""
+        terms (:meth:`_at`) and ``legs`` its :meth:`_legs` and planned sway velocity; updates ``state``."""
         cfg = self.placement_config
         trot_time = t - self.dt - self.stand_duration
         trotting = trot_time >= 0
@@ -541,9 +541,7 @@ class FootPlacementPI(PIAttitudeController):
         accel_time = np.maximum(np.linalg.norm(command, axis=-1) / max(cfg.max_accel, 1e-9), 1e-9)
         accel = _blend(trot_time / accel_time)[:, None]
         legs = {**legs, "contact": self._feet_down(obs, t, state)}
-        error = ramp * self._velocity_error(
-            obs, state, t, accel * command, trotting, legs
-        )  # (n, 2), planned - measured
+        error = ramp * self._velocity_error(obs, state, accel * command, trotting, legs)  # (n, 2), planned - measured
         integral = state[:, PLACEMENT["stride_integral"]] + self._stride_ki * error * self.dt
         limit = cfg.max_stride_correction
         integral = np.where(trotting[:, None], np.clip(integral, -limit, limit), 0.0)
@@ -607,20 +605,20 @@ class FootPlacementPI(PIAttitudeController):
         self,
         obs: np.ndarray,
         state: np.ndarray,
-        t: np.ndarray,
         command: np.ndarray,
         trotting: np.ndarray,
         legs: dict[str, np.ndarray],
     ) -> np.ndarray:
-        """Planned (``command`` plus the sway's weave) minus measured body velocity along the
-        commanded heading ``(n, 2)`` (m/s); 0 while standing up. Updates the filtered estimate."""
+        """Planned (``command`` plus the sway's weave, ``legs["sway_rate"]``) minus measured body
+        velocity along the commanded heading ``(n, 2)`` (m/s); 0 while standing up. Updates the
+        filtered estimate."""
         v_body, valid = contact_mean(legs["foot_velocity"], legs["contact"])
         measured = heading_frame(v_body, legs["tilt"], obs[:, OBS_SLICES["heading_error"]][:, 0])
         alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
         velocity = state[:, PLACEMENT["velocity"]]
         velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)
         state[:, PLACEMENT["velocity"]] = velocity
-        planned = command + self._sway_rate(t - self.dt)
+        planned = command + legs["sway_rate"]
         return np.where(trotting[:, None], planned - velocity, 0.0)
 
     def _feet_down(self, obs: np.ndarray, t: np.ndarray, state: np.ndarray) -> np.ndarray:
