@@ -1,6 +1,6 @@
 """Failure frontiers: for every policy and stress axis, the hardest level it still walks at.
 
-Usage: python benchmarks/bench_frontier.py [--policies pi ...] [--axes push ...] [--seeds 20]
+Usage: python -m benchmarks.bench_frontier [--policies pi ...] [--axes push ...] [--seeds 20]
 [--first-seed 3000] [--tol 0.0625] [--base-speed 0.3] [--resume] [--quick] [--json] [--out DIR]
 
 **What it measures.** For each policy (the classical ladder :data:`LADDER` and each shipped PPO
@@ -69,10 +69,10 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, write_results
 from tqdm import tqdm
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import RESULTS, machine, write_results
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import FIELD_BOUNDS, SCENARIO_KNOBS
 from quadtrot_env.evaluation import Policy, vector_episode
@@ -606,7 +606,7 @@ def markdown(
         "",
         "![frontier](frontier.png)",
         "",
-        "Produced by `python benchmarks/bench_frontier.py`.",
+        "Produced by `python -m benchmarks.bench_frontier`.",
     ]
     return lines
 

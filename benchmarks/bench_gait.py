@@ -1,7 +1,7 @@
 """Is it a trot? What the feet do for each policy, on both robot models, at the paper's gait and at
 0.5 m/s, on seeds never used for tuning. Prints JSON; writes ``benchmarks/results/gait.{json,md}``.
 
-Usage: python benchmarks/bench_gait.py [--seeds 10] [--seed0 100] [--workers 2]
+Usage: python -m benchmarks.bench_gait [--seeds 10] [--seed0 100] [--workers 2]
 
 Each episode is the 9 s protocol of ``QuadTrot-v0``; the gait is measured from MuJoCo's own contacts
 and foot positions over the whole gait cycles after the first half cycle of trot
@@ -20,9 +20,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from common import machine, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
 from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
 from quadtrot_env.evaluation import score_episode
 
@@ -103,7 +103,7 @@ def main() -> None:
             f"{f['swing_load_fraction']['mean']:.3f} | {f['max_abs_roll_deg']['mean']:.2f} ({f['max_abs_roll_deg']['max']:.2f}) | "
             f"{f['max_abs_pitch_deg']['mean']:.2f} ({f['max_abs_pitch_deg']['max']:.2f}) | {f['fell']['mean'] * c['episodes']:.0f} |"
         )
-    md += ["", "Produced by `python benchmarks/bench_gait.py`."]
+    md += ["", "Produced by `python -m benchmarks.bench_gait`."]
     write_results("gait", result, md)
 
 

@@ -1,6 +1,6 @@
 """FK / IK throughput and latency of quadtrot's kinematics. Prints JSON; writes benchmarks/results/.
 
-Usage: python benchmarks/bench_kinematics.py [--quick]
+Usage: python -m benchmarks.bench_kinematics [--quick]
 
 Throughput is in legs per second (one IK solution = one leg's three joint angles), on one core
 (BLAS/OpenMP threads pinned to 1; numpy's elementwise kernels are single-threaded anyway).
@@ -17,8 +17,8 @@ import argparse  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
-from common import machine, write_results  # noqa: E402
 
+from benchmarks.common import machine, write_results  # noqa: E402
 from quadtrot_env.kinematics import PAPER_LEG, RobotKinematics, geometric_ik, mdh_fk  # noqa: E402
 from quadtrot_env.model import load_model  # noqa: E402
 
@@ -108,7 +108,7 @@ def main() -> None:
         "",
         "Single-call latency (µs): " + ", ".join(f"{k} {v:.1f}" for k, v in single.items()),
         "",
-        f"Machine: {result['machine']['platform']}; produced by `python benchmarks/bench_kinematics.py`.",
+        f"Machine: {result['machine']['platform']}; produced by `python -m benchmarks.bench_kinematics`.",
     ]
     write_results("kinematics", result, lines)
 

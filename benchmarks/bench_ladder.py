@@ -1,6 +1,6 @@
 """The classical ladder on the omnidirectional commands, pushes and slopes (issue 12's floors).
 
-Usage: python benchmarks/bench_ladder.py [--seeds 10] [--first-seed 4000] [--workers 2] [--parts commands push slope]
+Usage: python -m benchmarks.bench_ladder [--seeds 10] [--first-seed 4000] [--workers 2] [--parts commands push slope]
 
 Policies: ``OpenLoopTrot`` → ``PIAttitudeController`` (the reference) → ``FootPlacementPI``, each
 with SB3's ``predict``, on the same seeds (4000 on by default: never tuned on). Everything is
@@ -27,9 +27,9 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from common import machine, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import machine, parallel_map, write_results
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 
 POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
@@ -156,7 +156,7 @@ def main() -> None:
     md = [
         "# Classical ladder: commands, pushes, slopes",
         "",
-        f"`python benchmarks/bench_ladder.py`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
+        f"`python -m benchmarks.bench_ladder`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
         "the floor; in brackets the mean measure (commands: mean (vx, vy, ωz); slope: progress / command; push: falls).",
         "",
         "| case | " + " | ".join(args.policies) + " |",

@@ -1,6 +1,6 @@
 """The classical ladder (open loop, PI reference, foot placement) across the scenarios, on the same seeds. Prints JSON; writes results.
 
-Usage: python benchmarks/bench_robustness.py [--seeds 20] [--scenarios push payload ...] [--workers 2]
+Usage: python -m benchmarks.bench_robustness [--seeds 20] [--scenarios push payload ...] [--workers 2]
 [--foot-placement JSON --name NAME]
 
 Every (scenario, policy, seed) episode is the default 9 s run of ``QuadTrot-v0`` with that
@@ -19,9 +19,9 @@ from typing import Any
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 from controllers import FootPlacementConfig, FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import SCENARIOS
 from quadtrot_env.evaluation import score_episode
@@ -155,7 +155,7 @@ def main() -> None:
     md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", f"![robustness]({args.name}.png)"]
     md += [
         "",
-        "Produced by `python benchmarks/bench_robustness.py`"
+        "Produced by `python -m benchmarks.bench_robustness`"
         + (
             f" with `--foot-placement '{json.dumps(args.foot_placement)}' --name {args.name}`."
             if args.foot_placement

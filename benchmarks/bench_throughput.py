@@ -1,6 +1,6 @@
 """Env throughput against the physics limit, one robot and a batch, with Gymnasium's Ant-v5 as a peer.
 
-Usage: python benchmarks/bench_throughput.py [--steps 2000] [--repeats 30] [--batch-steps 300]
+Usage: python -m benchmarks.bench_throughput [--steps 2000] [--repeats 30] [--batch-steps 300]
                                              [--batch-repeats 3] [--sizes 1 8 64 256] [--threads 1 2]
 
 One robot (``QuadTrot-v0``, BLAS threads pinned to 1):
@@ -47,9 +47,9 @@ import time  # noqa: E402
 import gymnasium as gym  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-from common import machine, write_results  # noqa: E402
 
 import quadtrot_env  # noqa: E402, F401  (registers QuadTrot-v0)
+from benchmarks.common import machine, write_results  # noqa: E402
 from controllers import PIAttitudeController  # noqa: E402
 from quadtrot_env import rewards, step_math  # noqa: E402
 from quadtrot_env.kinematics import solve_rows  # noqa: E402
@@ -406,7 +406,7 @@ def main() -> None:
         f"({'met' if floors['batch_speedup_met'] else 'not met'}); ≤ 5 % of its step around the physics: "
         f"**{100 * b64['around_physics_share']:.1f} %** ({'met' if floors['around_physics_share_met'] else 'not met'}).",
         "",
-        "Produced by `python benchmarks/bench_throughput.py`.",
+        "Produced by `python -m benchmarks.bench_throughput`.",
     ]
     write_results("throughput", result, md)
 

@@ -1,6 +1,6 @@
 """SB3 PPO training throughput: the native batch against worker processes, with Ant-v5 as a peer. Prints JSON; writes results.
 
-Usage: python benchmarks/bench_training.py [--steps 131072] [--n-envs 2] [--batch-envs 64] [--peers]
+Usage: python -m benchmarks.bench_training [--steps 131072] [--n-envs 2] [--batch-envs 64] [--peers]
 
 Every run trains PPO with the hyperparameters of ``hyperparams/ppo.yml`` (VecNormalize included;
 ``n_steps`` is per env, so the gradient work per env step is the same at any number of envs) for
@@ -30,7 +30,7 @@ import os
 import time
 from typing import Any
 
-from common import machine, write_results
+from benchmarks.common import machine, write_results
 
 AGENT_KWARGS = {"scenario": "push", "payload_mass": 10.0, "payload_offset": 0.1, "base_policy": "pi"}
 QUADTROT = "quadtrot_env:QuadTrot-v0"  # the module prefix registers the env in the worker processes
@@ -170,7 +170,7 @@ def main() -> None:
             "|---|---|",
             *(f"| {k} | {v['env_steps_per_s']:,.0f} |" for k, v in peers.items()),
         ]
-    md += ["", "Produced by `python benchmarks/bench_training.py`" + (" --peers" if args.peers else "") + "."]
+    md += ["", "Produced by `python -m benchmarks.bench_training`" + (" --peers" if args.peers else "") + "."]
     write_results("training_throughput", result, md)
 
 

@@ -1,6 +1,6 @@
 """Mutation testing of ``quadtrot_env/`` and ``controllers/`` with mutmut. Prints JSON; writes results.
 
-Usage: python benchmarks/mutation.py [--targets GLOB ...] [--sample 120] [--seed 0] [--max-children 2]
+Usage: python -m benchmarks.mutation [--targets GLOB ...] [--sample 120] [--seed 0] [--max-children 2]
 
 mutmut (``pip install mutmut``; configured in ``pyproject.toml`` under ``[tool.mutmut]``) copies the
 package into ``mutants/``, makes small changes to the source one at a time (an operator, a constant,
@@ -37,7 +37,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
-from common import RESULTS, machine, wilson, write_results
+from benchmarks.common import RESULTS, machine, wilson, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_TARGETS = ("controllers.*", "quadtrot_env.*")
@@ -178,7 +178,7 @@ def markdown(result: dict[str, Any]) -> list[str]:
     md += ["Surviving mutants (`mutmut show NAME` prints each change):", ""]
     for module, names in result["survivors"].items():
         md.append(f"- `{module}`: " + ", ".join(f"`{n.split('.', 2)[2]}`" for n in names))
-    md += ["", "Produced by `python benchmarks/mutation.py`."]
+    md += ["", "Produced by `python -m benchmarks.mutation`."]
     return md
 
 

@@ -1,6 +1,6 @@
 """What the falls FootPlacementPI has left under the ladder's pushes look like. Prints JSON; writes results.
 
-Usage: python benchmarks/push_falls.py [--first-seed 20000] [--seeds 960] [--config JSON --name NAME] [--sweep]
+Usage: python -m benchmarks.push_falls [--first-seed 20000] [--seeds 960] [--config JSON --name NAME] [--sweep]
 [--cadence] [--false-alarms] [--trace SEED --start S]
 
 The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tune_push.PUSH`) on
@@ -42,10 +42,10 @@ import math
 from typing import Any
 
 import numpy as np
-from common import machine, wilson, write_results
 from tqdm import tqdm
-from tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, push_behind
 
+from benchmarks.common import machine, wilson, write_results
+from benchmarks.tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, push_behind
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
 from controllers.foot_placement import PLACEMENT
 from quadtrot_env import constants as C
@@ -209,7 +209,7 @@ def sweep_report(result: dict[str, Any]) -> list[str]:
     md = [
         "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s: how they move with its settings",
         "",
-        f"`python benchmarks/push_falls.py --sweep`, {seeds} robots, seeds {first_seed}-{last}, each row the same "
+        f"`python -m benchmarks.push_falls --sweep`, {seeds} robots, seeds {first_seed}-{last}, each row the same "
         f"robots, without the quick steps and the softer integral after a push ({result['base_changes']} in every "
         "row; the sweep came first).",
         "",
@@ -264,7 +264,7 @@ def cadence_report(result: dict[str, Any]) -> list[str]:
     md = [
         "# Falls under 600 N × 0.1 s pushes every 2 s at the paper's 0.1 m/s, by trot period",
         "",
-        f"`python benchmarks/push_falls.py --cadence`, {seeds} robots, seeds {first_seed}-{last}, each cell the "
+        f"`python -m benchmarks.push_falls --cadence`, {seeds} robots, seeds {first_seed}-{last}, each cell the "
         f"same robots; step length {PAPER_SPEED:g} m/s × period / 2. The 2 s row is the paper's gait (the "
         "ladder's push case). FootPlacementPI runs without its quick steps and its softer integral after a push "
         f"({result['foot_placement_config_changes']}), on the plan's own cadence; "
@@ -316,7 +316,7 @@ def false_alarm_report(result: dict[str, Any]) -> list[str]:
     md = [
         "# FootPlacementPI's push triggers where no push comes",
         "",
-        f"`python benchmarks/push_falls.py --false-alarms`, {seeds} undisturbed robots per case, seeds "
+        f"`python -m benchmarks.push_falls --false-alarms`, {seeds} undisturbed robots per case, seeds "
         f"{first_seed}-{last}, the same robots in every cell. Per case: on how many robots the leg odometry's push "
         f"trigger fired (every foot on the ground {default.push_speed:g} m/s off the plan for "
         f"{default.push_speed_time:g} s, in the first {default.push_speed_window:.0%} of a half period), on how many the "
@@ -381,7 +381,7 @@ def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, A
     md = [
         f"# FootPlacementPI under the ladder's pushes, seed {seed}, step by step",
         "",
-        f"`python benchmarks/push_falls.py --trace {seed} --start {start:g}`"
+        f"`python -m benchmarks.push_falls --trace {seed} --start {start:g}`"
         + (f" with FootPlacementConfig changes {changes}" if changes else "")
         + f": pushes (start s, force N in x, y) {[(q['at_s'], q['force_N']) for q in pushes]}; "
         + ("fell" if result["fell"] else "did not fall")
@@ -409,7 +409,7 @@ def falls_report(result: dict[str, Any], half_period: float) -> list[str]:
     md = [
         "# FootPlacementPI's falls under 600 N × 0.1 s pushes every 2 s (paper's gait)",
         "",
-        f"`python benchmarks/push_falls.py`, seeds {first_seed}-{last}"
+        f"`python -m benchmarks.push_falls`, seeds {first_seed}-{last}"
         + (f", FootPlacementConfig changes {changes}" if changes else ", FootPlacementConfig's defaults")
         + f": {k} falls of {n} ({k / n:.1%}; 95 % Wilson interval {lo:.1%} to {hi:.1%})."
         + (" Of the falls:" if k else ""),

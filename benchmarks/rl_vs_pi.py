@@ -1,6 +1,6 @@
 """Open-loop trot vs PI reference vs learned agents, same scenarios and seeds. Prints JSON; writes results.
 
-Usage: python benchmarks/rl_vs_pi.py [--agents DIR [DIR ...]] [--seeds 20]
+Usage: python -m benchmarks.rl_vs_pi [--agents DIR [DIR ...]] [--seeds 20]
 
 Each agent (one per training seed; default: every ``seed_*`` folder of
 ``benchmarks/agents/ppo_residual_push``) acts in its own env configuration (its
@@ -27,9 +27,9 @@ from typing import Any
 import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
-from common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 from controllers import OpenLoopTrot, PIAttitudeController
 from quadtrot_env.agents import load_agent
 from quadtrot_env.config import SCENARIO_KNOBS
@@ -238,7 +238,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"{v['rms_tilt_reduction_ci95'][1] * 100:.1f}] | {v['speed_diff_vs_pi_max'] * 100:.1f} % | {v['beats_pi']} |"
         for c, v in verdicts.items()
     ]
-    md += ["", "![rl_vs_pi](rl_vs_pi.png)", "", "Produced by `python benchmarks/rl_vs_pi.py`."]
+    md += ["", "![rl_vs_pi](rl_vs_pi.png)", "", "Produced by `python -m benchmarks.rl_vs_pi`."]
     args.out.mkdir(parents=True, exist_ok=True)
     plot(table, args.out / "rl_vs_pi.png")
     write_results("rl_vs_pi", result, md, out_dir=args.out)

@@ -1,6 +1,6 @@
 """Gain sweep of the PI attitude controller: how the defaults were chosen. Prints JSON; writes results.
 
-Usage: python benchmarks/tune_pi.py [--seeds 2] [--workers 2]
+Usage: python -m benchmarks.tune_pi [--seeds 2] [--workers 2]
 
 For each (kp, ki, pitch_gain_scale) — stand-up gains scaled by the default ``stand_gain_scale`` —
 three runs of ``QuadTrot-v0``: the paper's flat experiment, the same with 4 ms of IMU latency, and
@@ -17,9 +17,9 @@ import argparse
 import itertools
 
 import gymnasium as gym
-from common import machine, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
 from controllers import PIAttitudeController, PIConfig
 from quadtrot_env.evaluation import score_episode
 
@@ -80,7 +80,7 @@ def main() -> None:
             else ""
         )
         md.append(f"| {r['kp']} | {r['ki']} | {r['pitch_gain_scale']}{mark} | " + " | ".join(cells) + " |")
-    md += ["", "Produced by `python benchmarks/tune_pi.py`."]
+    md += ["", "Produced by `python -m benchmarks.tune_pi`."]
     write_results("tune_pi", result, md)
 
 

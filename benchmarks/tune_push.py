@@ -1,6 +1,6 @@
 """FootPlacementPI under the ladder's pushes: how its lean limits and brace were chosen. Prints JSON; writes results.
 
-Usage: python benchmarks/tune_push.py [--seeds 160] [--tune-seed 5000] [--tune-seed-2 6000] [--check-seed 7000]
+Usage: python -m benchmarks.tune_push [--seeds 160] [--tune-seed 5000] [--tune-seed-2 6000] [--check-seed 7000]
 [--fresh-seed 12000] [--fresh-seeds 480] [--reuse benchmarks/results/tune_push.json]
 
 The paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal direction (the
@@ -38,8 +38,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from common import machine, wilson, write_results
 
+from benchmarks.common import machine, wilson, write_results
 from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
 from controllers.foot_placement import PUSH_SPEED, PUSHED_KI_SCALE, QUICK_STEPS, STANCE_WIDENING, tip_over_lift
 from quadtrot_env.evaluation import vector_episode

@@ -1,6 +1,6 @@
 """Sweep of the PI's ``sway_gain``: how its default was chosen. Prints JSON; writes results.
 
-Usage: python benchmarks/tune_sway.py [--first-seed 10] [--seeds 10] [--workers 2]
+Usage: python -m benchmarks.tune_sway [--first-seed 10] [--seeds 10] [--workers 2]
 
 The PI reference commands the sideways part of the inverse-dynamics sway plan times ``sway_gain``
 (:mod:`controllers.pi_attitude`). For each gain, the paper's flat experiment and the same with 4 ms
@@ -17,9 +17,9 @@ from __future__ import annotations
 import argparse
 
 import gymnasium as gym
-from common import machine, meets_trot_floors, parallel_map, write_results
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
+from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
 from controllers import PIAttitudeController, PIConfig
 from quadtrot_env.evaluation import score_episode
 
@@ -80,7 +80,7 @@ def main() -> None:
     for r in rows:
         mark = " **(default)**" if r["sway_gain"] == default else ""
         md.append(f"| {r['sway_gain']}{mark} | " + " | ".join(_cell(r[c], len(seeds)) for c in CASES) + " |")
-    md += ["", "Produced by `python benchmarks/tune_sway.py`."]
+    md += ["", "Produced by `python -m benchmarks.tune_sway`."]
     write_results("tune_sway", result, md)
 
 

@@ -10,8 +10,6 @@ helper, :func:`checked_number`.
 
 from __future__ import annotations
 
-import math
-import numbers
 import os
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -26,70 +24,10 @@ from quadtrot_env.gait import (
     gait_for_command,
     stance_depth_for_period,
 )
+from quadtrot_env.validation import Bound, check_fields, checked_number
 
 PHYSICS_TIMESTEP = 0.002
 """MuJoCo timestep (s) the env runs at; a control step is ``frame_skip`` of them."""
-
-
-@dataclass(frozen=True)
-class Bound:
-    """Allowed values of a numeric field: ``low`` to ``high`` (each end closed unless ``open_*``)."""
-
-    low: float
-    high: float
-    unit: str = ""
-    integer: bool = False
-    open_low: bool = False
-    open_high: bool = False
-
-    def contains(self, x: float) -> bool:
-        above = x > self.low if self.open_low else x >= self.low
-        below = x < self.high if self.open_high else x <= self.high
-        return above and below
-
-    @property
-    def interval(self) -> str:
-        """E.g. ``(0, 3600] s``."""
-        text = f"{'(' if self.open_low else '['}{self.low:g}, {self.high:g}{')' if self.open_high else ']'}"
-        return f"{text} {self.unit}" if self.unit else text
-
-    def __str__(self) -> str:
-        return f"{'an integer' if self.integer else 'a finite number'} in {self.interval}"
-
-
-def checked_number(name: str, value: Any, bound: Bound) -> int | float:
-    """``value`` as a plain ``int``/``float`` if it is a real number (numpy scalars included, bools
-    and strings not) within ``bound``; else a ValueError naming the field, the value and the range."""
-    kind = numbers.Integral if bound.integer else numbers.Real
-    if isinstance(value, kind) and not isinstance(value, bool):
-        number = int(value) if bound.integer else float(value)
-        if math.isfinite(number) and bound.contains(number):
-            return number
-    raise ValueError(f"{name} must be {bound}; got {value!r}")
-
-
-def checked_range(name: str, value: Any, bound: Bound) -> tuple[float, float]:
-    """A ``(low, high)`` pair (tuple or list) of numbers within ``bound`` with ``low <= high``."""
-    if not (isinstance(value, (tuple, list)) and len(value) == 2):
-        raise ValueError(f"{name} must be a (low, high) pair, each in {bound.interval}; got {value!r}")
-    low, high = (checked_number(f"{name}[{i}]", v, bound) for i, v in enumerate(value))
-    if low > high:
-        raise ValueError(f"{name} must have low <= high; got {value!r}")
-    return (low, high)
-
-
-def _check_fields(obj: Any, prefix: str, scalars: dict[str, Bound], ranges: dict[str, Bound]) -> None:
-    """Check and normalise the listed fields of a frozen dataclass in place; ``None`` passes only
-    for the fields named in the class's ``_NULLABLE``."""
-    optional = getattr(obj, "_NULLABLE", ())
-    for name, bound in scalars.items():
-        value = getattr(obj, name)
-        if value is not None or name not in optional:
-            object.__setattr__(obj, name, checked_number(prefix + name, value, bound))
-    for name, bound in ranges.items():
-        value = getattr(obj, name)
-        if value is not None or name not in optional:
-            object.__setattr__(obj, name, checked_range(prefix + name, value, bound))
 
 
 REWARD_SCALE_BOUND = Bound(0.0, 1e6)
@@ -115,7 +53,7 @@ class RewardScales:
     gait: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})
+        check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})
 
 
 MAX_IMU_LATENCY = 0.1
@@ -154,7 +92,7 @@ class DomainRandomization:
     imu_latency: tuple[float, float] | None = (0.0, 0.004)
 
     def __post_init__(self) -> None:
-        _check_fields(self, "randomization.", {}, RANDOMIZATION_BOUNDS)
+        check_fields(self, "randomization.", {}, RANDOMIZATION_BOUNDS)
 
 
 RANDOMIZED_KNOBS: dict[str, str] = {
@@ -338,7 +276,7 @@ class QuadTrotConfig:
     base_policy: str = "trot"
 
     def __post_init__(self) -> None:
-        _check_fields(self, "", FIELD_BOUNDS, RANGE_BOUNDS)
+        check_fields(self, "", FIELD_BOUNDS, RANGE_BOUNDS)
         self._check_choices()
         self._check_relations()
         if self.xml_file is not None:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrot_env.config import Bound, QuadTrotConfig, checked_number, checked_range
+from quadtrot_env.config import FIELD_BOUNDS, MAX_EPISODE_DURATION, QuadTrotConfig
 from quadtrot_env.env import QuadTrotEnv
 from quadtrot_env.gait import (
     FORWARD_SPEED_RANGE,
@@ -27,6 +27,7 @@ from quadtrot_env.gait import (
     stance_depth_for_period,
 )
 from quadtrot_env.pipeline import StepPipeline
+from quadtrot_env.validation import Bound, check_fields
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 JOYSTICK_REWARD_SCALES: dict[str, float] = {
@@ -37,6 +38,22 @@ JOYSTICK_REWARD_SCALES: dict[str, float] = {
     "yaw_tracking": 1.0,
 }
 """Reward weights the joystick task changes from ``QuadTrot-v0``'s (the rest are the same)."""
+
+
+SAMPLER_RANGE_BOUNDS: dict[str, Bound] = {
+    "forward_range": FIELD_BOUNDS["forward_speed"],
+    "lateral_range": FIELD_BOUNDS["lateral_speed"],
+    "yaw_range": FIELD_BOUNDS["yaw_rate"],
+}
+"""Allowed values of both ends of each :class:`CommandSampler` range: the env's command bounds."""
+SAMPLER_BOUNDS: dict[str, Bound] = {
+    "command_interval": Bound(0.0, MAX_EPISODE_DURATION, "s", open_low=True),
+    "zero_fraction": Bound(0.0, 1.0),
+    "small_fraction": Bound(0.0, 1.0),
+    "small_speed": Bound(0.0, MAX_LATERAL_SPEED, "m/s"),
+    "small_yaw_rate": Bound(0.0, MAX_YAW_RATE, "rad/s"),
+}
+"""Allowed values of the :class:`CommandSampler`'s numeric fields."""
 
 
 @dataclass(frozen=True)
@@ -53,23 +70,7 @@ class CommandSampler:
     small_yaw_rate: float = 0.2
 
     def __post_init__(self) -> None:
-        lo, hi = FORWARD_SPEED_RANGE
-        ranges = {
-            "forward_range": Bound(lo, hi, "m/s"),
-            "lateral_range": Bound(-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
-            "yaw_range": Bound(-MAX_YAW_RATE, MAX_YAW_RATE, "rad/s"),
-        }
-        for name, bound in ranges.items():
-            object.__setattr__(self, name, checked_range(name, getattr(self, name), bound))
-        scalars = {
-            "command_interval": Bound(0.0, 3600.0, "s", open_low=True),
-            "zero_fraction": Bound(0.0, 1.0),
-            "small_fraction": Bound(0.0, 1.0),
-            "small_speed": Bound(0.0, MAX_LATERAL_SPEED, "m/s"),
-            "small_yaw_rate": Bound(0.0, MAX_YAW_RATE, "rad/s"),
-        }
-        for name, bound in scalars.items():
-            object.__setattr__(self, name, checked_number(name, getattr(self, name), bound))
+        check_fields(self, "", SAMPLER_BOUNDS, SAMPLER_RANGE_BOUNDS)
         if self.zero_fraction + self.small_fraction > 1.0:
             raise ValueError(
                 f"zero_fraction + small_fraction must be <= 1; got {self.zero_fraction} + {self.small_fraction}"

@@ -12,9 +12,9 @@ from dataclasses import replace
 import gymnasium as gym
 import numpy as np
 import pytest
-from benchmark_loader import load_benchmark
 
 import quadtrot_env  # noqa: F401
+from benchmarks import push_falls, tune_push
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
 from controllers.foot_placement import PLACEMENT, tip_over_lift
 from controllers.pi_attitude import STATE
@@ -496,7 +496,7 @@ def test_tune_push_names_the_controllers_defaults():
     ``BEFORE_SOFTER`` is the defaults without the softer integral after a push and the odometry
     trigger, ``BEFORE_KICK`` without the trigger as well as the five-fold quick steps, ``BEFORE_FIVE``
     without the five-fold quick steps alone."""
-    module = load_benchmark("tune_push")
+    module = tune_push
     assert module._config(module.DEFAULTS) == FootPlacementConfig()
     assert module._config(module.BEFORE_SOFTER) == replace(FootPlacementConfig(), pushed_ki_scale=1.0, **BEFORE_KICK)
     assert module._config(module.BEFORE_KICK) == replace(FootPlacementConfig(), **BEFORE_KICK)
@@ -513,7 +513,7 @@ def test_tune_push_reuses_only_rows_with_the_same_settings_and_seeds(tmp_path):
     """``tune_push.py --reuse``: an earlier row is taken over where its settings and seed sets are
     the same, never where one setting differs or the seeds do; a fresh run (weaker pushes too) only
     with its settings and push force recorded and equal, on the same fresh seeds."""
-    module = load_benchmark("tune_push")
+    module = tune_push
     seeds, fresh_seeds = {"tuning": [5000, 5159]}, [12000, 12479]
     row = {**module._settings(module.DEFAULTS), "tuning": {"falls": 0}, "slow_max_rms_tilt_deg": 0.7}
     run = {"falls": 1, "settings": module._settings(module.BEFORE_FIVE), "push_force_N": 600.0}
@@ -540,7 +540,7 @@ def test_push_falls_reads_the_push_behind_each_fall():
     """``benchmarks/push_falls.py`` on two of ``tune_push.py``'s falls without the quick steps: 5007
     goes over diagonally after its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
     stance widened yet (the first push had not tilted 5043 past the trigger)."""
-    module = load_benchmark("push_falls")
+    module = push_falls
     before = FootPlacementConfig(**BEFORE_QUICK)  # seed 5043 stays up with the quick steps
     (first,) = module.run(5007, 1, before)["falls"]
     assert (first["push"], first["widened_at_push"], first["mode"]) == (1, False, "diagonal")
@@ -555,7 +555,7 @@ def test_push_falls_reads_the_push_behind_each_fall():
 def test_push_falls_sweep_variants_are_valid_settings():
     """Every variant ``benchmarks/push_falls.py --sweep`` runs is a FootPlacementConfig the controller
     accepts (a renamed field would fail here, not after a sweep's first rows)."""
-    module = load_benchmark("push_falls")
+    module = push_falls
     env = gym.make("QuadTrot-v0")
     for changes in module.SWEEP:
         FootPlacementPI(env, FootPlacementConfig(**changes))
@@ -565,7 +565,7 @@ def test_push_falls_sweep_variants_are_valid_settings():
 def test_push_falls_trace_follows_one_robot_to_its_fall():
     """``push_falls.py --trace``: seed 5007 without the quick steps (it falls, above), written every
     other step from 2 s on and at the fall, each foot's contact, plan, brace, height and offset."""
-    module = load_benchmark("push_falls")
+    module = push_falls
     result, md = module.trace(5007, 2.0, BEFORE_QUICK)
     rows = result["rows"]
     assert result["fell"] and result["pushes"][0]["at_s"] < rows[-1]["t_s"]
@@ -579,7 +579,7 @@ def test_push_falls_trace_follows_one_robot_to_its_fall():
 def test_push_falls_report_of_a_run_without_falls_says_so():
     """A plain ``push_falls.py`` run in which no robot fell reports the count and its interval, and
     no breakdown of falls that did not happen."""
-    module = load_benchmark("push_falls")
+    module = push_falls
     result = {"seeds": [30000, 30959], "config_changes": {}, "summary": module.summary([], 960), "falls": []}
     md = module.falls_report(result, 1.0)
     assert md[-1].endswith("0 falls of 960 (0.0%; 95 % Wilson interval 0.0% to 0.4%).")

@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 import pytest
-from benchmark_loader import load_benchmark
 
+from benchmarks import bench_frontier
 from quadtrot_env.config import QuadTrotConfig
 
-bf = load_benchmark("bench_frontier")
+bf = bench_frontier
 
 
 @pytest.mark.parametrize("edge", [0.05, 0.3, 0.5, 0.71, 0.999])

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from benchmark_loader import load_benchmark
+
+from benchmarks import mutation as mutation_module
 
 
 @pytest.fixture(scope="module")
 def mutation():
-    return load_benchmark("mutation")
+    return mutation_module
 
 
 def test_wilson_interval_matches_its_formula(mutation):

@@ -10,7 +10,8 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from benchmark_loader import load_benchmark
+
+from benchmarks import rl_vs_pi
 
 pytest.importorskip("stable_baselines3")
 
@@ -319,7 +320,7 @@ def test_evaluate_cli_runs_the_shipped_agent(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_rl_vs_pi_runs_on_one_seed(tmp_path):
-    result = load_benchmark("rl_vs_pi").main(
+    result = rl_vs_pi.main(
         ["--agents", str(SHIPPED), "--seeds", "1", "--cases", "push", "--workers", "1", "--out", str(tmp_path)]
     )
     row = result["results"]["push"]
