@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 import quadtrot_env  # noqa: F401  (registers the envs)
 from benchmarks.bench_ladder import PARTS, case_name
+from benchmarks.common import episode_steps
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 
 POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
@@ -40,17 +41,9 @@ VECTOR_ROBOTS, VECTOR_STEPS = 4, 600
 def episode_hash(env_id: str, kwargs: dict[str, Any], policy: str, seed: int) -> str:
     """SHA-256 of every action ``policy`` emits over one episode."""
     env = gym.make(env_id, **kwargs)
-    ctrl = POLICIES[policy](env)
     digest = hashlib.sha256()
-    obs, _ = env.reset(seed=seed)
-    state, start = None, np.array([True])
-    while True:
-        action, state = ctrl.predict(obs, state, start)
-        start = np.array([False])
+    for action, *_ in episode_steps(env, POLICIES[policy](env), seed):
         digest.update(np.ascontiguousarray(action, dtype=np.float64).tobytes())
-        obs, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            break
     env.close()
     return digest.hexdigest()
 

@@ -1,7 +1,8 @@
 """Failure frontiers: for every policy and stress axis, the hardest level it still walks at.
 
 Usage: python -m benchmarks.bench_frontier [--policies pi ...] [--axes push ...] [--seeds 20]
-[--first-seed 3000] [--tol 0.0625] [--base-speed 0.3] [--resume] [--quick] [--json] [--out DIR]
+[--first-seed 3000] [--tol 0.0625] [--base-speed 0.3] [--resume] [--checkpoint PATH] [--quick] [--json]
+[--out DIR]
 
 **What it measures.** For each policy (the classical ladder :data:`LADDER` and each shipped PPO
 agent under ``benchmarks/agents/ppo_residual_push/seed_*``) and each stress axis (:func:`axes`),
@@ -47,8 +48,10 @@ knobs, as in ``benchmarks/rl_vs_pi.py``. Seeds start at 3000: never used for tun
 (gait 100-109, robustness 0-19, rl_vs_pi 2000-2019, training 1-5 and 1000-1004).
 
 Writes ``benchmarks/results/frontier.{json,md,png}``; every finished (policy, axis) frontier is
-appended to ``benchmarks/results/frontier_checkpoint.jsonl`` as soon as it is found, and
-``--resume`` skips those already there (for the same seeds, tolerance and axis definition).
+appended to a checkpoint as soon as it is found, and ``--resume`` skips those already there (for
+the same seeds, tolerance and axis definition). The checkpoint is a run artifact, not a result: by
+default ``runs/frontier/checkpoint.jsonl`` (gitignored) when writing to ``benchmarks/results``,
+else ``checkpoint.jsonl`` in the ``--out`` folder; ``--checkpoint PATH`` overrides both.
 """
 
 from __future__ import annotations
@@ -104,7 +107,10 @@ QUICK_TOL = 0.5
 QUICK_EPISODE = 3.0
 """``--quick``: seeds, tolerance (fraction of the axis) and episode length (s) of the smoke run."""
 AGENT_ROOT = Path(__file__).resolve().parent / "agents" / "ppo_residual_push"
-CHECKPOINT = RESULTS / "frontier_checkpoint.jsonl"
+RUN_CHECKPOINT = Path(__file__).resolve().parents[1] / "runs" / "frontier" / "checkpoint.jsonl"
+"""The checkpoint of a run that writes to ``benchmarks/results`` (``runs/`` is gitignored)."""
+CHECKPOINT_NAME = "checkpoint.jsonl"
+"""The checkpoint's name inside any other ``--out`` folder."""
 NAME = "frontier"
 
 # --- the axes (hardest levels; the config bounds may cut them) ---------------------------------
@@ -670,6 +676,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--resume", action="store_true", help="skip (policy, axis) pairs in the checkpoint")
     parser.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help=f"resume checkpoint (default {RUN_CHECKPOINT.relative_to(RUN_CHECKPOINT.parents[2])} for "
+        f"benchmarks/results, else {CHECKPOINT_NAME} in --out)",
+    )
+    parser.add_argument(
         "--quick",
         action="store_true",
         help=f"smoke run: {QUICK_SEEDS} seeds, tol {QUICK_TOL:g}, "
@@ -688,14 +701,21 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args.tol = args.tol or (QUICK_TOL if args.quick else DEFAULT_TOL)
     if args.out is None:
         args.out = Path(tempfile.gettempdir()) / "frontier_quick" if args.quick else RESULTS
+    if args.checkpoint is None:
+        args.checkpoint = default_checkpoint(args.out)
     return args
+
+
+def default_checkpoint(out: Path) -> Path:
+    """Where a run writing its results to ``out`` keeps its checkpoint: never among the results."""
+    return RUN_CHECKPOINT if out.resolve() == RESULTS.resolve() else out / CHECKPOINT_NAME
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     began = time.perf_counter()
     settings = Settings(args.seeds, args.first_seed, args.tol, args.base_speed, QUICK_EPISODE if args.quick else None)
     axis_defs = {n: a for n, a in axes(args.base_speed).items() if n in args.axes}
-    checkpoint = args.out / CHECKPOINT.name
+    checkpoint = args.checkpoint
     done = {json.dumps(r["key"], sort_keys=True): r for r in read_checkpoint(checkpoint)} if args.resume else {}
     records: dict[tuple[str, str], dict[str, Any]] = {}
     cache: dict[str, Batch] = {}

@@ -18,13 +18,11 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
+from benchmarks.common import machine, meets_trot_floors, parallel_map, scored_episodes, write_results
 from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
-from quadtrot_env.evaluation import score_episode
 
 REFERENCE_XML = Path(__file__).resolve().parents[2] / "shared" / "reference" / "anymal_c_menagerie_collision.xml"
 MODELS = {"ours": {}, "menagerie": {"xml_file": str(REFERENCE_XML)}}
@@ -39,9 +37,7 @@ KEYS += ("swing_load_fraction", "max_abs_roll_deg", "max_abs_pitch_deg", "forwar
 
 
 def run_one(model: str, gait: str, policy: str, seed: int) -> dict[str, float]:
-    env = gym.make("QuadTrot-v0", **MODELS[model], **GAITS[gait])
-    m = score_episode(env, POLICIES[policy](env), seed)
-    env.close()
+    (m,) = scored_episodes({**MODELS[model], **GAITS[gait]}, POLICIES[policy], [seed])
     return {k: m[k] for k in KEYS}
 
 

@@ -29,7 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import machine, parallel_map, write_results
+from benchmarks.common import episode_steps, machine, parallel_map, write_results
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 
 POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
@@ -59,13 +59,8 @@ def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
     """One episode's measures (see the module doc)."""
     env = gym.make("QuadTrot-v0", **kwargs)
     cfg = env.unwrapped.config
-    ctrl = POLICIES[policy](env)
-    obs, _ = env.reset(seed=seed)
-    state, start, rows, fell = None, True, [], False
-    while True:
-        action, state = ctrl.predict(obs, state, np.array([start]))
-        start = False
-        obs, _, terminated, truncated, info = env.step(action)
+    rows, fell = [], False
+    for _, info, terminated, truncated in episode_steps(env, POLICIES[policy](env), seed):
         if info["time"] >= cfg.stand_duration + SETTLE:
             rows.append(
                 (
@@ -78,7 +73,6 @@ def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
             )
         if terminated or truncated:
             fell = bool(terminated)
-            break
     env.close()
     r = np.array(rows) if rows else np.zeros((1, 5))
     command = np.array(env.unwrapped.setup.command)

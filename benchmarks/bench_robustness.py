@@ -1,19 +1,22 @@
 """The classical ladder (open loop, PI reference, foot placement) across the scenarios, on the same seeds. Prints JSON; writes results.
 
 Usage: python -m benchmarks.bench_robustness [--seeds 20] [--scenarios push payload ...] [--workers 2]
-[--foot-placement JSON --name NAME]
+[--foot-placement JSON --name NAME] [--out DIR]
 
 Every (scenario, policy, seed) episode is the default 9 s run of ``QuadTrot-v0`` with that
 scenario's preset; metrics come from the simulator state (``info``), attitude after the first half
 cycle of trot. Writes ``benchmarks/results/robustness.{json,md,png}``. ``--foot-placement`` runs
 FootPlacementPI with those :class:`~controllers.FootPlacementConfig` fields changed from its
-defaults (a variant, e.g. ``'{"brace_step_out": 0.08}'``), written under ``--name``.
+defaults (a variant, e.g. ``'{"brace_step_out": 0.08}'``), written under ``--name``; a variant is
+an investigation, not the headline, so it goes to ``benchmarks/results/archive/`` (``--out``
+chooses the folder either way).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -21,7 +24,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
+from benchmarks.common import ARCHIVE, RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
 from controllers import FootPlacementConfig, FootPlacementPI, OpenLoopTrot, PIAttitudeController
 from quadtrot_env.config import SCENARIOS
 from quadtrot_env.evaluation import score_episode
@@ -43,7 +46,7 @@ def run_case(case: str, policy: str, seed: int, changes: dict[str, Any]) -> dict
     """One episode; ``changes``: FootPlacementConfig fields changed for the foot-placement policy."""
     env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS[case])
     if policy == "foot_placement":
-        controller = FootPlacementPI(env, FootPlacementConfig(**changes))
+        controller = FootPlacementPI(env, FootPlacementConfig.from_dict(changes))
     else:
         controller = POLICIES[policy](env)
     m = score_episode(env, controller, seed)
@@ -111,8 +114,15 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--foot-placement", type=json.loads, default={}, help="FootPlacementConfig fields to change")
     parser.add_argument("--name", default="robustness", help="results file name")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="results folder (default benchmarks/results, or benchmarks/results/archive for a --foot-placement variant)",
+    )
     args = parser.parse_args()
-    FootPlacementConfig(**args.foot_placement)  # a bad field fails here, not in a worker
+    FootPlacementConfig.from_dict(args.foot_placement)  # a bad field fails here, not in a worker
+    out = args.out or (ARCHIVE if args.foot_placement else RESULTS)
     table = evaluate(args.scenarios, args.seeds, args.workers, args.foot_placement)
     checks = {
         "pi_never_falls_in_push": table.get("push", {}).get("pi", {}).get("fall_rate") == 0.0,
@@ -153,18 +163,15 @@ def main() -> None:
                 f"{r['trots']}/{r['episodes']} | {r['diagonal_agreement_mean']:.2f} | " + " | ".join(cells) + " |"
             )
     md += ["", "Checks: " + ", ".join(f"{k} = {v}" for k, v in checks.items()), "", f"![robustness]({args.name}.png)"]
+    flags = [f"--foot-placement '{json.dumps(args.foot_placement)}' --name {args.name}"] if args.foot_placement else []
+    flags += [f"--out {args.out}"] if args.out is not None else []
     md += [
         "",
-        "Produced by `python -m benchmarks.bench_robustness`"
-        + (
-            f" with `--foot-placement '{json.dumps(args.foot_placement)}' --name {args.name}`."
-            if args.foot_placement
-            else "."
-        ),
+        "Produced by `python -m benchmarks.bench_robustness`" + (f" with `{' '.join(flags)}`." if flags else "."),
     ]
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    plot(table, RESULTS / f"{args.name}.png")
-    write_results(args.name, result, md)
+    out.mkdir(parents=True, exist_ok=True)
+    plot(table, out / f"{args.name}.png")
+    write_results(args.name, result, md, out_dir=out)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,7 @@ import quadtrot_env  # noqa: E402, F401  (registers QuadTrot-v0)
 from benchmarks.common import machine, write_results  # noqa: E402
 from controllers import PIAttitudeController  # noqa: E402
 from quadtrot_env import rewards, step_math  # noqa: E402
+from quadtrot_env.info import step_info  # noqa: E402
 from quadtrot_env.kinematics import solve_rows  # noqa: E402
 from quadtrot_env.model import load_model  # noqa: E402
 from quadtrot_env.physics import BatchPhysics  # noqa: E402
@@ -137,6 +138,9 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
     ph = p.physics
     actions, rows = zero[None], p.all_rows
     kin = setup.kinematics
+    ids = p.actuators  # the pipeline writes its joint targets through a slice when the ids run on
+    consecutive = len(ids) and np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids)))
+    actuators = slice(int(ids[0]), int(ids[0]) + len(ids)) if consecutive else ids
     parts = {
         "action check": lambda: step_math.clip_actions(actions, p.action, rows),
         "foot targets": lambda: step_math.foot_targets(
@@ -151,7 +155,7 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             p.targets,
         ),
         "IK": lambda: solve_rows(p.targets, kin._ik_table, rows, p.q, p.outcome),
-        "set joint targets": lambda: ph.ctrl.__setitem__((slice(None), p._act_sel), p.q.reshape(1, -1)),
+        "set joint targets": lambda: ph.ctrl.__setitem__((slice(None), actuators), p.q.reshape(1, -1)),
         "observe (divergence, contacts, IMU, observation, motion, termination)": lambda: step_math.observe(
             ph.qpos,
             ph.qvel,
@@ -196,7 +200,7 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             p.terms,
             p.reward,
         ),
-        "info dict": lambda: env._step_info(p.outcome[0].tolist()),
+        "info dict": lambda: step_info(p, env.data.geom_xpos[env.world.ids.foot_geoms], 0),
     }
     out = {}
     for name, fn in parts.items():

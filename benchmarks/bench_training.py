@@ -64,7 +64,7 @@ def ppo_run(env_id: str, env_kwargs: dict, steps: int, n_envs: int, backend: str
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv, VecMonitor, VecNormalize
 
-    from quadtrot_env.train import load_hyperparams
+    from quadtrot_env.run_plan import load_hyperparams
 
     hp = load_hyperparams("ppo")
     for key in ("n_envs", "n_timesteps", "policy", "env_kwargs"):

@@ -1,4 +1,5 @@
-"""Plumbing shared by the benchmark scripts: machine info and writing JSON + markdown results."""
+"""Plumbing shared by the benchmark scripts: machine info, writing JSON + markdown results, the
+trot floors, and the episode loops (one policy's steps, scored episodes over seeds)."""
 
 from __future__ import annotations
 
@@ -6,16 +7,24 @@ import json
 import math
 import os
 import platform
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 from tqdm import tqdm
 
+if TYPE_CHECKING:  # the episode helpers import the env only when called: mutation.py needs none of it
+    import gymnasium as gym
+
+    from quadtrot_env.evaluation import Policy
+
 RESULTS = Path(__file__).resolve().parent / "results"
+"""The headline results (indexed in ``results/README.md``)."""
+ARCHIVE = RESULTS / "archive"
+"""Investigations kept for the record: the default output of the sweeps and variants."""
 
 
 def machine() -> dict[str, Any]:
@@ -80,3 +89,35 @@ def write_results(name: str, result: dict[str, Any], markdown: list[str], out_di
     md.write_text("\n".join(markdown) + "\n")
     print(json.dumps(result, indent=2))
     return md
+
+
+def episode_steps(env: gym.Env, policy: Policy, seed: int) -> Iterator[tuple[np.ndarray, dict[str, Any], bool, bool]]:
+    """One episode of ``policy`` (SB3's ``predict``, deterministic) from ``env.reset(seed=seed)``:
+    yields ``(action, info, terminated, truncated)`` after each control step, until the episode ends."""
+    obs, _ = env.reset(seed=seed)
+    state, start = None, np.array([True])
+    while True:
+        action, state = policy.predict(obs, state, start)
+        start = np.array([False])
+        obs, _, terminated, truncated, info = env.step(action)
+        yield action, info, terminated, truncated
+        if terminated or truncated:
+            return
+
+
+def scored_episodes(
+    env_kwargs: dict[str, Any], make_policy: Callable[[gym.Env], Policy], seeds: list[int], env_id: str = "QuadTrot-v0"
+) -> list[dict[str, float]]:
+    """:func:`~quadtrot_env.evaluation.score_episode` of ``make_policy(env)`` on one
+    ``gym.make(env_id, **env_kwargs)`` for each of ``seeds`` in turn (the env closed after)."""
+    import gymnasium as gym
+
+    import quadtrot_env  # noqa: F401  (registers the envs)
+    from quadtrot_env.evaluation import score_episode
+
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        policy = make_policy(env)
+        return [score_episode(env, policy, s) for s in seeds]
+    finally:
+        env.close()

@@ -1,6 +1,6 @@
 """What the falls FootPlacementPI has left under the ladder's pushes look like. Prints JSON; writes results.
 
-Usage: python -m benchmarks.push_falls [--first-seed 20000] [--seeds 960] [--config JSON --name NAME] [--sweep]
+Usage: python -m benchmarks.push_falls [--first-seed 20000] [--seeds 960] [--variant NAME] [--config JSON --name NAME] [--sweep]
 [--cadence] [--false-alarms] [--trace SEED --start S]
 
 The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tune_push.PUSH`) on
@@ -8,16 +8,17 @@ The ladder's push case (600 N × 0.1 s every 2 s at the paper's gait, :data:`tun
 For every fall, from the push schedule drawn at reset and the controller's own state: the last
 push before the fall (which one of the episode, its time since the last switch of the diagonal
 pairs, its direction in the world frame, 0° = the walking direction +x, 90° = left), whether the
-stance widening was on when it came (:class:`~controllers.foot_placement.FootPlacementPI` widens
-only after the IMU tilt passes ``push_tilt``, for ``widen_hold`` s), the time since the push before
+stance widening was on when it came (:mod:`controllers.push_recovery` widens only after a push is
+seen, for ``widen_hold`` s), the time since the push before
 it, how long the robot took to fall, and how it fell (roll and pitch at the end: *side* where the
 roll is more than twice the pitch, *front/back* the other way round, else *diagonal*).
-``--config`` runs :class:`~controllers.FootPlacementConfig` with those fields changed instead of its
-defaults (a variant), written under ``--name``. Writes ``benchmarks/results/push_falls.{json,md}``.
+``--variant`` starts from a named variant of ``benchmarks/variants.json`` instead of the defaults,
+and ``--config`` changes :class:`~controllers.FootPlacementConfig` fields on top (JSON, the ``pi``
+and ``recovery`` fields nested, e.g. ``'{"recovery": {"quick_steps": 3}}'``), written under ``--name``. Writes ``benchmarks/results/push_falls.{json,md}``.
 ``--sweep`` instead runs every variant of :data:`SWEEP` on the same robots and writes only their
 fall counts, to ``push_falls_sweep.{json,md}``: how much the count moves with the gains.
 ``--cadence`` instead runs the PI reference and FootPlacementPI without its quick steps and its
-softer integral after a push (:data:`CADENCE_CONFIG`: the plan's own cadence throughout) under the same pushes at the paper's 0.1 m/s
+softer integral after a push (:data:`CADENCE_VARIANT`: the plan's own cadence throughout) under the same pushes at the paper's 0.1 m/s
 on trots of every period of :data:`CADENCE_PERIODS` (the paper's step length shortened to keep the
 speed, ``s = v·T0/2``, and the stance depth of :func:`~quadtrot_env.gait.stance_depth_for_period`),
 on the same robots, and writes their fall counts to ``push_falls_cadence.{json,md}``: what the
@@ -46,8 +47,9 @@ from tqdm import tqdm
 
 from benchmarks.common import machine, wilson, write_results
 from benchmarks.tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, push_behind
+from benchmarks.variants import variant_changes, variant_config
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
-from controllers.foot_placement import PLACEMENT
+from controllers.push_recovery import RecoveryStatus
 from quadtrot_env import constants as C
 from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.gait import stance_depth_for_period
@@ -55,20 +57,21 @@ from quadtrot_env.vector import QuadTrotVectorEnv
 
 SWEEP: tuple[dict[str, Any], ...] = (
     {},
-    {"brace_step_out": 0.08},
+    {"recovery": {"brace_step_out": 0.08}},
     {"max_placement": 0.06},
     {"raibert_gain": 0.1, "max_placement": 0.06},
-    {"push_tilt": 0.05},
-    {"brace_progress": 0.5},
-    {"brace_until": 0.7},
-    {"brace_drop": 0.008},
+    {"recovery": {"push_tilt": 0.05}},
+    {"recovery": {"brace_progress": 0.5}},
+    {"recovery": {"brace_until": 0.7}},
+    {"recovery": {"brace_drop": 0.008}},
 )
-"""``--sweep``'s variants, FootPlacementConfig fields changed from its defaults: the brace's
-step-out; the Raibert placement's range doubled (and its gain); the push trigger at 3° instead of
-4°; the brace starting later in a swing, holding longer, or at a smaller sink."""
-SWEEP_BASE: dict[str, Any] = {"quick_steps": 1}
-"""Changes in every row of ``--sweep``: it was run before the quick steps, and keeps to them (which
-also keeps the softer integral that goes with them off)."""
+"""``--sweep``'s rows, FootPlacementConfig changes (:meth:`~controllers.FootPlacementConfig.from_dict`)
+on top of :data:`SWEEP_BASE`: the brace's step-out; the Raibert placement's range doubled (and its
+gain); the tilt trigger at 3° instead of 4°; the brace starting later in a swing, holding longer,
+or at a smaller sink."""
+SWEEP_BASE = "no_quick_steps"
+"""The variant (``benchmarks/variants.json``) every row of ``--sweep`` starts from: the plan's own
+cadence, without the quick steps (and so without the softer integral and the odometry trigger)."""
 FALSE_ALARM_CASES: dict[str, dict[str, Any]] = {
     "the paper's gait": {},
     **{name: {"scenario": name} for name in ("payload", "slope", "rough", "friction", "noisy_imu")},
@@ -79,14 +82,15 @@ FALSE_ALARM_CASES: dict[str, dict[str, Any]] = {
 }
 """``--false-alarms``' undisturbed cases (env kwargs): every slow straight trot the trigger is armed on."""
 FALSE_ALARM_CONFIGS = {
-    "defaults": FootPlacementConfig(),
-    "armed all through the half period": FootPlacementConfig(push_speed_window=1.0),
-    "without the odometry trigger": FootPlacementConfig(push_speed=0.0),
+    "defaults": variant_config("defaults"),
+    "armed all through the half period": variant_config("kick_armed_throughout"),
+    "without the odometry trigger": variant_config("no_odometry_trigger"),
 }
 """``--false-alarms``' controllers: the defaults, the trigger without its window, and without the trigger."""
 CADENCE_PERIODS = (2.0, 1.0, 0.6, 0.45)
 """``--cadence``'s trot periods (s): the paper's 2 s, then faster, down to the 1 m/s trot's 0.45 s."""
-CADENCE_CONFIG = FootPlacementConfig(quick_steps=1)
+CADENCE_VARIANT = "no_quick_steps"
+CADENCE_CONFIG = variant_config(CADENCE_VARIANT)
 """``--cadence``'s FootPlacementPI: the plan's own cadence throughout (and so without the softer
 integral, which goes with the quick steps)."""
 PAPER_SPEED = 0.1
@@ -109,17 +113,26 @@ class WideningRecorder:
         self.recovering: np.ndarray | None = None
         self.action: np.ndarray | None = None
         self.state: np.ndarray | None = None
+        self.status: RecoveryStatus | None = None
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-        widened = state[:, PLACEMENT["widened"]][:, 0] > 0
-        kicked = self.policy._kicked(state)
-        recovering = widened | (state[:, PLACEMENT["pushed"]][:, 0] > 0) | (state[:, PLACEMENT["quick"]][:, 0] > 0)
+        status = self.policy.recovery_status(state)
+        widened, kicked, recovering = status.widen_left > 0, status.odometry_push, status.recovering
         self.widened.append(widened)
         self.kicked = kicked if self.kicked is None else self.kicked | kicked
         self.recovering = recovering if self.recovering is None else self.recovering | recovering
-        self.action, self.state = action, state
+        self.action, self.state, self.status = action, state, status
         return action, state
+
+
+def merged(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """FootPlacementConfig changes ``base`` with ``changes`` on top (``pi`` and ``recovery`` merged field by field)."""
+    out = {**base, **changes}
+    for name in ("pi", "recovery"):
+        if name in base and name in changes:
+            out[name] = {**base[name], **changes[name]}
+    return out
 
 
 def fall_mode(roll: float, pitch: float) -> str:
@@ -196,7 +209,9 @@ def sweep(first_seed: int, seeds: int) -> None:
     """``--sweep``: the falls of every variant of :data:`SWEEP` on the same robots."""
     rows = []
     for changes in tqdm(SWEEP, desc="push_falls sweep"):
-        falls = run(first_seed, seeds, FootPlacementConfig(**{**SWEEP_BASE, **changes}))["falls"]
+        falls = run(first_seed, seeds, FootPlacementConfig.from_dict(merged(variant_changes(SWEEP_BASE), changes)))[
+            "falls"
+        ]
         rows.append({"config_changes": changes, "falls": len(falls), "seeds_fallen": [f["seed"] for f in falls]})
     result = {**_header("push_falls_sweep", first_seed, seeds), "base_changes": SWEEP_BASE, "rows": rows}
     write_results("push_falls_sweep", result, sweep_report(result))
@@ -251,7 +266,8 @@ def cadence(first_seed: int, seeds: int) -> None:
     result = {
         **_header("push_falls_cadence", first_seed, seeds),
         "speed_mps": PAPER_SPEED,
-        "foot_placement_config_changes": {"quick_steps": CADENCE_CONFIG.quick_steps},
+        "foot_placement_variant": CADENCE_VARIANT,
+        "foot_placement_config_changes": variant_changes(CADENCE_VARIANT),
         "rows": rows,
     }
     write_results("push_falls_cadence", result, cadence_report(result))
@@ -269,7 +285,7 @@ def cadence_report(result: dict[str, Any]) -> list[str]:
         "ladder's push case). FootPlacementPI runs without its quick steps and its softer integral after a push "
         f"({result['foot_placement_config_changes']}), on the plan's own cadence; "
         "its brace and stance widening act only on periods of "
-        f"{FootPlacementConfig().recovery_min_period:g} s or more. In brackets, the 95 % Wilson interval and "
+        f"{FootPlacementConfig().recovery.min_period:g} s or more. In brackets, the 95 % Wilson interval and "
         f"how many of the falls came from a push less than {CLOSE_PUSHES} s after the one before (pushes come at "
         f"a random time in each {PUSH['push_interval']:g} s, so two can nearly add up).",
         "",
@@ -312,7 +328,7 @@ def false_alarm_report(result: dict[str, Any]) -> list[str]:
     """The markdown of ``--false-alarms``' ``result``."""
     first_seed, last = result["seeds"]
     seeds = last - first_seed + 1
-    default = FootPlacementConfig()
+    default = FootPlacementConfig().recovery
     md = [
         "# FootPlacementPI's push triggers where no push comes",
         "",
@@ -342,7 +358,7 @@ def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, A
     """``--trace``: one robot of the push case, step by step (module doc), FootPlacementConfig's
     ``changes`` applied; the result and its report."""
     env = QuadTrotVectorEnv(num_envs=1, **PUSH)
-    recorder = WideningRecorder(FootPlacementPI(env, FootPlacementConfig(**changes)))
+    recorder = WideningRecorder(FootPlacementPI(env, FootPlacementConfig.from_dict(changes)))
     obs, _ = env.reset(seed=seed)
     p = env.pipeline
     pushes = [
@@ -361,7 +377,7 @@ def trace(seed: int, start: float, changes: dict[str, Any]) -> tuple[dict[str, A
                     "pitch_deg": round(float(info["pitch_deg"][0]), 1),
                     "contact": info["foot_contact"][0].astype(int).tolist(),
                     "planned_stance": (~info["planned_swing"][0]).astype(int).tolist(),
-                    "braced": (recorder.state[0, PLACEMENT["brace"]] > 0.5).astype(int).tolist(),
+                    "braced": recorder.status.braced[0].astype(int).tolist(),
                     "foot_z_cm": np.round(100 * info["foot_pos"][0, :, 2], 1).tolist(),
                     "offset_z_cm": np.round(
                         100 * env.config.max_foot_offset * recorder.action[0, 2::3].astype(float), 1
@@ -444,7 +460,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--first-seed", type=int, default=20000)
     parser.add_argument("--seeds", type=int, default=960)
-    parser.add_argument("--config", type=json.loads, default={}, help="FootPlacementConfig fields to change")
+    parser.add_argument(
+        "--config", type=json.loads, default={}, help="FootPlacementConfig changes (JSON, pi and recovery nested)"
+    )
+    parser.add_argument("--variant", default=None, help="a variant of benchmarks/variants.json to start from")
     parser.add_argument("--name", default="push_falls", help="results file name")
     parser.add_argument("--sweep", action="store_true", help="run the variants of SWEEP instead")
     parser.add_argument("--cadence", action="store_true", help="run both controllers at every trot period")
@@ -452,6 +471,8 @@ def main() -> None:
     parser.add_argument("--trace", type=int, default=None, metavar="SEED", help="follow one robot step by step")
     parser.add_argument("--start", type=float, default=0.0, help="--trace: run time (s) to start writing at")
     args = parser.parse_args()
+    if args.variant is not None:
+        args.config = merged(variant_changes(args.variant), args.config)
     if args.trace is not None:
         write_results(f"push_falls_trace_{args.trace}", *trace(args.trace, args.start, args.config))
         return
@@ -464,7 +485,7 @@ def main() -> None:
     if args.false_alarms:
         false_alarms(args.first_seed, args.seeds)
         return
-    out = run(args.first_seed, args.seeds, FootPlacementConfig(**args.config))
+    out = run(args.first_seed, args.seeds, FootPlacementConfig.from_dict(args.config))
     stats = summary(out["falls"], args.seeds)
     result = {
         **_header("push_falls", args.first_seed, args.seeds),

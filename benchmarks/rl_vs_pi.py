@@ -24,16 +24,22 @@ import functools
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
+from benchmarks.common import (
+    RESULTS,
+    machine,
+    mean_std,
+    meets_trot_floors,
+    parallel_map,
+    scored_episodes,
+    write_results,
+)
 from controllers import OpenLoopTrot, PIAttitudeController
 from quadtrot_env.agents import load_agent
 from quadtrot_env.config import SCENARIO_KNOBS
-from quadtrot_env.evaluation import score_episode
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents" / "ppo_residual_push"
 BOOTSTRAP = 10_000
@@ -68,12 +74,8 @@ def cached_agent(agent_dir: str) -> Any:
 
 def run_one(case: str, policy: str, seed: int, agent_dir: str) -> dict[str, float]:
     agent = cached_agent(agent_dir) if policy == "agent" else None
-    env = gym.make("QuadTrot-v0", **env_kwargs(case, policy, agent.env_kwargs if agent else {}))
-    controller = {"agent": agent, "pi": PIAttitudeController, "open_loop": OpenLoopTrot}[policy]
-    if policy != "agent":
-        controller = controller(env)
-    m = score_episode(env, controller, seed)
-    env.close()
+    build = {"agent": lambda env: agent, "pi": PIAttitudeController, "open_loop": OpenLoopTrot}[policy]
+    (m,) = scored_episodes(env_kwargs(case, policy, agent.env_kwargs if agent else {}), build, [seed])
     return m
 
 

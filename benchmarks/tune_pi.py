@@ -1,6 +1,6 @@
 """Gain sweep of the PI attitude controller: how the defaults were chosen. Prints JSON; writes results.
 
-Usage: python -m benchmarks.tune_pi [--seeds 2] [--workers 2]
+Usage: python -m benchmarks.tune_pi [--seeds 2] [--workers 2] [--out DIR]
 
 For each (kp, ki, pitch_gain_scale) — stand-up gains scaled by the default ``stand_gain_scale`` —
 three runs of ``QuadTrot-v0``: the paper's flat experiment, the same with 4 ms of IMU latency, and
@@ -8,20 +8,18 @@ the fastest command (0.5 m/s). The table gives the worst seed's max |roll| / |pi
 first half cycle of trot, and how many seeds meet every trot floor (swing lift, duty, diagonal
 pairs, slip; see ``benchmarks/bench_gait.py``); an unstable setting shows up as a large tilt, a
 fall or a broken trot. The flat run alone is a poor target. Writes
-``benchmarks/results/tune_pi.{json,md}``.
+``benchmarks/results/archive/tune_pi.{json,md}`` (an investigation kept for the record; ``--out``
+changes the folder).
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+from pathlib import Path
 
-import gymnasium as gym
-
-import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
+from benchmarks.common import ARCHIVE, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
 from controllers import PIAttitudeController, PIConfig
-from quadtrot_env.evaluation import score_episode
 
 KP = (0.5, 1.0, 2.0, 3.0)
 KI = (20.0, 40.0, 60.0, 100.0)
@@ -30,9 +28,8 @@ CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}, "fast_0.5": {"fo
 
 
 def run(kp: float, ki: float, pitch: float, case: str, seeds: int) -> dict[str, float]:
-    env = gym.make("QuadTrot-v0", **CASES[case])
-    policy = PIAttitudeController(env, PIConfig(kp=kp, ki=ki, pitch_gain_scale=pitch))
-    runs = [score_episode(env, policy, s) for s in range(seeds)]
+    config = PIConfig(kp=kp, ki=ki, pitch_gain_scale=pitch)
+    runs = scored_episodes(CASES[case], lambda env: PIAttitudeController(env, config), list(range(seeds)))
     return {
         "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
         "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),
@@ -46,6 +43,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=2)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=ARCHIVE, help="results folder (default benchmarks/results/archive)")
     args = parser.parse_args()
     grid = list(itertools.product(KP, KI, PITCH_GAIN_SCALE))
     jobs = [(kp, ki, pitch, case, args.seeds) for kp, ki, pitch in grid for case in CASES]
@@ -81,7 +79,7 @@ def main() -> None:
         )
         md.append(f"| {r['kp']} | {r['ki']} | {r['pitch_gain_scale']}{mark} | " + " | ".join(cells) + " |")
     md += ["", "Produced by `python -m benchmarks.tune_pi`."]
-    write_results("tune_pi", result, md)
+    write_results("tune_pi", result, md, out_dir=args.out)
 
 
 if __name__ == "__main__":

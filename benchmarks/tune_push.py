@@ -5,26 +5,20 @@ Usage: python -m benchmarks.tune_push [--seeds 160] [--tune-seed 5000] [--tune-s
 
 The paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal direction (the
 ladder's push case, 9 s episodes), one native vector env of ``--seeds`` robots per variant, on
-two tuning sets (5000 on, and 6000 on, the unseen set until the stance widening was chosen on
-it) and on seeds never tuned on (7000 on). Variants (:data:`VARIANTS`): the stance legs' lean
-limit of the PI underneath (``PIConfig.max_correction``, the reference's 0.17 rad), the lower
-limit after a push (``FootPlacementConfig.pushed_lean_limit``, held ``push_hold`` s after the
-IMU tilt passes ``push_tilt``; equal to the first, no change), with and without the brace
-(``brace_drop = 0`` switches it off), the stance widening (``stance_widening_x``, ``_y``), the
-brace's step-out (``brace_step_out``), the quick steps (``quick_steps``, 1 = off), the softer
-integral after a push (``pushed_ki_scale``, 1 = off) and the leg odometry's push trigger
-(``push_speed``, 0 = off: a push is then seen only once the IMU tilt passes ``push_tilt``).
-For every fall it also records when, in the gait, the last push before it came: the time since
-the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a pair lifts off 0.1
-s after its switch). It also gives the centre of mass's lift over the support's side and front
-edges, with and without the widening (:func:`~controllers.foot_placement.tip_over_lift`), and
-runs the settings before the widening, before the quick steps, before the softer integral, before
-the odometry trigger, before the quick steps went from three- to five-fold, now,
-and before the quick steps with the step-out (:data:`FRESH`) on ``--fresh-seeds`` more robots
-(12000 on), with the fall rate's 95 % Wilson interval and how much of the time the robots rocked
-(tilted past :data:`ROCKING_TILT`, or had no foot on the ground), and the defaults on them under
-weaker pushes too (:data:`WEAKER_PUSHES`). ``--reuse`` takes the rows and fresh runs of an earlier
-results file whose settings and seeds are unchanged (:class:`Earlier`) instead of running them again.
+two tuning sets (5000 on, and 6000 on) and on seeds never tuned on (7000 on). The variants
+(:data:`VARIANTS`) are named settings of ``benchmarks/variants.json`` (:mod:`benchmarks.variants`),
+each switching parts of the push recovery (:mod:`controllers.push_recovery`) on or off: the
+stance legs' lean limit of the PI underneath and the lower one after a push, the brace, the stance
+widening, the brace's step-out, the quick steps, the softer integral after a push and the leg
+odometry's push trigger. For every fall it also records when, in the gait, the last push before it
+came: the time since the last switch of the diagonal pairs (0 to 1 s at the paper's 2 s period; a
+pair lifts off 0.1 s after its switch). It also gives the centre of mass's lift over the support's
+side and front edges, with and without the widening (:func:`~controllers.push_recovery.tip_over_lift`),
+and runs the variants of :data:`FRESH` on ``--fresh-seeds`` more robots (12000 on), with the fall
+rate's 95 % Wilson interval and how much of the time the robots rocked (tilted past
+:data:`ROCKING_TILT`, or had no foot on the ground), and the defaults on them under weaker pushes
+too (:data:`WEAKER_PUSHES`). ``--reuse`` takes the rows and fresh runs of an earlier results file
+whose settings and seeds are unchanged (:class:`Earlier`) instead of running them again.
 Writes ``benchmarks/results/tune_push.{json,md}``.
 """
 
@@ -34,75 +28,50 @@ import argparse
 import json
 import time
 from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from benchmarks.common import machine, wilson, write_results
-from controllers import FootPlacementConfig, FootPlacementPI, PIConfig
-from controllers.foot_placement import PUSH_SPEED, PUSHED_KI_SCALE, QUICK_STEPS, STANCE_WIDENING, tip_over_lift
+from benchmarks.variants import variant_config
+from controllers import FootPlacementConfig, FootPlacementPI, PIConfig, PushRecoveryConfig
+from controllers.push_recovery import tip_over_lift
 from quadtrot_env.evaluation import vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
-NO_WIDENING = (0.0, 0.0)
-BEFORE_WIDENING: dict[str, Any] = {
-    "lean_limit": 0.17,
-    "pushed_lean_limit": 0.10,
-    "brace": True,
-    "widening": NO_WIDENING,
-    "step_out": 0.0,
-    "quick": 1,
-    "ki_scale": 1.0,
-    "kick": 0.0,
-}
-"""The settings before the stance widening (and everything after it)."""
-BEFORE_QUICK: dict[str, Any] = {**BEFORE_WIDENING, "widening": STANCE_WIDENING}
-"""The settings before the quick steps."""
-FIRST_QUICK_STEPS = 3
-"""The quick steps' cadence (times the plan's) until they went to :data:`QUICK_STEPS`."""
-BEFORE_SOFTER: dict[str, Any] = {**BEFORE_QUICK, "quick": FIRST_QUICK_STEPS}
-"""The settings before the softer integral after a push."""
-BEFORE_KICK: dict[str, Any] = {**BEFORE_SOFTER, "ki_scale": PUSHED_KI_SCALE}
-"""The settings before the leg odometry's push trigger."""
-BEFORE_FIVE: dict[str, Any] = {**BEFORE_KICK, "kick": PUSH_SPEED}
-"""The settings before the quick steps went from three to five times the cadence."""
-DEFAULTS: dict[str, Any] = {**BEFORE_FIVE, "quick": QUICK_STEPS}
-""":class:`~controllers.FootPlacementConfig`'s defaults."""
-LOW_KI = PUSHED_KI_SCALE * PIConfig().ki
-"""The softer integral's gain (1/s), in one row all the time instead of only after a push."""
-STEP_OUT: dict[str, Any] = {**BEFORE_QUICK, "step_out": 0.08}
-"""The settings before the quick steps with the brace's step-out (``brace_step_out``, off by default)."""
-VARIANTS: tuple[dict[str, Any], ...] = (
-    {**BEFORE_WIDENING, "pushed_lean_limit": 0.17, "brace": False},  # the PI's own limits
-    {**BEFORE_QUICK, "pushed_lean_limit": 0.17, "brace": False},
-    {**BEFORE_QUICK, "pushed_lean_limit": 0.17},
-    {**BEFORE_QUICK, "brace": False},
-    BEFORE_WIDENING,
-    BEFORE_QUICK,
-    {**BEFORE_QUICK, "widening": (0.03, 0.05)},
-    STEP_OUT,
-    BEFORE_SOFTER,
-    {**BEFORE_SOFTER, "ki": LOW_KI},
-    BEFORE_KICK,
-    BEFORE_FIVE,
-    DEFAULTS,
+VARIANTS: tuple[str, ...] = (
+    "no_push_recovery",
+    "widening_only",
+    "brace_and_widening",
+    "lean_limit_and_widening",
+    "before_widening",
+    "before_quick",
+    "narrow_widening",
+    "step_out",
+    "before_softer",
+    "low_ki_throughout",
+    "before_kick",
+    "before_five",
+    "defaults",
 )
-"""Rows of the table: lean limit, lean limit after a push, brace, stance widening (x, y) (m), the
-brace's step-out (m), the quick steps (times the cadence; 1 = off), the share of the integral gain
-left after a push (1 = off), the odometry trigger's speed (m/s; 0 = off), and ``push_hold`` (s) and the PI's own integral gain ``ki`` (1/s)
-where not the default."""
-FRESH = {
-    "the settings before the widening": BEFORE_WIDENING,
-    "the settings before the quick steps": BEFORE_QUICK,
-    "the settings before the softer integral": BEFORE_SOFTER,
-    "the settings before the odometry trigger": BEFORE_KICK,
-    f"the settings before the quick steps went to {QUICK_STEPS}": BEFORE_FIVE,
-    "the defaults": DEFAULTS,
-    "the settings before the quick steps with the step-out": STEP_OUT,
-}
-"""The settings also run on ``--fresh-seeds`` robots never used for anything else."""
+"""Rows of the table, variants of ``benchmarks/variants.json`` (:mod:`benchmarks.variants`); each row
+shows its lean limit, lean limit after a push, brace, stance widening (x, y) (m), the brace's
+step-out (m), the quick steps (times the cadence; 1 = off), the share of the integral gain left
+after a push (1 = off), the odometry trigger's speed (m/s; 0 = off), and ``lean_hold`` (s) and the
+PI's own integral gain ``ki`` (1/s) where not the default."""
+FRESH: tuple[str, ...] = (
+    "before_widening",
+    "before_quick",
+    "before_softer",
+    "before_kick",
+    "before_five",
+    "defaults",
+    "step_out",
+)
+"""The variants also run on ``--fresh-seeds`` robots never used for anything else."""
 WEAKER_PUSHES = (400.0, 500.0)
 """Push forces (N, for the same 0.1 s) at which the defaults also run on the fresh robots, to show
 how the fall rate grows towards the ladder's 600 N."""
@@ -120,21 +89,25 @@ SETTLE = 2.0
 """Seconds of trot left out of the RMS tilt (as in ``bench_ladder.py``)."""
 
 
-def _config(variant: dict[str, Any]) -> FootPlacementConfig:
-    default = FootPlacementConfig()
-    x, y = variant["widening"]
-    return FootPlacementConfig(
-        stance_widening_x=x,
-        stance_widening_y=y,
-        pi=PIConfig(max_correction=variant["lean_limit"], ki=variant.get("ki", PIConfig().ki)),
-        pushed_lean_limit=variant["pushed_lean_limit"],
-        push_hold=variant.get("push_hold", default.push_hold),
-        brace_drop=default.brace_drop if variant["brace"] else 0.0,
-        brace_step_out=variant["step_out"],
-        quick_steps=variant["quick"],
-        pushed_ki_scale=variant["ki_scale"],
-        push_speed=variant["kick"],
-    )
+def settings(name: str) -> dict[str, Any]:
+    """What the table shows of variant ``name``'s settings (and a row or fresh run's ``settings``
+    in the results JSON, as :class:`Earlier` compares them)."""
+    config = variant_config(name)
+    r = config.recovery
+    out = {
+        "lean_limit": config.pi.max_correction,
+        "pushed_lean_limit": r.lean_limit,
+        "brace": r.brace_drop > 0,
+        "widening": [r.widening_x, r.widening_y],
+        "step_out": r.brace_step_out,
+        "quick": r.quick_steps,
+        "ki_scale": r.ki_scale,
+        "kick": r.push_speed,
+        "push_hold": r.lean_hold,
+    }
+    if config.pi.ki != PIConfig().ki:
+        out["ki"] = config.pi.ki
+    return out
 
 
 def slow_tilt(config: FootPlacementConfig, first_seed: int) -> float:
@@ -155,13 +128,15 @@ def slow_tilt(config: FootPlacementConfig, first_seed: int) -> float:
 
 def tip_over_lifts() -> dict[str, dict[str, float]]:
     """The centre of mass's lift (m) over the side and the front edge of the support, the plan's
-    nominal stance against the widened one (:func:`~controllers.foot_placement.tip_over_lift`)."""
+    nominal stance against the widened one (:func:`~controllers.push_recovery.tip_over_lift`)."""
     env = QuadTrotVectorEnv(num_envs=1)
     edge, height = np.abs(env.nominal_feet[0, :2]), -float(env.nominal_feet[0, 2])
     env.close()
+    recovery = PushRecoveryConfig()
+    widening = (recovery.widening_x, recovery.widening_y)
     out = {}
     for name, axis in (("side", 1), ("front", 0)):
-        plain, wide = edge[axis], edge[axis] + STANCE_WIDENING[axis]
+        plain, wide = edge[axis], edge[axis] + widening[axis]
         out[name] = {
             "edge_m": float(plain),
             "lift_m": tip_over_lift(plain, height),
@@ -237,13 +212,8 @@ def run_fresh(
     return out
 
 
-SETTINGS = frozenset(k for v in VARIANTS for k in v) | {"push_hold"}
+SETTINGS = frozenset(k for name in VARIANTS for k in settings(name))
 """The keys of a row (and of a fresh run's ``settings``) that say how the controller was set."""
-
-
-def _settings(variant: dict[str, Any]) -> dict[str, Any]:
-    """``variant`` with its ``push_hold``, as the results JSON stores it (tuples as lists)."""
-    return json.loads(json.dumps({**variant, "push_hold": _config(variant).push_hold}))
 
 
 class Earlier:
@@ -280,11 +250,12 @@ class Earlier:
         return None
 
 
-def fresh_run(variant: dict[str, Any], earlier: Earlier, first_seed: int, seeds: int, force: float) -> dict[str, Any]:
-    """:func:`run_fresh` of ``variant`` pushed with ``force`` (N), or the earlier run of it; with its settings."""
-    settings = _settings(variant)
-    out = earlier.run(settings, force) or run_fresh(_config(variant), first_seed, seeds, force)
-    return {**out, "settings": settings, "push_force_N": force}
+def fresh_run(name: str, earlier: Earlier, first_seed: int, seeds: int, force: float) -> dict[str, Any]:
+    """:func:`run_fresh` of variant ``name`` pushed with ``force`` (N), or the earlier run of it; with
+    its settings."""
+    shown = settings(name)
+    out = earlier.run(shown, force) or run_fresh(variant_config(name), first_seed, seeds, force)
+    return {**out, "variant": name, "settings": shown, "push_force_N": force}
 
 
 def _interval(r: dict[str, Any]) -> str:
@@ -308,49 +279,37 @@ def main() -> None:
     earlier = Earlier(args.reuse, {k: [v, v + args.seeds - 1] for k, v in sets.items()}, fresh_seeds)
     rows = []
     default = FootPlacementConfig()
+    rec = default.recovery
     for variant in VARIANTS:
         began = time.perf_counter()
-        config = _config(variant)
-        settings = _settings(variant)
-        row = earlier.row(settings)
+        config = variant_config(variant)
+        shown = settings(variant)
+        row = earlier.row(shown)
         if row is None:
-            row = settings
+            row = dict(shown)
             for name, first in sets.items():
                 row[name] = run(config, first, args.seeds)
             row["slow_max_rms_tilt_deg"] = slow_tilt(config, args.tune_seed)
             row["seconds"] = round(time.perf_counter() - began, 1)
+        row["variant"] = variant
         falls = ", ".join(f"{k} {row[k]['falls']}" for k in sets)
         print(f"{variant}: falls {falls}; slow tilt {row['slow_max_rms_tilt_deg']:.2f}", flush=True)
         rows.append(row)
     fresh = {}
     force = PUSH["push_force"]
-    for name, variant in FRESH.items():
-        fresh[name] = fresh_run(variant, earlier, args.fresh_seed, args.fresh_seeds, force)
+    for name in FRESH:
+        fresh[name] = fresh_run(name, earlier, args.fresh_seed, args.fresh_seeds, force)
         print(f"fresh seeds, {name}: {fresh[name]['falls']} falls of {args.fresh_seeds}", flush=True)
     weaker = {}
     for force in WEAKER_PUSHES:
-        r = weaker[f"{force:g}"] = fresh_run(DEFAULTS, earlier, args.fresh_seed, args.fresh_seeds, force)
+        r = weaker[f"{force:g}"] = fresh_run("defaults", earlier, args.fresh_seed, args.fresh_seeds, force)
         print(f"fresh seeds, the defaults, {force:g} N: {r['falls']} falls", flush=True)
     result = {
         "benchmark": "tune_push",
         "machine": machine(),
         "push": PUSH,
         "seeds": {k: [v, v + args.seeds - 1] for k, v in sets.items()},
-        "default": {
-            "lean_limit": default.pi.max_correction,
-            "pushed_lean_limit": default.pushed_lean_limit,
-            "push_tilt": default.push_tilt,
-            "push_hold": default.push_hold,
-            "brace_drop": default.brace_drop,
-            "stance_widening": STANCE_WIDENING,
-            "brace_step_out": default.brace_step_out,
-            "quick_steps": default.quick_steps,
-            "quick_hold": default.quick_hold,
-            "pushed_ki_scale": default.pushed_ki_scale,
-            "push_speed": default.push_speed,
-            "push_speed_time": default.push_speed_time,
-            "push_speed_window": default.push_speed_window,
-        },
+        "default": {"lean_limit": default.pi.max_correction, "recovery": asdict(default.recovery)},
         "tip_over_lift_m": tip_over_lifts(),
         "early_push_s": EARLY_PUSH,
         "rows": rows,
@@ -371,15 +330,15 @@ def main() -> None:
         f"the push before (two pushes back to back, up to twice the impulse: the schedule draws one push at a "
         f"random time in each {PUSH['push_interval']:g} s, and {close_text} have two pushes that close). "
         f"Defaults: lean limit {default.pi.max_correction} rad, "
-        f"{default.pushed_lean_limit} rad for {default.push_hold} s after the IMU tilt passes "
-        f"{default.push_tilt} rad, brace on ({default.brace_drop} m), feet {STANCE_WIDENING[0]} m further "
-        f"ahead / behind and {STANCE_WIDENING[1]} m further out than the plan's stance, no step-out (a braced "
-        f"foot set down {STEP_OUT['step_out']} m further out to the side than where it lifted), "
-        f"{default.quick_steps} times the cadence for {default.quick_hold:g} s after the IMU tilt passes "
-        f"{default.push_tilt} rad (the quick steps; 1 = off), the attitude PI's integral gain at "
-        f"{default.pushed_ki_scale:g} of its {default.pi.ki:g} /s while the quick steps run (the softer integral; 1 = off), "
-        f"and a push seen also where every foot on the ground reads the body more than {default.push_speed:g} m/s off "
-        f"its planned velocity for {default.push_speed_time:g} s, in the first {default.push_speed_window:.0%} of a half "
+        f"{rec.lean_limit} rad for {rec.lean_hold} s after the IMU tilt passes "
+        f"{rec.push_tilt} rad, brace on ({rec.brace_drop} m), feet {rec.widening_x} m further "
+        f"ahead / behind and {rec.widening_y} m further out than the plan's stance, no step-out (a braced "
+        f"foot set down {variant_config('step_out').recovery.brace_step_out} m further out to the side than where it "
+        f"lifted), {rec.quick_steps} times the cadence for {rec.quick_hold:g} s after the IMU tilt passes "
+        f"{rec.push_tilt} rad (the quick steps; 1 = off), the attitude PI's integral gain at "
+        f"{rec.ki_scale:g} of its {default.pi.ki:g} /s while the quick steps run (the softer integral; 1 = off), "
+        f"and a push seen also where every foot on the ground reads the body more than {rec.push_speed:g} m/s off "
+        f"its planned velocity for {rec.push_speed_time:g} s, in the first {rec.push_speed_window:.0%} of a half "
         "period (the odometry trigger; 0 = off).",
         "",
         "The centre of mass's lift over the edge of the support, the energy per unit weight a push must "

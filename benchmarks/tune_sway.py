@@ -1,6 +1,6 @@
 """Sweep of the PI's ``sway_gain``: how its default was chosen. Prints JSON; writes results.
 
-Usage: python -m benchmarks.tune_sway [--first-seed 10] [--seeds 10] [--workers 2]
+Usage: python -m benchmarks.tune_sway [--first-seed 10] [--seeds 10] [--workers 2] [--out DIR]
 
 The PI reference commands the sideways part of the inverse-dynamics sway plan times ``sway_gain``
 (:mod:`controllers.pi_attitude`). For each gain, the paper's flat experiment and the same with 4 ms
@@ -9,28 +9,24 @@ table gives, over the seeds: the worst sideways drift (``max_sideways_m``: how f
 average of the lateral position strays after t = 2 s; the paper's Fig. 21 floor is 2 cm), the
 forward distance (the paper's protocol plans 0.8 m; the report's floor is ±10 %), the worst max
 |roll| / |pitch| and max yaw change, falls, and the seeds meeting every trot floor. Writes
-``benchmarks/results/tune_sway.{json,md}``.
+``benchmarks/results/archive/tune_sway.{json,md}`` (an investigation kept for the record; ``--out``
+changes the folder).
 """
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-import gymnasium as gym
-
-import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
+from benchmarks.common import ARCHIVE, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
 from controllers import PIAttitudeController, PIConfig
-from quadtrot_env.evaluation import score_episode
 
 GAINS = (0.85, 0.88, 0.9, 0.93, 0.95, 1.0)
 CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}}
 
 
 def run(gain: float, case: str, seeds: list[int]) -> dict[str, float]:
-    env = gym.make("QuadTrot-v0", **CASES[case])
-    policy = PIAttitudeController(env, PIConfig(sway_gain=gain))
-    runs = [score_episode(env, policy, s) for s in seeds]
+    runs = scored_episodes(CASES[case], lambda env: PIAttitudeController(env, PIConfig(sway_gain=gain)), seeds)
     distance = [r["forward_distance_m"] for r in runs]
     return {
         "max_sideways_m": max(r["max_sideways_m"] for r in runs),
@@ -57,6 +53,7 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=10)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=ARCHIVE, help="results folder (default benchmarks/results/archive)")
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     jobs = [(gain, case, seeds) for gain in GAINS for case in CASES]
@@ -81,7 +78,7 @@ def main() -> None:
         mark = " **(default)**" if r["sway_gain"] == default else ""
         md.append(f"| {r['sway_gain']}{mark} | " + " | ".join(_cell(r[c], len(seeds)) for c in CASES) + " |")
     md += ["", "Produced by `python -m benchmarks.tune_sway`."]
-    write_results("tune_sway", result, md)
+    write_results("tune_sway", result, md, out_dir=args.out)
 
 
 if __name__ == "__main__":

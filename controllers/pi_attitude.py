@@ -8,80 +8,49 @@ The paper's loop, every control step:
    ``R^T·p_level``; commanding ``R_c^T·p_plan`` turns the body by ``R_c``. The compensation per leg
    is ``Δp = R_c^T·p_plan - p_plan``, added to the planned foot positions by the env.
 
-That is :meth:`PIConfig.paper` (compensation on all four feet, nothing else). On a real trot, where
-each diagonal pair spends 0.9 s alone on the ground, it is not enough, and the defaults add what the
-physics needs (each addition is a field, so each can be switched off and measured):
+That is :meth:`PIConfig.paper`. On a real trot, where each diagonal pair stands alone for most of
+a half period, it is not enough; the defaults add what the physics needs, each a field that can be
+switched off (the evidence for each is in ``docs/controllers.md``):
 
-* **CoM over the support diagonal** (``sway``): two point feet cannot hold any moment about the line
-  joining them, so the body weaves ±3 cm so that the zero-moment point stays on each support
-  diagonal (:mod:`controllers.balance`, from MuJoCo's inverse dynamics of the planned motion).
-* **Per-leg compensation** (``per_leg``): the PI's rotation is applied to the stance legs as the change
-  since each foot's touch-down (a foot lands where the level body puts it; later corrections turn the
-  body about all its stance feet together). The paper's form, one rotation for all four feet, also
-  turns the swing feet with the body: the standing correction of a few degrees then pushes the hind
-  swing foot into the floor, and the robot shuffles on three feet.
-* **Swing feet in the level frame**: a swing foot follows its plan in the gravity-aligned frame of
-  the IMU (``R_imu^T·p``), blended from where it lifted off over the first half of the swing, so it
-  clears the floor by the planned height whatever the body's tilt.
-* **Catching a fall** (``catch_gain``): between touch-downs the robot is an inverted pendulum on the
-  support line (time constant ~0.2 s, nothing to push against); the PI keeps the body level while the
-  legs lean, and a leaning robot must step into its fall. Beyond ``catch_deadband`` of lean the swing
-  feet turn with the stance legs' lean, so the foot on the falling side lands early, as a rigid
-  robot's would.
-* **Anti-windup**: the stance legs' lean is clipped at ``max_correction``; once it is, the PI's
-  integral stops where the lean saturates (back-calculation) instead of winding on. Without it a
-  push that tips the body 20° for a few tenths of a second wound the integral up by radians, and
-  the legs went on leaning the same way after the body had come back: the robot rolled from −20° to
-  +40° and fell. Under 600 N × 0.1 s pushes every 2 s (the paper's gait, seeds 5000-5079) the PI
-  fell in 19 episodes of 80 with it, 36 without (FootPlacementPI as it was then: 18 against 34); on the
-  undisturbed runs the lean never saturates and nothing changes.
-* **Heading** (not in the paper, which leaves yaw uncontrolled and so drifts): a PI on the IMU heading
-  error gives a yaw-rate command ``ω``; the feet then carry a turning stride, ``Δp +=
-  σ_i(t)·ω·Ts·(ẑ × p_nominal)`` with ``σ_i`` the foot's place in its stride (−½…½).
-* **Compliance feed-forward** (``compliance``): the joints are position servos (stiffness
-  ``actuator_kp``), so a loaded leg gives: under half the weight each foot moves by ``J·J^T/k_p·F``,
-  about 5 mm fore-aft and 11 mm sideways, front and hind legs mirrored. On a diagonal pair the part of
-  that give along the turning direction ``ẑ × p`` is the same rotation at both feet, so the body
-  sits turned by about ±0.3° over its feet, the sign flipping with the pair: a yaw step of about 0.6°
-  at every hand-over (the "yaw swing" of the paper's Fig. 20; the spreading part is held by friction
-  and does nothing). Each foot is commanded back along ``ẑ × p`` by its planned share of the weight
-  times that give, from the kinematics, ``actuator_kp`` and the nominal mass (no sensing): the
-  stance-to-stance yaw step drops to a few hundredths of a degree.
-* **Yaw hold** (``yaw_kp``, ``yaw_kd``): the turning stride steers only through the feet's travel
-  and takes seconds; the hand-over transients are faster. The leg-vector method turns the body about
-  the vertical as it tilts it: stance legs also turn by ``Rz(ψ_c)^T`` with ``ψ_c`` the change since
-  their touch-down of ``-yaw_kp·ψ - yaw_kd·(ω_z - ω_cmd)`` (IMU heading error, gyro yaw rate less
-  the commanded one). Only the change within a stance acts (no integral: the turning stride holds
-  the mean heading, and an integral here would chase the IMU's heading bias). ``yaw_kd`` damps the
-  body's yaw oscillation on its legs after each hand-over.
-  ``yaw_kp = 1``, ``yaw_kd = 0.06`` s: larger gains (2 and 0.1 s) straighten the flat run further but
-  tilt the body more with 4 ms of IMU latency (max roll 0.68° against 0.53°, seeds 0-2), and
-  ``yaw_kd = 0.15`` s shakes the robot off its trot. On faster trots the gains shrink as
-  ``(T0 / yaw_hold_period)²`` (full at the paper's 2 s, 0.09 at 0.6 s, 0.05 at 0.45 s): with the full
-  gains the heading of a 1 m/s trot (0.45 s, 0.25 s stances) swung by ±20-40°, and the heading
-  loop alone keeps it within a few degrees there.
+* **CoM over the support diagonal** (``sway``, ``sway_gain``): two point feet hold no moment about
+  the line joining them, so the body weaves so that the zero-moment point stays on each support
+  diagonal (:mod:`controllers.balance`, from MuJoCo's inverse dynamics of the planned motion); the
+  sideways part is commanded at ``sway_gain`` of the plan, a value found by a sweep.
+* **Per-leg compensation** (``per_leg``): the PI's rotation acts on the stance legs as the change
+  since each foot's touch-down, so a foot lands where the level body puts it and later corrections
+  turn the body about all its stance feet together. The paper's one rotation for all four feet
+  also turns the swing feet, which then scuff the floor.
+* **Swing feet in the level frame**: a swing foot follows its plan in the IMU's gravity-aligned
+  frame, blended in from where it lifted off over the first half of the swing, so it clears the
+  floor by the planned height whatever the body's tilt.
+* **Catching a fall** (``catch_gain``, ``catch_deadband``): between touch-downs the body is an
+  inverted pendulum on its support line; beyond the deadband of stance-leg lean the swing feet turn
+  with that lean, so the foot on the falling side lands early, as a rigid robot's would.
+* **Anti-windup**: the stance legs' lean is clipped at ``max_correction`` (or the lower limit a
+  subclass asks for, :meth:`PIAttitudeController._lean_limit`); once it is, the integral stops
+  where the lean saturates (back-calculation) instead of winding on after a push.
+* **Heading** (not in the paper, which lets yaw drift): a PI on the IMU heading error gives a
+  yaw-rate command ``ω``, carried by a turning stride ``Δp += σ_i(t)·ω·Ts·(ẑ × p_nominal)``
+  (``σ_i`` the foot's place in its stride, −½…½).
+* **Compliance feed-forward** (``compliance``): the joint servos give under load, and on a diagonal
+  pair that give turns the body about the vertical at every hand-over. Each foot is commanded back
+  along its turning direction by its planned share of the weight times its give, from the
+  kinematics, ``actuator_kp`` and the nominal mass (no sensing).
+* **Yaw hold** (``yaw_kp``, ``yaw_kd``, ``yaw_hold_period``): the stance legs also turn about the
+  vertical by the change since their touch-down of ``-yaw_kp·ψ - yaw_kd·(ω_z - ω_cmd)``, which damps
+  the hand-over transients the turning stride is too slow for (no integral: the turning stride holds
+  the mean heading). The gains shrink as ``(T0 / yaw_hold_period)²`` on faster trots.
 
-**Sway gain** (``sway_gain``): the sideways part of the sway plan is commanded at 0.93 of what the
-inverse dynamics asks for. The body's cycle-averaged lateral position follows the roll loop's
-output (each stance's lean moves the support sideways by the leg length times the PI's change, to a
-few millimetres), and with the full plan it strays 2-3 cm in the first two gait cycles (to the
-same side on each of seeds 0-7, which were looked at one by one), then partly comes back. With
-0.93 the worst drift is 1.5 cm (against 3.4 cm, seeds 10-19), roll and pitch are a little lower,
-the body weaves a little more (the roll loop takes up the rest of the balancing), and it walks
-0.76 m of the planned 0.8 m instead of 0.84 m. At 0.9 and below the forward distance reaches the
-paper floor's 0.72 m (0.85: 0.67 m, and the drift grows again). The cost: with 4 ms of IMU latency
-the max roll is 1.8° against 0.7° (the drift there is 4.1 cm against 7.2 cm), and on the Menagerie
-model the paper's trot meets its floors on fewer seeds (``benchmarks/bench_gait.py``). The number
-comes from a sweep (``benchmarks/tune_sway.py``), not from a model; why a slightly smaller weave
-keeps the body on its line is not understood.
+Gains: ``kp``, ``ki`` on roll, pitch at ``pitch_gain_scale`` of them (the pitch loop's long lever
+arms leave it the smaller margin); the loop is delay-limited. The integral is accumulated in output
+units (``I += ki·e·dt``), so a gain change never makes the output jump; ``stand_gain_scale`` scales
+both gains during the stand-up.
 
-Gains (``kp = 1``, ``ki = 40`` 1/s on roll, pitch ×0.3): the leg-vector correction turns the body
-within a control step, so the loop is delay-limited; the pitch loop, with its long fore-aft lever
-arms, has the smaller margin. ``ki = 60`` levels the flat run as well but tips over with 4 ms of
-IMU latency, and every setting without the pitch scale breaks the trot (``benchmarks/tune_pi.py``). The integral term is accumulated in output units (``I += ki·e·dt``)
-so a gain change never makes the output jump. ``stand_gain_scale`` scales both gains during the
-stand-up; it was 0.3 for the shuffling gait of earlier versions and is 1 now (at 0.3 the stand-up
-tilts more). See ``benchmarks/tune_pi.py``.
+A subclass changes the step through three hooks, each a pure read of its own state for this step
+(it decides before calling :meth:`PIAttitudeController._offsets`): the stance legs' lean limit
+(:meth:`~PIAttitudeController._lean_limit`), the integral gain
+(:meth:`~PIAttitudeController._integral_gain`) and lifting legs kept on the ground
+(:meth:`~PIAttitudeController._kept_down`).
 """
 
 from __future__ import annotations
@@ -92,25 +61,46 @@ import gymnasium as gym
 import numpy as np
 
 from controllers.balance import SwayPlan, plan_sway
-from controllers.common import as_batch, check_fields
+from controllers.common import as_batch
+from controllers.state import StateLayout
 from quadtrot_env import constants as C
 from quadtrot_env.gait import FootPlanner, TrotGait, turn_directions, turning_stride
-from quadtrot_env.layout import slices
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.rotations import gravity_to_roll_pitch, turn_back, turn_back_yaw
+from quadtrot_env.validation import Bound, check_fields, check_flags
 
-STATE_FIELDS: dict[str, int] = {
-    "integral": 2,  # roll, pitch integral terms (rad, output units)
-    "heading_integral": 1,  # yaw-rate integral term (rad/s)
-    "time": 1,  # episode time of the observation (s)
-    "touchdown": 2 * C.N_LEGS,  # per leg: the PI output minus the IMU tilt at its last touch-down (rad)
-    "liftoff": 3 * C.N_LEGS,  # per leg: its compensation (m) when it last lifted off
-    "in_air": C.N_LEGS,  # per leg: 1 while the plan has it in the air
-    "yaw_touchdown": C.N_LEGS,  # per leg: the yaw hold's output at its last touch-down (rad)
+PI_STATE = StateLayout(
+    {
+        "integral": (2,),  # roll, pitch integral terms (rad, output units)
+        "heading_integral": (),  # yaw-rate integral term (rad/s)
+        "time": (),  # episode time of the observation (s)
+        "touchdown": (C.N_LEGS, 2),  # per leg: the PI output minus the IMU tilt at its last touch-down (rad)
+        "liftoff": (C.N_LEGS, 3),  # per leg: its compensation (m) when it last lifted off
+        "in_air": (C.N_LEGS,),  # per leg: the plan has it in the air
+        "yaw_touchdown": (C.N_LEGS,),  # per leg: the yaw hold's output at its last touch-down (rad)
+    },
+    flags=("in_air",),
+)
+"""The PI's per-robot state (SB3 ``state`` columns), by name."""
+
+PI_BOUNDS: dict[str, Bound] = {
+    "kp": Bound(0.0, 100.0),
+    "ki": Bound(0.0, 1000.0, "1/s"),
+    "max_correction": Bound(0.0, 1.0, "rad"),
+    "stand_gain_scale": Bound(0.0, 10.0),
+    "pitch_gain_scale": Bound(0.0, 10.0),
+    "heading_kp": Bound(0.0, 100.0, "1/s"),
+    "heading_ki": Bound(0.0, 100.0, "1/s²"),
+    "max_yaw_rate": Bound(0.0, 10.0, "rad/s"),
+    "sway_gain": Bound(0.0, 2.0),
+    "catch_gain": Bound(0.0, 10.0),
+    "catch_deadband": Bound(0.0, 1.0, "rad"),
+    "yaw_kp": Bound(0.0, 100.0),
+    "yaw_kd": Bound(0.0, 10.0, "s"),
+    "yaw_hold_period": Bound(0.0, 10.0, "s"),
 }
-"""Columns of the controller state (SB3 ``state``), by name."""
-STATE = slices(STATE_FIELDS)
-STATE_SIZE = sum(STATE_FIELDS.values())
+"""Allowed values of :class:`PIConfig`'s numeric fields."""
+PI_FLAGS = ("heading_control", "sway", "per_leg", "compliance")
 
 
 @dataclass(frozen=True)
@@ -137,7 +127,8 @@ class PIConfig:
     compliance: bool = True
 
     def __post_init__(self) -> None:
-        check_fields(self)
+        check_fields(self, "PIConfig.", PI_BOUNDS)
+        check_flags(self, "PIConfig.", PI_FLAGS)
 
     @classmethod
     def paper(cls) -> PIConfig:
@@ -202,7 +193,7 @@ class PIAttitudeController:
         config: gains and features (:meth:`PIConfig.paper` for the paper's plain loop).
 
     ``predict(obs, state, episode_start)`` follows SB3: ``obs`` is one observation or ``(n, obs)``;
-    ``state`` is ``(n, STATE_SIZE)`` (columns :data:`STATE`) or ``None``; rows where
+    ``state`` is ``(n, state_size)`` (fields :attr:`layout`, :data:`PI_STATE` here) or ``None``; rows where
     ``episode_start`` is True start afresh. Returns ``(action, state)``. Called with ``state=None``
     the controller keeps the state itself (one env, or one batch of a fixed size), so a plain
     ``a, _ = pi.predict(obs)`` loop behaves like one that passes the state back; it starts afresh
@@ -273,8 +264,10 @@ class PIAttitudeController:
         k = np.where(step < n_stand, step, n_stand + (step - n_stand) % (len(tab["feet"]) - n_stand))
         return {name: tab[name][k] for name in ("feet", "sway", "swing", "progress", "sigma", "give")}
 
-    state_size = STATE_SIZE
-    """Columns of this controller's state (a subclass appends its own after :data:`STATE`)."""
+    layout: StateLayout = PI_STATE
+    """The fields of this controller's state (a subclass appends its own after :data:`PI_STATE`)."""
+    state_size = PI_STATE.size
+    """Columns of this controller's state."""
 
     def initial_state(self, n: int) -> np.ndarray:
         return np.zeros((n, self.state_size))
@@ -320,8 +313,8 @@ class PIAttitudeController:
         """Foot offsets ``(n, 4, 3)`` (m, base frame) of this step; updates ``state``. ``now``: the
         time-only terms to work with, the env's plan's (:meth:`_at`) unless given
         (:class:`~controllers.FootPlacementPI` passes its quick steps' after a push)."""
-        cfg = self.config
-        t_obs = state[:, STATE["time"]][:, 0]
+        cfg, layout = self.config, self.layout
+        t_obs = layout.get(state, "time")
         t = t_obs + self.dt  # the env applies this action's foot targets at the end of the step
         standing = t_obs < self.stand_duration
         tilt = gravity_to_roll_pitch(obs[:, OBS_SLICES["gravity"]])  # (n, 2)
@@ -330,7 +323,7 @@ class PIAttitudeController:
         now = self._at(t) if now is None else now
         feet, in_air = now["feet"], now["swing"]  # (n, 4, 3) planned feet minus the sway, base frame
         moved: np.ndarray | float = 0.0  # how far kept legs stand from their plan
-        kept = self._kept_down(obs, state, now, tilt)
+        kept = self._kept_down(state)
         if kept is not None:  # legs the plan has in the air, kept on the ground at ``kept[1]``
             down, at = kept
             feet = np.where(down[..., None], at, feet)
@@ -338,7 +331,7 @@ class PIAttitudeController:
             moved = feet - now["feet"]
         if cfg.per_leg:
             yaw = self._yaw_hold(obs)
-            limit = self._lean_limit(state, tilt)
+            limit = self._lean_limit(state)
             comp = self._per_leg_compensation(feet, in_air, now["progress"], u, tilt, yaw, limit, state)
         else:
             comp = turn_back(u[:, None, 0], u[:, None, 1], feet) - feet  # the paper's R_c^T p - p
@@ -346,22 +339,20 @@ class PIAttitudeController:
         offset[..., :2] -= now["sway"][:, None, :]
         if cfg.heading_control:
             offset += self._turning_stride(obs, now["sigma"], standing, state)
-        state[:, STATE["time"]] = t[:, None]
+        layout.set(state, "time", t)
         return offset
 
-    def _kept_down(
-        self, obs: np.ndarray, state: np.ndarray, now: dict[str, np.ndarray], tilt: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Legs ``(n, 4)`` that the plan has in the air but that stay on the ground this step, and
-        where ``(n, 4, 3)`` (m, base frame, planned feet less the sway); they are compensated as
-        stance legs. ``now``: this step's time-only terms (:meth:`_at`); ``tilt``: the IMU's roll
-        and pitch ``(n, 2)`` (rad). The reference keeps none (``None``); :class:`~controllers.FootPlacementPI`
-        keeps a lifting foot down when the body falls towards it."""
+    def _kept_down(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Hook: legs ``(n, 4)`` that the plan has in the air but that stay on the ground this step,
+        and where ``(n, 4, 3)`` (m, base frame, planned feet less the sway); they are compensated as
+        stance legs. A pure read of ``state``. The reference keeps none (``None``);
+        :class:`~controllers.FootPlacementPI` keeps a lifting foot down when the body falls towards it."""
         return None
 
-    def _lean_limit(self, state: np.ndarray, tilt: np.ndarray) -> np.ndarray:
-        """The stance legs' lean limit per robot ``(n,)`` (rad): ``max_correction`` in the reference;
-        :class:`~controllers.FootPlacementPI` lowers it for a while after a push."""
+    def _lean_limit(self, state: np.ndarray) -> np.ndarray:
+        """Hook: the stance legs' lean limit per robot ``(n,)`` (rad), a pure read of ``state``:
+        ``max_correction`` in the reference; :class:`~controllers.FootPlacementPI` lowers it for a
+        while after a push."""
         return np.full(len(state), self.config.max_correction)
 
     def _attitude_pi(self, tilt: np.ndarray, standing: np.ndarray, state: np.ndarray) -> np.ndarray:
@@ -371,16 +362,16 @@ class PIAttitudeController:
         scale = np.where(standing, cfg.stand_gain_scale, 1.0)[:, None]
         gains = np.array([1.0, cfg.pitch_gain_scale])
         ki = self._integral_gain(state)[:, None]
-        integral = state[:, STATE["integral"]] + ki * gains * scale * error * self.dt
+        integral = self.layout.get(state, "integral") + ki * gains * scale * error * self.dt
         if not cfg.per_leg:  # the paper's loop: one rotation for every foot, clamped
             integral = np.clip(integral, -cfg.max_correction, cfg.max_correction)
-        state[:, STATE["integral"]] = integral
+        self.layout.set(state, "integral", integral)
         u = cfg.kp * gains * scale * error + integral
         return u if cfg.per_leg else np.clip(u, -cfg.max_correction, cfg.max_correction)
 
     def _integral_gain(self, state: np.ndarray) -> np.ndarray:
-        """The attitude loop's integral gain per robot ``(n,)`` (1/s): ``ki`` in the reference;
-        :class:`~controllers.FootPlacementPI` lowers it for a while after a push."""
+        """Hook: the attitude loop's integral gain per robot ``(n,)`` (1/s), a pure read of ``state``:
+        ``ki`` in the reference; :class:`~controllers.FootPlacementPI` lowers it for a while after a push."""
         return np.full(len(state), self.config.ki)
 
     def _yaw_hold(self, obs: np.ndarray) -> np.ndarray:
@@ -407,12 +398,12 @@ class PIAttitudeController:
         """Compensation ``(n, 4, 3)``: stance legs turn by the PI's change since their touch-down (and
         about the vertical by the yaw hold's change since then); swing legs move from their
         lift-off offset to the level frame (plus the catch)."""
-        cfg, n = self.config, len(feet)
-        was_in_air = state[:, STATE["in_air"]] > 0.5
-        touchdown = state[:, STATE["touchdown"]].reshape(n, C.N_LEGS, 2)
+        cfg, n, layout = self.config, len(feet), self.layout
+        was_in_air = layout.get(state, "in_air")
+        touchdown = layout.get(state, "touchdown")
         u = self._unwound(u, touchdown, ~was_in_air & ~in_air, limit, state)
-        liftoff = state[:, STATE["liftoff"]].reshape(n, C.N_LEGS, 3)
-        yaw_touchdown = state[:, STATE["yaw_touchdown"]]
+        liftoff = layout.get(state, "liftoff")
+        yaw_touchdown = layout.get(state, "yaw_touchdown")
         landed = was_in_air & ~in_air
         touchdown[landed] = np.broadcast_to((u - tilt)[:, None, :], (n, C.N_LEGS, 2))[landed]
         yaw_touchdown[landed] = np.broadcast_to(yaw[:, None], (n, C.N_LEGS))[landed]
@@ -428,10 +419,10 @@ class PIAttitudeController:
             level += self._catch(feet, in_air, lean)
         b = _blend(2.0 * progress)[..., None]  # progress: 0 → 1 over the airborne time
         swing_comp = (1.0 - b) * liftoff + b * level
-        state[:, STATE["touchdown"]] = touchdown.reshape(n, -1)
-        state[:, STATE["liftoff"]] = liftoff.reshape(n, -1)
-        state[:, STATE["in_air"]] = in_air
-        state[:, STATE["yaw_touchdown"]] = yaw_touchdown
+        layout.set(state, "touchdown", touchdown)
+        layout.set(state, "liftoff", liftoff)
+        layout.set(state, "in_air", in_air)
+        layout.set(state, "yaw_touchdown", yaw_touchdown)
         return np.where(in_air[..., None], swing_comp, stance_comp)
 
     def _unwound(
@@ -446,7 +437,7 @@ class PIAttitudeController:
         lo = np.where(legs, touchdown, -np.inf).max(axis=1) - limit
         hi = np.where(legs, touchdown, np.inf).min(axis=1) + limit
         held = np.where(stance.any(axis=1)[:, None] & (lo <= hi), np.clip(u, lo, hi), u)
-        state[:, STATE["integral"]] -= u - held
+        self.layout.set(state, "integral", self.layout.get(state, "integral") - (u - held))
         return held
 
     def _catch(self, feet: np.ndarray, in_air: np.ndarray, lean: np.ndarray) -> np.ndarray:
@@ -466,9 +457,7 @@ class PIAttitudeController:
         """How far each foot gives way along its turning direction under its planned share of the
         weight, ``(n, 4, 3)`` (m, base frame): ``F_i·g_i·t̂_i`` (:func:`_leg_compliance`). The weight
         is split equally over the feet the plan has on the ground (a foot in its load-transfer window
-        counts fully), and fades in over the stand-up. Following the plan's loading ramps instead
-        (shares rising with the stance depth) was tried: the yaw was the same and the body drifted
-        further sideways (3.8-4.0 cm against 2.8-3.2 cm, ``quadtrot paper`` seeds 0-1)."""
+        counts fully), and fades in over the stand-up."""
         level = np.where((t < self.stand_duration)[:, None], 1.0, np.where(swing, 0.0, 1.0))
         share = level / np.maximum(level.sum(axis=1, keepdims=True), 1e-9)
         c = self._compliance
@@ -489,11 +478,11 @@ class PIAttitudeController:
         cfg = self.config
         error = -obs[:, OBS_SLICES["heading_error"]][:, 0]
         integral = np.clip(
-            state[:, STATE["heading_integral"]][:, 0] + cfg.heading_ki * error * self.dt,
+            self.layout.get(state, "heading_integral") + cfg.heading_ki * error * self.dt,
             -cfg.max_yaw_rate,
             cfg.max_yaw_rate,
         )
-        state[:, STATE["heading_integral"]] = integral[:, None]
+        self.layout.set(state, "heading_integral", integral)
         rate = np.clip(cfg.heading_kp * error + integral, -cfg.max_yaw_rate, cfg.max_yaw_rate)
         rate = np.where(standing, 0.0, rate)
         return turning_stride(sigma, rate, self.gait.swing_duration, self._turn_dir)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from quadtrot_env.base_policy import check_base_policy
 from quadtrot_env.gait import (
     FORWARD_SPEED_RANGE,
     MAX_LATERAL_SPEED,
@@ -122,7 +123,6 @@ SCENARIO_KNOBS: tuple[str, ...] = (
 )
 """Every kwarg that describes the world rather than the agent (dropped when a scenario is swapped)."""
 
-BASE_POLICIES = ("trot", "pi")
 MAX_SLOPE_DEG = 15.0
 """Steepest ground allowed (deg)."""
 MAX_TERRAIN_AMPLITUDE = 0.1
@@ -227,9 +227,10 @@ class QuadTrotConfig:
             0.1), rounded to physics steps (2 ms).
         domain_randomization: sample :class:`DomainRandomization` ranges at every reset.
         randomization: the ranges used by ``domain_randomization``.
-        base_policy: ``"trot"`` (the action adds to the open-loop trot) or ``"pi"`` (the action adds
-            to the PI reference controller's action, run inside the env: a residual on the
-            classical loop).
+        base_policy: ``"trot"`` (the action adds to the open-loop trot) or a name registered in
+            :mod:`quadtrot_env.base_policy`: ``"pi"`` (registered by ``import controllers``) adds
+            the action to the PI reference controller's, run inside the env: a residual on the
+            classical loop.
     """
 
     _NULLABLE = ("forward_speed", "friction")
@@ -292,8 +293,7 @@ class QuadTrotConfig:
     def _check_choices(self) -> None:
         if not isinstance(self.scenario, str) or self.scenario not in SCENARIOS:
             raise ValueError(f"unknown scenario {self.scenario!r}; allowed: {sorted(SCENARIOS)}")
-        if not isinstance(self.base_policy, str) or self.base_policy not in BASE_POLICIES:
-            raise ValueError(f"base_policy must be one of {BASE_POLICIES}; got {self.base_policy!r}")
+        check_base_policy(self.base_policy)
         if not isinstance(self.domain_randomization, (bool, np.bool_)):
             raise ValueError(f"domain_randomization must be True or False; got {self.domain_randomization!r}")
         object.__setattr__(self, "domain_randomization", bool(self.domain_randomization))

@@ -7,7 +7,6 @@ its own ``MjData``; the world (model, scenarios) is :mod:`quadtrot_env.world`.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -18,14 +17,14 @@ from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import EzPickle
 
 from quadtrot_env import constants as C
-from quadtrot_env import rewards
 from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.display import has_display, require_display
+from quadtrot_env.info import reset_info, step_info
 from quadtrot_env.model import default_scene_path
 from quadtrot_env.observation import OBSERVATION_STRUCTURE
 from quadtrot_env.physics import DataPhysics
 from quadtrot_env.pipeline import MAX_ANGULAR_RATE, MAX_COMMAND, MAX_PLAN_TABLE_STEPS, StepPipeline, TrotSetup
-from quadtrot_env.tables import COUNTERS, MOTION, OUTCOME
+from quadtrot_env.tables import COUNTERS, OUTCOME
 from quadtrot_env.world import build_model
 
 __all__ = ["DEFAULT_CAMERA_CONFIG", "MAX_ANGULAR_RATE", "MAX_COMMAND", "MAX_PLAN_TABLE_STEPS", "QuadTrotEnv"]
@@ -38,11 +37,7 @@ DEFAULT_CAMERA_CONFIG = {
     "lookat": np.array([0.0, 0.0, 0.35]),
 }
 
-_ROLL, _PITCH, _HEADING = MOTION.index("roll"), MOTION.index("pitch"), MOTION.index("heading_error")
-_FORWARD, _LATERAL = MOTION.index("forward_velocity"), MOTION.index("lateral_velocity")
-_YAW_RATE = MOTION.index("yaw_rate")
 _DELAY, _SPLIT = COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
-_ERROR, _FELL, _IK_CLAMPED = OUTCOME.index("physics_error"), OUTCOME.index("fell"), OUTCOME.index("ik_clamped")
 _TERMINATED, _TRUNCATED = OUTCOME.index("terminated"), OUTCOME.index("truncated")
 
 
@@ -335,38 +330,13 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
         p.step(a[None])
         outcome = p.outcome[0].tolist()
         terminated, truncated = bool(outcome[_TERMINATED]), bool(outcome[_TRUNCATED])
-        info = self._step_info(outcome)
+        info = step_info(p, self._geom_xpos[self._foot_geoms], 0)
         if self.render_mode == "human":
             self.render()
         return p.obs[0].copy(), float(p.reward[0]), terminated, truncated, info
 
-    def _step_info(self, outcome: list[int]) -> dict[str, Any]:
-        """The step's ``info`` (the true base state, not the IMU's; see the class docstring)."""
-        p = self.pipeline
-        motion = p.motion[0].tolist()
-        info = {
-            "time": float(p.report_time[0]),
-            "roll_deg": math.degrees(motion[_ROLL]),
-            "pitch_deg": math.degrees(motion[_PITCH]),
-            "heading_error_deg": math.degrees(motion[_HEADING]),
-            "base_pos": p.base_pos[0].copy(),
-            "forward_velocity": motion[_FORWARD],
-            "lateral_velocity": motion[_LATERAL],
-            "yaw_rate": motion[_YAW_RATE],
-            "ik_clamped": bool(outcome[_IK_CLAMPED]),
-            "physics_error": bool(outcome[_ERROR]),
-            "fell": bool(outcome[_FELL]),
-            "foot_contact": p.contact[0] > 0.5,
-            "foot_force": p.foot_force[0].copy(),
-            "foot_pos": self._geom_xpos[self._foot_geoms],
-            "planned_swing": p.swing[0].copy(),
-            "command": p.v_command[0].copy(),
-        }
-        info.update(zip(rewards.INFO_KEYS, p.terms[0].tolist(), strict=True))
-        return info
-
     def _get_reset_info(self) -> dict[str, Any]:
-        return {"time": float(self.data.time), "physics_error": False}
+        return reset_info(self.pipeline, 0)
 
     def close(self) -> None:
         """Close and drop every renderer (and its GL context), so nothing outlives the env."""

@@ -10,8 +10,9 @@ Robot ``i`` of a batch reset with seed ``s + i`` walks the episode of a single e
 seed ``s + i`` (tested).
 
 :class:`TrotSetup` is what a config fixes for every robot: model ids, kinematics, gait, the foot
-plan (tabulated at every control step), observation bounds. :func:`reference_policy` is the one
-place where ``base_policy="pi"`` composes the residual action with the PI reference controller.
+plan (tabulated at every control step), observation bounds. The controller under a residual
+action (``base_policy``) comes from :mod:`quadtrot_env.base_policy`'s registry, which the
+controllers fill: the env core never imports them.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from gymnasium import spaces
 
 from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
+from quadtrot_env.base_policy import make_base_policy
 from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait, linear_stride, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
@@ -45,14 +47,6 @@ _C_STEP, _C_DELAY, _C_SPLIT = COUNTERS.index("step"), COUNTERS.index("imu_delay"
 _C_READINGS, _C_NOISE_ROW = COUNTERS.index("imu_readings"), COUNTERS.index("noise_row")
 _O = {name: OUTCOME.index(name) for name in OUTCOME}
 _IMU_QUAT, _IMU_GYRO = IMU_READING["quat"], IMU_READING["gyro"]
-
-
-def reference_policy(setup: TrotSetup) -> Any:
-    """The controller whose action the agent's adds to (``base_policy="pi"``): the PI reference of
-    :mod:`controllers`, imported here, lazily (the controllers import this package)."""
-    from controllers.pi_attitude import PIAttitudeController
-
-    return PIAttitudeController(setup)
 
 
 class TrotSetup:
@@ -268,8 +262,8 @@ class StepPipeline:
         self._noise_rng: list[Any] = [None] * n
         self._noise_state: list[Any] = [None] * n
         self._split_groups: list[tuple[int, np.ndarray]] = []
-        # The reference controller under the residual (base_policy="pi").
-        self.reference = reference_policy(setup) if cfg.base_policy == "pi" else None
+        # The controller under the residual (base_policy; None for the plain trot).
+        self.reference = make_base_policy(cfg.base_policy, setup)
         self._reference_state: np.ndarray | None = None
         self._reference_fresh = np.ones(n, dtype=bool)
 

@@ -15,9 +15,10 @@ import pytest
 
 import quadtrot_env  # noqa: F401
 from benchmarks import push_falls, tune_push
-from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
-from controllers.foot_placement import PLACEMENT, tip_over_lift
-from controllers.pi_attitude import STATE
+from benchmarks.variants import variant_changes, variant_config
+from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig, PushRecoveryConfig
+from controllers.pi_attitude import PI_STATE
+from controllers.push_recovery import tip_over_lift
 from quadtrot_env import constants as C
 from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.observation import OBS_SLICES
@@ -25,14 +26,6 @@ from quadtrot_env.rotations import gravity_to_roll_pitch
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 RF, LH = C.LEG_NAMES.index("RF"), C.LEG_NAMES.index("LH")
-BEFORE_QUICK = {"quick_steps": 1, "pushed_ki_scale": 1.0, "push_speed": 0.0}
-"""FootPlacementConfig changes that give the controller from before the quick steps (and the softer
-integral after a push, and the odometry trigger, which both need them), bit for bit."""
-BEFORE_FIVE = {"quick_steps": 3}
-"""FootPlacementConfig changes that give the controller from before the quick steps went from three to
-five times the cadence."""
-BEFORE_KICK = {**BEFORE_FIVE, "push_speed": 0.0}
-"""FootPlacementConfig changes that give the controller from before the leg odometry's push trigger."""
 PUSHES = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
 """The ladder's push case at the paper's gait."""
 
@@ -52,12 +45,8 @@ def _walk_to(env: gym.Env, policy: FootPlacementPI, t_end: float) -> tuple[np.nd
     while env.unwrapped.time < t_end - 1e-9:
         action, state = policy.predict(obs, state=state, episode_start=start)
         start = np.zeros(1, dtype=bool)
-        acted += int(
-            state[0, PLACEMENT["brace"]].any()
-            or state[0, PLACEMENT["pushed"]][0] > 0
-            or state[0, PLACEMENT["widened"]][0] > 0
-            or state[0, PLACEMENT["quick_weight"]][0] > 0
-        )
+        status = policy.recovery_status(state)
+        acted += int(status.braced.any() or status.recovering[0] or status.quick_weight[0] > 0)
         obs, *_ = env.step(action)
     return obs, state, acted
 
@@ -68,26 +57,36 @@ def _after_lift_off(env: gym.Env, seconds: float) -> float:
     return env.unwrapped.config.stand_duration + gait.swing_duration + gait.handover + seconds
 
 
+def _recovery(**changes) -> FootPlacementConfig:
+    """FootPlacementConfig with these push recovery fields changed."""
+    return FootPlacementConfig(recovery=PushRecoveryConfig(**changes))
+
+
+def _braced(policy: FootPlacementPI, state: np.ndarray) -> list[bool]:
+    """Which of the first robot's feet the brace keeps on the ground."""
+    return policy.recovery_status(state).braced[0].tolist()
+
+
 def test_a_lifting_foot_is_kept_down_when_the_body_falls_towards_it():
     env = gym.make("QuadTrot-v0")
     policy = FootPlacementPI(env)
     obs, state, braced = _walk_to(env, policy, _after_lift_off(env, 0.05))
     assert braced == 0, "the push recovery acted on the undisturbed trot"
-    off = FootPlacementPI(env, FootPlacementConfig(brace_drop=0.0))
+    off = FootPlacementPI(env, _recovery(brace_drop=0.0))
     falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))  # towards RF: right side and nose down
     kept_state, swung_state = state.copy(), state.copy()
     gap = []
     for _ in range(30):  # 0.3 s of the same fall, the plan's swing rising towards its apex
         kept, kept_state = policy.predict(falling, state=kept_state)
         swung, swung_state = off.predict(falling, state=swung_state)
-        assert kept_state[0, PLACEMENT["brace"]].tolist() == [0.0, 1.0, 0.0, 0.0]  # RF only: LH is on the rising side
+        assert _braced(policy, kept_state) == [False, True, False, False]  # RF only: LH is on the rising side
         gap.append((kept - swung).reshape(C.N_LEGS, 3)[:, 2] * env.unwrapped.config.max_foot_offset)
     gap = np.array(gap)
     assert abs(gap[0, RF]) < 0.015  # it starts where the swing would have been ...
     assert gap[-1, RF] < -0.03, f"RF is only {gap[-1, RF]:.4f} m below its swing"  # ... and stays down, pushing
     assert np.abs(gap[:, LH]).max() < 1e-6
     _, level_state = policy.predict(obs, state=state.copy())
-    assert not level_state[0, PLACEMENT["brace"]].any()
+    assert not any(_braced(policy, level_state))
 
 
 def test_brace_step_out_sets_the_braced_foot_down_further_out():
@@ -96,12 +95,13 @@ def test_brace_step_out_sets_the_braced_foot_down_further_out():
     falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))  # towards RF, as above
     kept = {}
     for out in (0.0, 0.05):
-        _, after = FootPlacementPI(env, FootPlacementConfig(brace_step_out=out)).predict(falling, state=state.copy())
-        assert after[0, PLACEMENT["brace"]].tolist() == [0.0, 1.0, 0.0, 0.0]
-        kept[out] = after[0, PLACEMENT["brace_feet"]].reshape(C.N_LEGS, 3)[RF]
+        policy = FootPlacementPI(env, _recovery(brace_step_out=out))
+        _, after = policy.predict(falling, state=state.copy())
+        assert _braced(policy, after) == [False, True, False, False]
+        kept[out] = policy.layout.get(after, "brace_feet")[0, RF]
     np.testing.assert_allclose(kept[0.05] - kept[0.0], [0.0, -0.05, 0.0], atol=1e-12)  # RF: outward is -y
     with pytest.raises(ValueError, match=r"brace_step_out must be in \[0, max_foot_offset = 0.08\] m; got 0.1"):
-        FootPlacementPI(env, FootPlacementConfig(brace_step_out=0.1))
+        FootPlacementPI(env, _recovery(brace_step_out=0.1))
 
 
 def test_a_released_foot_rejoins_its_swing_without_a_jump():
@@ -114,12 +114,12 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
         a, state = policy.predict(falling if k < 10 else obs, state=state)
         actions.append(a.reshape(C.N_LEGS, 3)[RF] * env.unwrapped.config.max_foot_offset)
         if k < 10:
-            assert state[0, PLACEMENT["brace"]][RF] == 1.0
-    assert state[0, PLACEMENT["brace"]][RF] == 0.0
+            assert _braced(policy, state)[RF]
+    assert not _braced(policy, state)[RF]
     steps = np.abs(np.diff(np.array(actions[9:]), axis=0)).max()
     assert steps < 0.004, f"RF's offset jumped by {steps:.4f} m in a step after the release"
     unfaded = FootPlacementPI(env)
-    unfaded._fade_release = lambda state, offset, released, now: offset  # the step the fade removes
+    unfaded.recovery.fade_release = lambda state, offset, step: offset  # the step the fade removes
     _, state2, _ = _walk_to(env, unfaded, _after_lift_off(env, 0.05))
     jumps = []
     for k in range(12):
@@ -131,56 +131,61 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
 def test_the_brace_stays_off_on_fast_trots():
     env = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
     policy = FootPlacementPI(env)
-    assert env.unwrapped.gait.period < policy.placement_config.recovery_min_period
+    assert env.unwrapped.gait.period < policy.placement_config.recovery.min_period
     obs, state, _ = _walk_to(env, policy, _after_lift_off(env, 0.02))
     _, state = policy.predict(_tilted(obs, math.radians(5.0), math.radians(5.0)), state=state)
-    assert not state[0, PLACEMENT["brace"]].any()
+    assert not any(_braced(policy, state))
 
 
 def test_the_stance_legs_lean_less_for_a_while_after_a_push():
     """A tilt past ``push_tilt`` holds the stance legs' lean (the PI's change since touch-down) within
-    ``pushed_lean_limit`` instead of the PI's own limit, for ``push_hold`` s after the tilt is gone,
+    ``lean_limit`` instead of the PI's own limit, for ``lean_hold`` s after the tilt is gone,
     and the wider stance for ``widen_hold`` s. Without the quick steps, whose trot would hand the
     body to the other pair within the 0.2 s held here."""
     env = gym.make("QuadTrot-v0")
-    policy = FootPlacementPI(env, FootPlacementConfig(quick_steps=1))
+    policy = FootPlacementPI(env, _recovery(quick_steps=1))
     cfg, dt = policy.placement_config, env.unwrapped.dt
+    rec = cfg.recovery
     obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
     assert acted == 0
-    pushed = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
-    unlimited = FootPlacementPI(env, replace(cfg, pushed_lean_limit=cfg.pi.max_correction))
+    pushed = _tilted(obs, roll=rec.push_tilt + 0.03, pitch=0.0)
+    unlimited = FootPlacementPI(env, replace(cfg, recovery=replace(rec, lean_limit=cfg.pi.max_correction)))
     leans = {}
     for name, controller in (("pushed", policy), ("unlimited", unlimited)):
         s = state.copy()
         for _ in range(20):  # 0.2 s: unchecked, the PI's roll output would run to -ki·0.1·0.2 = -0.8 rad
             _, s = controller.predict(pushed, state=s)
-        stance = s[0, STATE["in_air"]] < 0.5
-        u = cfg.pi.kp * -(cfg.push_tilt + 0.03) + s[0, STATE["integral"]][0]
-        leans[name] = u - s[0, STATE["touchdown"]].reshape(C.N_LEGS, 2)[stance, 0].max()
+        stance = ~PI_STATE.get(s, "in_air")[0]
+        u = cfg.pi.kp * -(rec.push_tilt + 0.03) + PI_STATE.get(s, "integral")[0, 0]
+        leans[name] = u - PI_STATE.get(s, "touchdown")[0, stance, 0].max()
         if name == "pushed":
             state = s
-    assert leans["pushed"] == pytest.approx(-cfg.pushed_lean_limit, abs=1e-9)
+    assert leans["pushed"] == pytest.approx(-rec.lean_limit, abs=1e-9)
     assert leans["unlimited"] == pytest.approx(-cfg.pi.max_correction, abs=1e-9)
     left = []
-    for _ in range(round(cfg.push_hold / dt) + 2):  # level again: the lower limit runs out
+    for _ in range(round(rec.lean_hold / dt) + 2):  # level again: the lower limit runs out
         _, state = policy.predict(obs, state=state)
-        left.append(state[0, PLACEMENT["pushed"]][0])
-    expected = np.maximum(cfg.push_hold - dt * np.arange(1, len(left) + 1), 0.0)
+        left.append(policy.recovery_status(state).lean_left[0])
+    expected = np.maximum(rec.lean_hold - dt * np.arange(1, len(left) + 1), 0.0)
     np.testing.assert_allclose(left, expected, atol=1e-9)
     assert left[0] > 0.0 and left[-1] == 0.0
-    widened = state[0, PLACEMENT["widened"]][0]  # the wider stance outlasts the lower limit
-    assert widened == pytest.approx(cfg.widen_hold - dt * len(left), abs=1e-9)
+    widened = policy.recovery_status(state).widen_left[0]  # the wider stance outlasts the lower limit
+    assert widened == pytest.approx(rec.widen_hold - dt * len(left), abs=1e-9)
 
 
 def test_brace_settings_are_checked():
-    with pytest.raises(ValueError, match=r"FootPlacementConfig.brace_drop must be a finite number >= 0; got -0.01"):
-        FootPlacementConfig(brace_drop=-0.01)
-    with pytest.raises(ValueError, match=r"FootPlacementConfig.brace_until must be in \[0, 1\]; got 1.5"):
-        FootPlacementConfig(brace_until=1.5)
-    with pytest.raises(ValueError, match=r"pushed_lean_limit must be in \[0, pi.max_correction = 0.17\]; got 0.2"):
-        FootPlacementConfig(pushed_lean_limit=0.2)
+    with pytest.raises(
+        ValueError, match=r"PushRecoveryConfig.brace_drop must be a finite number in \[0, 1\] m; got -0.01"
+    ):
+        PushRecoveryConfig(brace_drop=-0.01)
+    with pytest.raises(
+        ValueError, match=r"PushRecoveryConfig.brace_until must be a finite number in \[0, 1\]; got 1.5"
+    ):
+        PushRecoveryConfig(brace_until=1.5)
+    with pytest.raises(ValueError, match=r"recovery.lean_limit must be in \[0, pi.max_correction = 0.17\]; got 0.2"):
+        _recovery(lean_limit=0.2)
     assert FootPlacementConfig().pi == PIConfig()  # the PI's own lean limit until a push
-    assert FootPlacementConfig().pushed_lean_limit < PIConfig().max_correction
+    assert FootPlacementConfig().recovery.lean_limit < PIConfig().max_correction
 
 
 def test_the_lower_lean_limit_stays_off_on_the_undisturbed_fast_trot():
@@ -194,8 +199,8 @@ def test_the_lower_lean_limit_stays_off_on_the_undisturbed_fast_trot():
     for _ in range(env.unwrapped.max_episode_steps):
         action, state = policy.predict(obs, state=state, episode_start=start)
         start = np.zeros(1, dtype=bool)
-        lowered = int(state[0, PLACEMENT["pushed"]][0] > 0)
-        if env.unwrapped.time >= settled + policy.placement_config.push_hold:
+        lowered = int(policy.recovery_status(state).lean_left[0] > 0)
+        if env.unwrapped.time >= settled + policy.placement_config.recovery.lean_hold:
             after += lowered
             steps += 1
         else:
@@ -234,23 +239,24 @@ def test_a_push_widens_the_stance_of_a_slow_trot_for_a_while():
     """After the IMU tilt passes ``push_tilt`` the paper's 2 s trot stands ``stance_widening`` further
     out than with none (within 1.5 cm: the lean and the placement move the feet too); without a push
     it keeps the plan's stance; the 1 m/s trot never widens."""
-    cfg = FootPlacementConfig(widen_hold=10.0)  # the whole run
-    push = cfg.push_tilt + 0.03
+    cfg = _recovery(widen_hold=10.0)  # the whole run
+    rec = cfg.recovery
+    push = rec.push_tilt + 0.03
     wide = _stance_feet(cfg, tilt=push)
-    plain = _stance_feet(replace(cfg, stance_widening_x=0.0, stance_widening_y=0.0), tilt=push)
-    np.testing.assert_allclose(wide - plain, [cfg.stance_widening_x, cfg.stance_widening_y], atol=0.015)
-    np.testing.assert_array_equal(_stance_feet(cfg), _stance_feet(replace(cfg, stance_widening_y=0.0)))
+    plain = _stance_feet(replace(cfg, recovery=replace(rec, widening_x=0.0, widening_y=0.0)), tilt=push)
+    np.testing.assert_allclose(wide - plain, [rec.widening_x, rec.widening_y], atol=0.015)
+    np.testing.assert_array_equal(_stance_feet(cfg), _stance_feet(replace(cfg, recovery=replace(rec, widening_y=0.0))))
     fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
-    assert fast.unwrapped.gait.period < cfg.recovery_min_period
-    assert not FootPlacementPI(fast, cfg)._widening.any()
+    assert fast.unwrapped.gait.period < rec.min_period
+    assert not FootPlacementPI(fast, cfg).recovery.widening.any()
 
 
 def test_stance_widening_is_checked():
-    with pytest.raises(ValueError, match=r"FootPlacementConfig.stance_widening_y must be a finite number >= 0"):
-        FootPlacementConfig(stance_widening_y=-0.01)
+    with pytest.raises(ValueError, match=r"PushRecoveryConfig.widening_y must be a finite number in \[0, 1\] m"):
+        PushRecoveryConfig(widening_y=-0.01)
     env = gym.make("QuadTrot-v0")
-    with pytest.raises(ValueError, match=r"stance_widening_x must be in \[0, max_foot_offset = 0.08\] m; got 0.1"):
-        FootPlacementPI(env, FootPlacementConfig(stance_widening_x=0.1))
+    with pytest.raises(ValueError, match=r"widening_x must be in \[0, max_foot_offset = 0.08\] m; got 0.1"):
+        FootPlacementPI(env, _recovery(widening_x=0.1))
 
 
 def test_a_wider_stance_raises_the_tip_over_lift():
@@ -274,30 +280,24 @@ def test_push_recovery_keeps_up_robots_that_fall_without_it():
     """Seeds 5002-5010 (``tune_push.py``'s tuning set), without the quick steps: with the brace, the
     lower lean limit and the wider stance after a push one of the nine falls (5007); without them
     four do (5002, 5006, 5007, 5010)."""
-    without = FootPlacementConfig(
-        brace_drop=0.0,
-        pushed_lean_limit=PIConfig().max_correction,
-        stance_widening_x=0.0,
-        stance_widening_y=0.0,
-        **BEFORE_QUICK,
-    )
+    without = variant_config("no_push_recovery")
     assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
-    assert _falls(FootPlacementConfig(**BEFORE_QUICK), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
+    assert _falls(variant_config("before_quick"), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
 
 
 def test_quick_steps_keep_up_a_robot_that_falls_without_them():
     """Seed 5043 goes over sideways after two pushes 0.32 s apart (below) with every other part of
     the push recovery; stepping three (or five) times as fast after a push it stays up."""
-    assert _falls(FootPlacementConfig(**BEFORE_QUICK), 5043, 1).tolist() == [True]
-    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0, **BEFORE_KICK), 5043, 1).tolist() == [False]
+    assert _falls(variant_config("before_quick"), 5043, 1).tolist() == [True]
+    assert _falls(variant_config("before_softer"), 5043, 1).tolist() == [False]
 
 
 def test_softer_integral_keeps_up_a_robot_that_falls_without_it():
     """Seed 40171 (one of those the softer integral was tried on) goes over with every other part of
     the push recovery; with the attitude loop integrating at a quarter of its gain for a while after
     each push it stays up."""
-    assert _falls(FootPlacementConfig(pushed_ki_scale=1.0, **BEFORE_KICK), 40171, 1).tolist() == [True]
-    assert _falls(FootPlacementConfig(**BEFORE_KICK), 40171, 1).tolist() == [False]
+    assert _falls(variant_config("before_softer"), 40171, 1).tolist() == [True]
+    assert _falls(variant_config("before_kick"), 40171, 1).tolist() == [False]
 
 
 def test_odometry_trigger_keeps_up_robots_that_fall_without_it():
@@ -305,8 +305,8 @@ def test_odometry_trigger_keeps_up_robots_that_fall_without_it():
     the episode's first push, just after the first switch of the pairs, with every other part of the
     push recovery: seen from the tilt only, 0.3 s late. Seen from the leg odometry they stay up."""
     for seed in (20373, 20740):
-        assert _falls(FootPlacementConfig(**BEFORE_KICK), seed, 1).tolist() == [True]
-        assert _falls(FootPlacementConfig(**BEFORE_FIVE), seed, 1).tolist() == [False]
+        assert _falls(variant_config("before_kick"), seed, 1).tolist() == [True]
+        assert _falls(variant_config("before_five"), seed, 1).tolist() == [False]
 
 
 def test_five_fold_quick_steps_keep_up_robots_that_fall_with_three():
@@ -315,7 +315,7 @@ def test_five_fold_quick_steps_keep_up_robots_that_fall_with_three():
     a push 0.36 s into the half period, 20462 0.73 s after one 0.63 s into it, where the odometry
     trigger is not armed); stepping five times as fast, they stay up."""
     for seed in (7018, 20462):
-        assert _falls(FootPlacementConfig(**BEFORE_FIVE), seed, 1).tolist() == [True]
+        assert _falls(variant_config("before_five"), seed, 1).tolist() == [True]
         assert _falls(FootPlacementConfig(), seed, 1).tolist() == [False]
 
 
@@ -328,9 +328,9 @@ class _PushSeen:
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         action, state = self.policy.predict(obs, state=state, episode_start=episode_start)
-        kicked = self.policy._kicked(state)
-        tilt = np.abs(_roll_pitch(obs)).max(axis=1) > self.policy.placement_config.push_tilt
-        self.rows.append((state[:, STATE["time"]][:, 0].copy(), kicked, tilt))
+        kicked = self.policy.recovery_status(state).odometry_push
+        tilt = np.abs(_roll_pitch(obs)).max(axis=1) > self.policy.placement_config.recovery.push_tilt
+        self.rows.append((PI_STATE.get(state, "time").copy(), kicked, tilt))
         return action, state
 
 
@@ -362,7 +362,7 @@ def test_odometry_trigger_sees_a_push_before_the_tilt_does():
     push, first_kick, _ = _first_seen(FootPlacementConfig(), 20740)
     assert push == pytest.approx(2.05, abs=0.005)
     assert push <= first_kick <= push + 0.1
-    _, never, first_tilt = _first_seen(FootPlacementConfig(**BEFORE_KICK), 20740)
+    _, never, first_tilt = _first_seen(variant_config("before_kick"), 20740)
     assert never == math.inf and first_tilt >= push + 0.25
 
 
@@ -380,15 +380,16 @@ def test_odometry_trigger_stays_quiet_on_the_undisturbed_paper_trot():
 
 
 def test_odometry_trigger_is_checked_and_stays_off_where_the_quick_steps_are():
-    with pytest.raises(ValueError, match=r"push_speed_window must be in \[0, 1\]; got 1.5"):
-        FootPlacementConfig(push_speed_window=1.5)
-    with pytest.raises(ValueError, match=r"push_speed must be a finite number >= 0; got -0.1"):
-        FootPlacementConfig(push_speed=-0.1)
+    with pytest.raises(ValueError, match=r"push_speed_window must be a finite number in \[0, 1\]; got 1.5"):
+        PushRecoveryConfig(push_speed_window=1.5)
+    with pytest.raises(ValueError, match=r"push_speed must be a finite number in \[0, 100\] m/s; got -0.1"):
+        PushRecoveryConfig(push_speed=-0.1)
     slow = gym.make("QuadTrot-v0")
-    assert FootPlacementPI(slow)._kicking
-    assert not FootPlacementPI(slow, FootPlacementConfig(quick_steps=1))._kicking
-    assert not FootPlacementPI(slow, FootPlacementConfig(**BEFORE_KICK))._kicking
-    assert not FootPlacementPI(gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0))._kicking
+    assert FootPlacementPI(slow).recovery.kick_on
+    assert not FootPlacementPI(slow, _recovery(quick_steps=1)).recovery.kick_on
+    assert not FootPlacementPI(slow, variant_config("before_kick")).recovery.kick_on
+    fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
+    assert not FootPlacementPI(fast).recovery.kick_on
 
 
 def test_a_push_softens_the_attitude_integral_for_a_while():
@@ -401,27 +402,27 @@ def test_a_push_softens_the_attitude_integral_for_a_while():
     policy = FootPlacementPI(env, cfg)
     obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
     assert acted == 0
-    ki = cfg.pi.ki
-    np.testing.assert_array_equal(policy._integral_gain(state), [ki])
-    tilted = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    ki, rec = cfg.pi.ki, cfg.recovery
+    np.testing.assert_array_equal(policy.recovery.integral_gain(state), [ki])
+    tilted = _tilted(obs, roll=rec.push_tilt + 0.03, pitch=0.0)
     gains = []
-    for k in range(round((cfg.quick_hold + 0.5) / policy.dt)):
+    for k in range(round((rec.quick_hold + 0.5) / policy.dt)):
         _, state = policy.predict(tilted if k == 0 else obs, state=state)
-        gains.append(policy._integral_gain(state)[0])
-    held = round(cfg.quick_hold / policy.dt)
-    assert gains[0] == gains[held - 2] == pytest.approx(cfg.pushed_ki_scale * ki)
+        gains.append(policy.recovery.integral_gain(state)[0])
+    held = round(rec.quick_hold / policy.dt)
+    assert gains[0] == gains[held - 2] == pytest.approx(rec.ki_scale * ki)
     assert gains[-1] == ki
     assert PIAttitudeController(env)._integral_gain(state)[0] == ki
     fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
     fast_policy = FootPlacementPI(fast, cfg)
     pushed = fast_policy.initial_state(1)
-    pushed[:, PLACEMENT["quick"]] = 1.0
-    assert fast_policy._integral_gain(pushed)[0] == ki
+    fast_policy.layout.set(pushed, "quick_left", np.ones(1))
+    assert fast_policy.recovery.integral_gain(pushed)[0] == ki
 
 
 def test_softer_integral_is_checked():
-    with pytest.raises(ValueError, match=r"pushed_ki_scale must be in \[0, 1\]; got 1.5"):
-        FootPlacementConfig(pushed_ki_scale=1.5)
+    with pytest.raises(ValueError, match=r"ki_scale must be a finite number in \[0, 1\]; got 1.5"):
+        PushRecoveryConfig(ki_scale=1.5)
 
 
 def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
@@ -436,17 +437,18 @@ def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
     policy = FootPlacementPI(env, cfg)
     obs, state, acted = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
     assert acted == 0
-    tilted = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    rec = cfg.recovery
+    tilted = _tilted(obs, roll=rec.push_tilt + 0.03, pitch=0.0)
     weights, lifted = [], 0
     max_offset = env.unwrapped.config.max_foot_offset
-    for k in range(round((cfg.quick_hold + 1.0) / policy.dt)):
+    for k in range(round((rec.quick_hold + 1.0) / policy.dt)):
         seen = tilted if k == 0 else obs
         action, state = policy.predict(seen, state=state)
-        weights.append(state[0, PLACEMENT["quick_weight"]][0])
+        weights.append(policy.recovery_status(state).quick_weight[0])
         if weights[-1] == 1.0:
-            t = state[:, STATE["time"]][:, 0]
-            now, plan = policy._now(t, state), policy._at(t)
-            quick = policy._time_terms(t, policy._quick_planner)
+            t = PI_STATE.get(state, "time")
+            now, plan = policy.recovery.timing(t, np.array(weights[-1:])), policy._at(t)
+            quick = policy._time_terms(t, policy.recovery.quick_planner)
             np.testing.assert_array_equal(now["swing"], quick["swing"])
             apex = (quick["progress"][0] > 0.3) & (quick["progress"][0] < 0.7)
             only_quick = quick["swing"][0] & ~plan["swing"][0] & apex
@@ -454,12 +456,12 @@ def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
             assert (z[only_quick] > 0.03).all()
             lifted += int(only_quick.any())
     weights = np.array(weights)
-    ramp = round(cfg.quick_ramp / policy.dt)
+    ramp = round(rec.quick_ramp / policy.dt)
     assert weights.max() == 1.0 and lifted > 10
     assert np.all(np.abs(np.diff(weights)) <= 1.0 / ramp + 1e-9)  # no jump: ramps of quick_ramp
-    assert weights[-1] == 0.0 and weights[round(cfg.quick_hold / policy.dt) - 1] > 0
+    assert weights[-1] == 0.0 and weights[round(rec.quick_hold / policy.dt) - 1] > 0
     fast = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0)
-    assert not FootPlacementPI(fast, cfg)._quick
+    assert not FootPlacementPI(fast, cfg).recovery.quick_on
 
 
 def test_quick_steps_stay_off_under_a_turning_command():
@@ -469,44 +471,24 @@ def test_quick_steps_stay_off_under_a_turning_command():
     env = gym.make("QuadTrot-v0", yaw_rate=0.3)
     cfg = FootPlacementConfig()
     policy = FootPlacementPI(env, cfg)
-    assert policy._quick
+    assert policy.recovery.quick_on
     obs, state, _ = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
-    tilted = _tilted(obs, roll=cfg.push_tilt + 0.03, pitch=0.0)
+    tilted = _tilted(obs, roll=cfg.recovery.push_tilt + 0.03, pitch=0.0)
     for _ in range(50):
         _, state = policy.predict(tilted, state=state)
-        assert state[0, PLACEMENT["quick_weight"]][0] == 0.0
-        assert policy._integral_gain(state)[0] == cfg.pi.ki  # nor the softer integral
-    assert state[0, PLACEMENT["widened"]][0] > 0  # the rest of the push recovery still acts
+        assert policy.recovery_status(state).quick_weight[0] == 0.0
+        assert policy.recovery.integral_gain(state)[0] == cfg.pi.ki  # nor the softer integral
+    assert policy.recovery_status(state).widen_left[0] > 0  # the rest of the push recovery still acts
 
 
 def test_quick_steps_are_checked():
-    for bad in (2, 0, 1.5):
-        with pytest.raises(ValueError, match=r"quick_steps must be an odd whole number >= 1 \(1: off\); got"):
-            FootPlacementConfig(quick_steps=bad)
-    with pytest.raises(ValueError, match=r"quick_steps must be a finite number >= 0; got -1"):
-        FootPlacementConfig(quick_steps=-1)
-    with pytest.raises(ValueError, match=r"quick_ramp must be > 0"):
-        FootPlacementConfig(quick_ramp=0.0)
-
-
-def test_tune_push_names_the_controllers_defaults():
-    """``benchmarks/tune_push.py``'s ``DEFAULTS`` row is :class:`FootPlacementConfig`'s defaults, its
-    ``BEFORE_QUICK`` row differs from them only by the quick steps, ``BEFORE_WIDENING`` by the stance
-    widening as well and its ``STEP_OUT`` row from ``BEFORE_QUICK`` only by the brace's step-out;
-    ``BEFORE_SOFTER`` is the defaults without the softer integral after a push and the odometry
-    trigger, ``BEFORE_KICK`` without the trigger as well as the five-fold quick steps, ``BEFORE_FIVE``
-    without the five-fold quick steps alone."""
-    module = tune_push
-    assert module._config(module.DEFAULTS) == FootPlacementConfig()
-    assert module._config(module.BEFORE_SOFTER) == replace(FootPlacementConfig(), pushed_ki_scale=1.0, **BEFORE_KICK)
-    assert module._config(module.BEFORE_KICK) == replace(FootPlacementConfig(), **BEFORE_KICK)
-    assert module._config(module.BEFORE_FIVE) == replace(FootPlacementConfig(), **BEFORE_FIVE)
-    assert module.FIRST_QUICK_STEPS == BEFORE_FIVE["quick_steps"] != FootPlacementConfig().quick_steps
-    before_quick = module._config(module.BEFORE_QUICK)
-    assert before_quick == replace(FootPlacementConfig(), **BEFORE_QUICK)
-    before = module._config(module.BEFORE_WIDENING)
-    assert before == replace(before_quick, stance_widening_x=0.0, stance_widening_y=0.0)
-    assert module._config(module.STEP_OUT) == replace(before_quick, brace_step_out=0.08)
+    with pytest.raises(ValueError, match=r"PushRecoveryConfig.quick_steps must be odd \(1: off\); got 2"):
+        PushRecoveryConfig(quick_steps=2)
+    for bad in (0, 1.5, -1):
+        with pytest.raises(ValueError, match=r"PushRecoveryConfig.quick_steps must be an integer in \[1, 99\]; got"):
+            PushRecoveryConfig(quick_steps=bad)
+    with pytest.raises(ValueError, match=r"quick_ramp must be a finite number in \(0, 10\] s; got 0.0"):
+        PushRecoveryConfig(quick_ramp=0.0)
 
 
 def test_tune_push_reuses_only_rows_with_the_same_settings_and_seeds(tmp_path):
@@ -515,25 +497,25 @@ def test_tune_push_reuses_only_rows_with_the_same_settings_and_seeds(tmp_path):
     with its settings and push force recorded and equal, on the same fresh seeds."""
     module = tune_push
     seeds, fresh_seeds = {"tuning": [5000, 5159]}, [12000, 12479]
-    row = {**module._settings(module.DEFAULTS), "tuning": {"falls": 0}, "slow_max_rms_tilt_deg": 0.7}
-    run = {"falls": 1, "settings": module._settings(module.BEFORE_FIVE), "push_force_N": 600.0}
+    row = {**module.settings("defaults"), "tuning": {"falls": 0}, "slow_max_rms_tilt_deg": 0.7}
+    run = {"falls": 1, "settings": module.settings("before_five"), "push_force_N": 600.0}
     path = tmp_path / "tune_push.json"
     weak = {**run, "push_force_N": 400.0}
     fresh = {"seeds": fresh_seeds, "x": run}
     path.write_text(json.dumps({"seeds": seeds, "rows": [row], "fresh": fresh, "fresh_weaker_pushes_N": {"400": weak}}))
     earlier = module.Earlier(path, seeds, fresh_seeds)
-    assert earlier.row(module._settings(module.DEFAULTS))["reused"]
-    assert earlier.row(module._settings(module.BEFORE_FIVE)) is None  # the quick steps differ
-    assert earlier.run(module._settings(module.BEFORE_FIVE), 600.0)["falls"] == 1
-    assert earlier.run(module._settings(module.BEFORE_FIVE), 500.0) is None
-    assert earlier.run(module._settings(module.DEFAULTS), 600.0) is None
-    assert earlier.run(module._settings(module.BEFORE_FIVE), 400.0)["push_force_N"] == 400.0
+    assert earlier.row(module.settings("defaults"))["reused"]
+    assert earlier.row(module.settings("before_five")) is None  # the quick steps differ
+    assert earlier.run(module.settings("before_five"), 600.0)["falls"] == 1
+    assert earlier.run(module.settings("before_five"), 500.0) is None
+    assert earlier.run(module.settings("defaults"), 600.0) is None
+    assert earlier.run(module.settings("before_five"), 400.0)["push_force_N"] == 400.0
     assert earlier.taken == 3
     other = module.Earlier(path, {"tuning": [5000, 5099]}, [12000, 12239])
-    assert other.row(module._settings(module.DEFAULTS)) is None
+    assert other.row(module.settings("defaults")) is None
     for force in (600.0, 400.0):
-        assert other.run(module._settings(module.BEFORE_FIVE), force) is None
-    assert module.Earlier(None, seeds, fresh_seeds).row(module._settings(module.DEFAULTS)) is None
+        assert other.run(module.settings("before_five"), force) is None
+    assert module.Earlier(None, seeds, fresh_seeds).row(module.settings("defaults")) is None
 
 
 def test_push_falls_reads_the_push_behind_each_fall():
@@ -541,7 +523,7 @@ def test_push_falls_reads_the_push_behind_each_fall():
     goes over diagonally after its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
     stance widened yet (the first push had not tilted 5043 past the trigger)."""
     module = push_falls
-    before = FootPlacementConfig(**BEFORE_QUICK)  # seed 5043 stays up with the quick steps
+    before = variant_config("before_quick")  # seed 5043 stays up with the quick steps
     (first,) = module.run(5007, 1, before)["falls"]
     assert (first["push"], first["widened_at_push"], first["mode"]) == (1, False, "diagonal")
     assert first["since_previous_push_s"] is None
@@ -558,22 +540,25 @@ def test_push_falls_sweep_variants_are_valid_settings():
     module = push_falls
     env = gym.make("QuadTrot-v0")
     for changes in module.SWEEP:
-        FootPlacementPI(env, FootPlacementConfig(**changes))
-    assert {} in module.SWEEP and {"brace_step_out": 0.08} in module.SWEEP
+        FootPlacementPI(env, FootPlacementConfig.from_dict(module.merged(variant_changes(module.SWEEP_BASE), changes)))
+    assert {} in module.SWEEP and {"recovery": {"brace_step_out": 0.08}} in module.SWEEP
+    assert module.merged({"recovery": {"quick_steps": 1}}, {"recovery": {"brace_drop": 0.0}}) == {
+        "recovery": {"quick_steps": 1, "brace_drop": 0.0}
+    }
 
 
 def test_push_falls_trace_follows_one_robot_to_its_fall():
     """``push_falls.py --trace``: seed 5007 without the quick steps (it falls, above), written every
     other step from 2 s on and at the fall, each foot's contact, plan, brace, height and offset."""
     module = push_falls
-    result, md = module.trace(5007, 2.0, BEFORE_QUICK)
+    result, md = module.trace(5007, 2.0, variant_changes("before_quick"))
     rows = result["rows"]
     assert result["fell"] and result["pushes"][0]["at_s"] < rows[-1]["t_s"]
     assert rows[0]["t_s"] >= 2.0 and np.allclose(np.diff([r["t_s"] for r in rows[:-1]]), 0.02)
     assert all(len(r[k]) == C.N_LEGS for r in rows for k in ("contact", "planned_stance", "braced", "foot_z_cm"))
     assert math.hypot(rows[-1]["roll_deg"], rows[-1]["pitch_deg"]) > 30  # the fall's step, written too
     assert len(md) == 6 + len(rows)
-    assert result["config_changes"] == BEFORE_QUICK and "FootPlacementConfig changes" in md[2]
+    assert result["config_changes"] == variant_changes("before_quick") and "FootPlacementConfig changes" in md[2]
 
 
 def test_push_falls_report_of_a_run_without_falls_says_so():

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
-from controllers.pi_attitude import STATE, STATE_SIZE, _nominal_sway
+from controllers.pi_attitude import PI_STATE, _nominal_sway
 from quadtrot_env.evaluation import run_episode, score_episode
 from quadtrot_env.observation import OBS_SLICES
 from quadtrot_env.rotations import turn_back_yaw
@@ -59,13 +59,13 @@ def test_pi_predict_batches_and_resets_rows_on_episode_start(env):
     tilted = _rolled(obs, 0.05)
     _, state = policy.predict(np.stack([tilted, tilted]), state=policy.initial_state(2))
     _, state = policy.predict(np.stack([tilted, tilted]), state=state)
-    assert state.shape == (2, STATE_SIZE) and state[0, STATE["integral"]][0] < 0  # -roll integrates negative
+    assert state.shape == (2, PI_STATE.size) and state[0, PI_STATE["integral"]][0] < 0  # -roll integrates negative
     _, reset = policy.predict(np.stack([tilted, tilted]), state=state, episode_start=np.array([True, False]))
     dt, cfg = env.unwrapped.dt, policy.config
     step = cfg.stand_gain_scale * cfg.ki * -0.05 * dt  # still in the stand-up: scaled gain
-    assert reset[0, STATE["integral"]][0] == pytest.approx(step)
-    assert reset[1, STATE["integral"]][0] == pytest.approx(3 * step)
-    assert reset[0, STATE["time"]][0] == pytest.approx(dt) and reset[1, STATE["time"]][0] == pytest.approx(3 * dt)
+    assert reset[0, PI_STATE["integral"]][0] == pytest.approx(step)
+    assert reset[1, PI_STATE["integral"]][0] == pytest.approx(3 * step)
+    assert reset[0, PI_STATE["time"]][0] == pytest.approx(dt) and reset[1, PI_STATE["time"]][0] == pytest.approx(3 * dt)
 
 
 def test_stand_up_gain_schedule_scales_the_loop_until_the_trot(env):
@@ -74,11 +74,11 @@ def test_stand_up_gain_schedule_scales_the_loop_until_the_trot(env):
     obs = _rolled(env.reset(seed=0)[0], 0.1)
     cfg, dt, stand = policy.config, env.unwrapped.dt, env.unwrapped.config.stand_duration
     standing, trotting = policy.initial_state(1), policy.initial_state(1)
-    trotting[0, STATE["time"]] = stand
+    trotting[0, PI_STATE["time"]] = stand
     _, standing = policy.predict(obs, state=standing)
     _, trotting = policy.predict(obs, state=trotting)
-    assert standing[0, STATE["integral"]][0] == pytest.approx(-0.3 * cfg.ki * 0.1 * dt)
-    assert trotting[0, STATE["integral"]][0] == pytest.approx(-cfg.ki * 0.1 * dt)
+    assert standing[0, PI_STATE["integral"]][0] == pytest.approx(-0.3 * cfg.ki * 0.1 * dt)
+    assert trotting[0, PI_STATE["integral"]][0] == pytest.approx(-cfg.ki * 0.1 * dt)
 
 
 def test_paper_loop_integral_is_clamped(env):
@@ -87,7 +87,7 @@ def test_paper_loop_integral_is_clamped(env):
     state = policy.initial_state(1)
     for _ in range(300):
         _, state = policy.predict(obs, state=state)
-    assert state[0, STATE["integral"]][0] == pytest.approx(-policy.config.max_correction)
+    assert state[0, PI_STATE["integral"]][0] == pytest.approx(-policy.config.max_correction)
 
 
 def test_per_leg_integral_does_not_wind_up_past_the_stance_legs_lean(env):
@@ -96,13 +96,13 @@ def test_per_leg_integral_does_not_wind_up_past_the_stance_legs_lean(env):
     policy = PIAttitudeController(env)
     obs = _rolled(env.reset(seed=0)[0], 0.3)
     state = policy.initial_state(1)
-    state[0, STATE["time"]] = env.unwrapped.config.stand_duration + 0.05  # trotting, every foot on the ground
+    state[0, PI_STATE["time"]] = env.unwrapped.config.stand_duration + 0.05  # trotting, every foot on the ground
     cfg = policy.config
     for _ in range(50):  # 0.5 s: unchecked, the integral would reach -ki·0.3·0.5 = -6 rad
         _, state = policy.predict(obs, state=state)
-    touchdown = state[0, STATE["touchdown"]].reshape(4, 2)[:, 0]
-    u = cfg.kp * -0.3 + state[0, STATE["integral"]][0]
-    assert state[0, STATE["integral"]][0] > -1.0
+    touchdown = state[0, PI_STATE["touchdown"]].reshape(4, 2)[:, 0]
+    u = cfg.kp * -0.3 + state[0, PI_STATE["integral"]][0]
+    assert state[0, PI_STATE["integral"]][0] > -1.0
     assert u >= touchdown.max() - cfg.max_correction - 1e-9
 
 
@@ -117,7 +117,7 @@ def test_heading_integral_is_clamped_both_ways(env, heading_error):
     for _ in range(2000):
         _, state = policy.predict(obs, state=state)
     limit = policy.config.max_yaw_rate
-    assert state[0, STATE["heading_integral"]][0] == pytest.approx(-np.sign(heading_error) * limit)
+    assert state[0, PI_STATE["heading_integral"]][0] == pytest.approx(-np.sign(heading_error) * limit)
 
 
 @pytest.mark.parametrize("config", [PIConfig(ki=0.0, heading_control=False, sway=False), PIConfig.paper()])
@@ -282,11 +282,11 @@ def test_the_catch_steps_into_a_fall(env):
     policy = PIAttitudeController(env, PIConfig(catch_deadband=0.0))
     t = env.unwrapped.config.stand_duration + 0.5  # pair LF+RH in the air
     state = policy.initial_state(1)
-    state[0, STATE["time"]] = t
-    state[0, STATE["in_air"]] = [1.0, 0.0, 0.0, 1.0]
+    state[0, PI_STATE["time"]] = t
+    state[0, PI_STATE["in_air"]] = [1.0, 0.0, 0.0, 1.0]
     obs = _rolled(env.reset(seed=0)[0], 0.0)
     lean = np.array([0.06, 0.0])  # the stance legs have turned the body 0.06 rad in roll since touch-down
-    state[0, STATE["integral"]] = lean
+    state[0, PI_STATE["integral"]] = lean
     caught, _ = policy.predict(obs, state=state.copy())
     still, _ = PIAttitudeController(env, PIConfig(catch_gain=0.0)).predict(obs, state=state.copy())
     dz = (caught - still).reshape(4, 3)[:, 2] * env.unwrapped.config.max_foot_offset

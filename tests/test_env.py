@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import controllers  # noqa: F401  (registers base_policy="pi")
 import quadtrot_env
 from quadtrot_env.evaluation import run_episode
 from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, OBSERVATION_STRUCTURE

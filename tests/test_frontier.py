@@ -118,3 +118,36 @@ def test_axes_follow_the_config_bounds() -> None:
     for axis in axes.values():  # every level is a valid config
         for fraction in (0.0, 0.5, 1.0):
             QuadTrotConfig.from_kwargs(**{"forward_speed": bf.BASE_SPEED, **axis.env_kwargs(fraction)})
+
+
+def test_the_checkpoint_is_a_run_artifact_kept_out_of_the_results(tmp_path) -> None:
+    default = bf.parse_args([]).checkpoint
+    assert default == bf.RUN_CHECKPOINT and default.parts[-3:] == ("runs", "frontier", "checkpoint.jsonl")
+    assert bf.RESULTS.resolve() not in default.resolve().parents
+    assert bf.parse_args(["--out", str(tmp_path)]).checkpoint == tmp_path / bf.CHECKPOINT_NAME
+    assert bf.parse_args(["--quick"]).checkpoint.parent == bf.parse_args(["--quick"]).out
+    chosen = tmp_path / "elsewhere" / "c.jsonl"
+    assert bf.parse_args(["--checkpoint", str(chosen)]).checkpoint == chosen
+
+
+def test_resume_skips_the_frontiers_already_in_the_checkpoint(tmp_path, monkeypatch) -> None:
+    found: list[tuple[str, str]] = []
+
+    def fake_frontier(spec, axis, settings, on_level, cache):
+        found.append((spec.name, axis.name))
+        return {"key": settings.key(spec.name, axis), "policy": spec.name, "axis": axis.name, "seconds": 1.0}
+
+    monkeypatch.setattr(bf, "find_frontier", fake_frontier)
+    monkeypatch.setattr(bf, "plot", lambda *args: None)
+    monkeypatch.setattr(bf, "markdown", lambda *args: [])
+    checkpoint = tmp_path / "runs" / "checkpoint.jsonl"
+    argv = ["--policies", "open_loop", "--out", str(tmp_path / "out"), "--checkpoint", str(checkpoint)]
+    bf.main([*argv, "--axes", "push"])
+    assert found == [("open_loop", "push")] and len(bf.read_checkpoint(checkpoint)) == 1
+    result = bf.main([*argv, "--axes", "push", "slope_up", "--resume"])
+    assert found == [("open_loop", "push"), ("open_loop", "slope_up")]  # push came from the checkpoint
+    assert set(result["frontiers"]["open_loop"]) == {"push", "slope_up"}
+    assert [r["axis"] for r in bf.read_checkpoint(checkpoint)] == ["push", "slope_up"]
+    assert not (tmp_path / "out" / bf.CHECKPOINT_NAME).exists()
+    bf.main([*argv, "--axes", "push"])  # without --resume it runs again
+    assert found[-1] == ("open_loop", "push")

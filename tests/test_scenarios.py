@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+import controllers  # noqa: F401  (registers base_policy="pi")
 from quadtrot_env import constants as C
 from quadtrot_env.config import SCENARIOS, QuadTrotConfig
 from quadtrot_env.gait import gait_for_command

@@ -11,7 +11,6 @@ import pytest
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from controllers import FootPlacementConfig, FootPlacementPI, terrain
-from controllers.foot_placement import PLACEMENT
 
 NOMINAL = np.array([[0.36, 0.30, -0.47], [0.36, -0.30, -0.47], [-0.36, 0.30, -0.47], [-0.36, -0.30, -0.47]])
 DIAGONALS = (np.array([True, False, False, True]), np.array([False, True, True, False]))
@@ -105,7 +104,7 @@ def _slope_run(slope_deg: float, config: FootPlacementConfig | None = None) -> t
         if terminated or truncated:
             break
     progress = float(np.mean(v)) / math.cos(math.radians(slope_deg)) / 0.3 if v else 0.0
-    return progress, bool(terminated), terrain.gradient(state[:, PLACEMENT["terrain"]])[0]
+    return progress, bool(terminated), terrain.gradient(policy.layout.get(state, "terrain"))[0]
 
 
 @pytest.mark.parametrize("slope_deg", [10.0, -10.0])
@@ -124,9 +123,13 @@ def test_without_the_terrain_estimate_the_climb_fails():
 
 
 def test_terrain_config_rejects_bad_values():
-    with pytest.raises(ValueError, match=r"FootPlacementConfig.terrain_filter must be > 0 s"):
+    with pytest.raises(
+        ValueError, match=r"FootPlacementConfig.terrain_filter must be a finite number in \(0, 100\] s; got 0.0"
+    ):
         FootPlacementConfig(terrain_filter=0.0)
     with pytest.raises(ValueError, match=r"FootPlacementConfig.terrain must be True or False; got 1"):
         FootPlacementConfig(terrain=1)
-    with pytest.raises(ValueError, match=r"FootPlacementConfig.terrain_deadband must be a finite number >= 0; got nan"):
+    with pytest.raises(
+        ValueError, match=r"FootPlacementConfig.terrain_deadband must be a finite number in \[0, 1\]; got nan"
+    ):
         FootPlacementConfig(terrain_deadband=float("nan"))
