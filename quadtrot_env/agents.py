@@ -33,8 +33,27 @@ from typing import Any
 
 import numpy as np
 
-from quadtrot_env import ENV_ID
+from quadtrot_env import ENV_ID, JOYSTICK_ENV_ID
 from quadtrot_env.zoo import load_yaml, normalizes_observations
+
+RL_EXTRA_MODULES = ("yaml", "stable_baselines3", "torch")
+"""What the ``rl`` extra installs (``pip install 'quadtrot[rl]'``)."""
+
+
+def missing_rl_extra() -> list[str]:
+    """The modules of the ``rl`` extra that are not installed."""
+    import importlib.util
+
+    return [name for name in RL_EXTRA_MODULES if importlib.util.find_spec(name) is None]
+
+
+def require_rl_extra(what: str) -> None:
+    """Exit with the install hint where the ``rl`` extra that ``what`` needs is missing (instead
+    of a traceback)."""
+    missing = missing_rl_extra()
+    if missing:
+        raise SystemExit(f"{what} needs the 'rl' extra: pip install 'quadtrot[rl]' (missing: {', '.join(missing)})")
+
 
 MODEL_FILE = "model.zip"
 VECNORMALIZE_FILE = "vecnormalize.pkl"
@@ -46,6 +65,8 @@ ZOO_MODEL_FILES = (f"{ENV_ID}.zip", "best_model.zip")
 """rl-zoo3's final and best models in its run folder (its statistics are in ``QuadTrot-v0/``)."""
 CHECKPOINT = re.compile(r"^(?P<prefix>.+)_(?P<steps>\d+)_steps\.zip$")
 """SB3 CheckpointCallback's model files, ``{prefix}_{N}_steps.zip``."""
+AGENT_ENV_IDS = (ENV_ID, JOYSTICK_ENV_ID)
+"""The envs an agent can have been trained on."""
 MAX_PARENTS = 3
 """How far above the model's folder the run folder may be."""
 
@@ -194,12 +215,22 @@ def _run_entry(path: Path) -> tuple[str, dict[str, Any]]:
 
 
 def _env_id(folders: list[Path]) -> str:
+    """The env the agent was trained on; a ValueError where its files name one that is not a
+    quadtrot env."""
     for folder in folders:
-        if (folder / ENV_ID_FILE).is_file():
-            return (folder / ENV_ID_FILE).read_text().strip()
-        if (folder / HYPERPARAMS_FILE).is_file():
-            return _run_entry(folder / HYPERPARAMS_FILE)[0]
+        for name, read in ((ENV_ID_FILE, _read_id), (HYPERPARAMS_FILE, lambda f: _run_entry(f)[0])):
+            if (folder / name).is_file():
+                env_id = read(folder / name)
+                if env_id not in AGENT_ENV_IDS:
+                    raise ValueError(
+                        f"{folder / name} names env {env_id!r}, not a quadtrot env (one of {list(AGENT_ENV_IDS)})"
+                    )
+                return env_id
     return ENV_ID
+
+
+def _read_id(path: Path) -> str:
+    return path.read_text().strip()
 
 
 def _trained_normalized(folders: list[Path]) -> bool | None:
@@ -232,3 +263,14 @@ def _vecnormalize(model: Path, folders: list[Path]) -> tuple[Path | None, list[s
                     )
                 return folder / name, names
     return None, names
+
+
+def save_agent(folder: Path, model: Any, vecnorm: Any, env_kwargs: dict[str, Any], env_id: str = ENV_ID) -> None:
+    """Write an agent folder: ``model.zip``, ``vecnormalize.pkl`` (if normalised), ``env_kwargs.json``
+    and ``env_id.txt``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    model.save(folder / MODEL_FILE)
+    if vecnorm is not None:
+        vecnorm.save(str(folder / VECNORMALIZE_FILE))
+    (folder / ENV_KWARGS_FILE).write_text(json.dumps(env_kwargs, indent=2) + "\n")
+    (folder / ENV_ID_FILE).write_text(env_id + "\n")

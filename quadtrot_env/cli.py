@@ -1,4 +1,8 @@
-"""The ``quadtrot`` command: ``figures``, ``paper``, ``evaluate``, ``train``, ``render``."""
+"""The ``quadtrot`` command: ``paper``, ``evaluate``, ``train``, ``video``, ``figures``, ``render``.
+
+Outputs go to ``quadtrot_out/`` (``paper``, ``figures``, ``video``, ``render``) and ``runs/``
+(``train``) under the current folder unless ``--out`` says otherwise. A bad argument or input file
+ends the command with one sentence naming it (exit status 2), not a traceback."""
 
 from __future__ import annotations
 
@@ -10,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 DEFAULT_OUT = Path("quadtrot_out")
+ENV_IDS = ("QuadTrot-v0", "QuadTrotJoystick-v0")
+JOYSTICK_ENV_ID = ENV_IDS[1]
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
@@ -20,21 +26,40 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+PAPER_SUMMARY = ("rms_attitude_deg", "max_abs_roll_deg", "max_abs_pitch_deg", "forward_distance_m", "fell")
+"""Columns of ``quadtrot paper``'s printed summary (``metrics.json`` and ``report.md`` have the rest)."""
+
+
 def _cmd_paper(args: argparse.Namespace) -> int:
+    _say_if_compiling()
     from quadtrot_env.experiment import run_paper_experiment
 
     seeds = list(range(args.seed, args.seed + args.seeds))
     result = run_paper_experiment(args.out, seeds=seeds, video=not args.no_video)
-    s = result["summary"]
-    print(json.dumps({name: {k: round(v["mean"], 4) for k, v in m.items()} for name, m in s.items()}, indent=2))
-    print(f"wrote {len(result['files'])} files to {Path(args.out).resolve()}")
+    out = Path(args.out).resolve()
+    print(f"\nmeans over seeds {seeds[0]}-{seeds[-1]}:")
+    print(f"{'policy':<24}" + "".join(f"{c:>20}" for c in PAPER_SUMMARY))
+    for name, metrics in result["summary"].items():
+        print(f"{name:<24}" + "".join(f"{metrics[c]['mean']:>20.3f}" for c in PAPER_SUMMARY))
+    print(
+        f"wrote {len(result['files'])} files to {out}: the report is {out / 'report.md'}, every number in metrics.json"
+    )
     return 0
 
 
-def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
+def _say_if_compiling() -> None:
+    """The first run compiles the simulation kernels for several seconds: say so before it starts."""
+    from quadtrot_env.jit import uncached_kernels
+
+    if uncached_kernels():
+        print("compiling the simulation kernels (numba; once, then cached) ...", flush=True)
+
+
+def load_policy(spec: str, env_kwargs: dict[str, Any], env_id: str | None = None) -> tuple[Any, Any]:
     """``(env, policy)`` for ``pi``, ``open-loop``, ``foot-placement``, or a path to a
-    stable-baselines3 agent (its ``model.zip`` or folder; the env is the one it was trained on,
-    with the agent's ``env_kwargs.json`` under ``env_kwargs``).
+    stable-baselines3 agent (its ``model.zip`` or folder, with the agent's ``env_kwargs.json``
+    under ``env_kwargs``). The env is ``env_id``, by default ``QuadTrot-v0`` for a classical
+    policy and the one an agent was trained on.
 
     Loading a zip unpickles Python objects: only load files you trust.
     """
@@ -44,19 +69,20 @@ def load_policy(spec: str, env_kwargs: dict[str, Any]) -> tuple[Any, Any]:
 
     classical = classical_policies()
     if spec in classical:
-        env = gym.make(ENV_ID, **env_kwargs)
+        env = gym.make(env_id or ENV_ID, **env_kwargs)
         return env, classical[spec](env)
     path = Path(spec)
     if not (path.is_dir() or (path.suffix == ".zip" and path.is_file())):
         raise SystemExit(f"--policy must be one of {sorted(classical)} or an SB3 agent .zip / folder; got {spec!r}")
-    from quadtrot_env.agents import load_agent
+    from quadtrot_env.agents import load_agent, require_rl_extra
     from quadtrot_env.config import SCENARIO_KNOBS
 
+    require_rl_extra("quadtrot evaluate --policy AGENT")
     agent = load_agent(path)
     own = agent.env_kwargs
     if "scenario" in env_kwargs:  # a new world: keep only the agent's own settings (base policy, rewards)
         own = {k: v for k, v in own.items() if k not in SCENARIO_KNOBS}
-    return gym.make(agent.env_id, **{**own, **env_kwargs}), agent
+    return gym.make(env_id or agent.env_id, **{**own, **env_kwargs}), agent
 
 
 def classical_policies() -> dict[str, Any]:
@@ -85,14 +111,18 @@ SUMMARY_METRICS = (
     "physics_error",
 )
 """Rows of ``quadtrot evaluate``'s printed summary (the JSON has every metric)."""
+TRACKING_METRICS = ("tracking_error_mps", "yaw_rate_error_radps")
+"""Rows added to the summary on the joystick task."""
 
 
-def summary_table(summary: dict[str, dict[str, float]], digits: int = 3) -> str:
-    """A fixed-width table of mean, std, min and max per metric, rounded to ``digits``."""
-    lines = [f"{'metric':<20}" + "".join(f"{c:>12}" for c in ("mean", "std", "min", "max"))]
-    for name in SUMMARY_METRICS:
+def summary_table(
+    summary: dict[str, dict[str, float]], digits: int = 3, rows: tuple[str, ...] = SUMMARY_METRICS
+) -> str:
+    """A fixed-width table of mean, std, min and max per metric (``rows``), rounded to ``digits``."""
+    lines = [f"{'metric':<22}" + "".join(f"{c:>12}" for c in ("mean", "std", "min", "max"))]
+    for name in rows:
         s = summary[name]
-        lines.append(f"{name:<20}" + "".join(f"{s[c]:>12.{digits}f}" for c in ("mean", "std", "min", "max")))
+        lines.append(f"{name:<22}" + "".join(f"{s[c]:>12.{digits}f}" for c in ("mean", "std", "min", "max")))
     return "\n".join(lines)
 
 
@@ -108,6 +138,19 @@ def _writable_file(path: Path) -> Path:
     if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
         raise SystemExit(f"--json {path}: not writable")
     return path
+
+
+def _json_dict(text: str) -> dict[str, Any]:
+    """``--env-kwargs``: a JSON object."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise argparse.ArgumentTypeError(f"not JSON ({exc.msg}): {text!r}") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(
+            f'must be a JSON object of gymnasium.make kwargs, like \'{{"scenario": "push"}}\'; got {text!r}'
+        )
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -127,7 +170,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     overrides = dict(args.env_kwargs)
     if args.scenario:
         overrides["scenario"] = args.scenario
-    env, policy = load_policy(args.policy, overrides)
+    env, policy = load_policy(args.policy, overrides, args.env_id)
     cfg = env.unwrapped.config
     seeds = range(args.seed, args.seed + args.episodes)
     per_seed = [score_episode(env, policy, s) for s in tqdm(seeds, desc=f"evaluate {args.policy}", unit="ep")]
@@ -145,10 +188,14 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     else:
         json_path.write_text(text + "\n")
     print(f"{args.policy}: {len(per_seed)} episode(s), seeds {seeds.start}-{seeds.stop - 1}")
-    print(summary_table(result["summary"]))
+    joystick = result["env_id"] == JOYSTICK_ENV_ID
+    print(summary_table(result["summary"], rows=SUMMARY_METRICS + (TRACKING_METRICS if joystick else ())))
     if json_path is not None:
         print(f"wrote {json_path}")
     return 0
+
+
+VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
 def _cmd_video(args: argparse.Namespace) -> int:
@@ -157,6 +204,8 @@ def _cmd_video(args: argparse.Namespace) -> int:
     classical = classical_policies()
     if args.policy not in classical:
         raise SystemExit(f"--policy must be one of {sorted(classical)}; got {args.policy!r}")
+    if args.out.suffix not in VIDEO_SUFFIXES:
+        raise SystemExit(f"--out {args.out}: name an .mp4 or .gif file (the suffix picks the format)")
     out = _writable_file(args.out)
     print(record_video(classical[args.policy], args.seed, out, args.env_kwargs, gif=out.suffix == ".gif"))
     return 0
@@ -184,12 +233,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-video", action="store_true", help="skip the MP4")
     p.set_defaults(func=_cmd_paper)
 
-    p = sub.add_parser("evaluate", help="evaluate a policy on QuadTrot-v0")
+    p = sub.add_parser("evaluate", help="score a policy over seeded episodes (QuadTrot-v0 or the joystick task)")
     p.add_argument(
         "--policy", default="pi", help="pi | open-loop | foot-placement | PATH.zip or agent folder (trusted files only)"
     )
+    p.add_argument(
+        "--env-id",
+        choices=ENV_IDS,
+        default=None,
+        help="the task (default: QuadTrot-v0 for a classical policy, the one an agent was trained on)",
+    )
     p.add_argument("--scenario", default=None, help="scenario preset (flat, push, payload, ...)")
-    p.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON dict of extra gymnasium.make kwargs")
+    p.add_argument("--env-kwargs", type=_json_dict, default={}, help="JSON dict of extra gymnasium.make kwargs")
     p.add_argument("--episodes", type=_positive_int, default=5, help="number of episodes (at least 1)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
@@ -201,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", default="foot-placement", help="pi | open-loop | foot-placement")
     p.add_argument(
         "--env-kwargs",
-        type=json.loads,
+        type=_json_dict,
         default={},
         help='JSON dict of gymnasium.make kwargs, e.g. {"forward_speed": 1.0}',
     )
@@ -223,7 +278,11 @@ def main(argv: list[str] | None = None) -> int:
         train_main(argv[1:])
         return 0
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except (ValueError, TypeError, FileNotFoundError) as exc:  # bad input named by the library: one sentence
+        print(f"quadtrot {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

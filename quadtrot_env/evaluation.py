@@ -37,6 +37,7 @@ class Trajectory:
     rpy: np.ndarray  # (T, 3) roll, pitch, heading error
     base_pos: np.ndarray  # (T, 3)
     forward_velocity: np.ndarray  # (T,)
+    velocity_error: np.ndarray  # (T, 2) |planar velocity - command| (m/s), |yaw rate - command| (rad/s)
     reward: np.ndarray  # (T,)
     foot_pos: np.ndarray  # (T, 4, 3) foot-sphere centres
     foot_contact: np.ndarray  # (T, 4) bool
@@ -55,7 +56,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
     """Run one episode from ``env.reset(seed=seed)`` to its end; optionally collect rendered frames."""
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
-    rows, rewards, foot_rows, clamped = [], [], [], 0
+    rows, rewards, foot_rows, errors, clamped = [], [], [], [], 0
     info: dict[str, Any] = {}
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -71,6 +72,13 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
                 info["forward_velocity"],
             ]
         )
+        command = info["command"]
+        errors.append(
+            (
+                np.hypot(info["forward_velocity"] - command[0], info["lateral_velocity"] - command[1]),
+                abs(info["yaw_rate"] - command[2]),
+            )
+        )
         foot_rows.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
         rewards.append(reward)
         clamped += int(info["ik_clamped"])
@@ -85,6 +93,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         rpy=arr[:, 1:4],
         base_pos=arr[:, 4:7],
         forward_velocity=arr[:, 7],
+        velocity_error=np.asarray(errors, dtype=np.float64).reshape(-1, 2),
         reward=np.asarray(rewards),
         foot_pos=np.array([f[0] for f in foot_rows]),
         foot_contact=np.array([f[1] for f in foot_rows], dtype=bool),
@@ -228,6 +237,8 @@ def episode_metrics(traj: Trajectory) -> dict[str, float]:
     Windows: attitude over ``t ≥ stand + T0/2`` (after the first half cycle of trot); distances
     over the trot (from ``t = stand``). Heading drift is the mean heading error over the last gait
     cycle (the per-step yaw wobble averages out), lateral drift the final sideways displacement.
+    Tracking (over the trot): the mean planar velocity error against the command (m/s, heading
+    frame) and the mean yaw-rate error (rad/s), as :func:`~quadtrot_env.train_eval.tracking_score`.
     Straightness, for ``t ≥ stand + 1 s``: ``max_yaw_change_deg`` = max |yaw(t) - yaw(stand)|;
     ``max_sideways_m`` = how far the gait-cycle average of the lateral position (a moving average
     over one period, which removes the deliberate weave of the body) strays from its first value:
@@ -260,6 +271,8 @@ def episode_metrics(traj: Trajectory) -> dict[str, float]:
         "height_mean_m": float(np.mean(traj.base_pos[settled, 2])),
         "height_std_m": float(np.std(traj.base_pos[settled, 2])),
         "mean_speed_mps": float(np.mean(traj.forward_velocity[trot])) if trot.any() else 0.0,
+        "tracking_error_mps": float(np.mean(traj.velocity_error[trot, 0])) if trot.any() else 0.0,
+        "yaw_rate_error_radps": float(np.mean(traj.velocity_error[trot, 1])) if trot.any() else 0.0,
         "episode_return": float(np.sum(traj.reward)),
         "duration_s": float(t[-1]),
         "fell": float(traj.fell),

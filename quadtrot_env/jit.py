@@ -34,6 +34,16 @@ from typing import Any
 
 from numba.core.dispatcher import Dispatcher
 
+KERNEL_MODULES = ("kinematics", "rewards", "rotations", "step_math")
+"""The modules of this package with compiled (cached) kernels."""
+
+
+def uncached_kernels() -> list[str]:
+    """The kernel modules with no numba cache beside them yet: their first import and call compile
+    (seconds). Cheap: looks at the cache's index files, imports nothing."""
+    cache = Path(__file__).resolve().parent / "__pycache__"
+    return [m for m in KERNEL_MODULES if not any(cache.glob(f"{m}.*.nbi"))]
+
 
 def dependency_key(*modules: ModuleType) -> int:
     """A hash of the modules' source files, as a non-negative int64 (numba freezes it as a constant)."""

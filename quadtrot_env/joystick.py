@@ -112,6 +112,10 @@ def joystick_kwargs(kwargs: dict[str, Any]) -> tuple[CommandSampler, dict[str, A
     taken = sorted(set(SAMPLED_KWARGS) & set(kwargs))
     if taken:
         raise TypeError(f"QuadTrotJoystick-v0 samples the command itself; drop {taken}")
+    allowed = (set(QuadTrotConfig.__dataclass_fields__) - set(SAMPLED_KWARGS)) | set(SAMPLER_KWARGS)
+    unknown = sorted(set(kwargs) - allowed)
+    if unknown:
+        raise TypeError(f"unknown QuadTrotJoystick-v0 argument(s) {unknown}; allowed: {sorted(allowed)}")
     sampler = CommandSampler(**{k: kwargs.pop(k) for k in SAMPLER_KWARGS if k in kwargs})
     period = sampler.period()
     scales = {**JOYSTICK_REWARD_SCALES, **(kwargs.pop("reward_scales", None) or {})}
@@ -124,6 +128,10 @@ class CommandSchedules:
     reset) and the switch to the next: the joystick's timeline, for one env or a batch."""
 
     def __init__(self, sampler: CommandSampler, config: QuadTrotConfig, pipeline: StepPipeline, dt: float) -> None:
+        if sampler.command_interval < dt:
+            raise ValueError(
+                f"command_interval must be at least one control step ({dt:g} s); got {sampler.command_interval!r}"
+            )
         self.sampler, self.pipeline, self.dt = sampler, pipeline, dt
         self.stand = config.stand_duration
         trot_time = max(config.episode_duration - config.stand_duration, 0.0)

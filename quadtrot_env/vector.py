@@ -40,21 +40,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from quadtrot_env import constants as C
-from quadtrot_env import rewards
 from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import check_command
+from quadtrot_env.info import RESET_INFO_KEYS, reset_info, step_info
 from quadtrot_env.model import default_scene_path
 from quadtrot_env.physics import BatchPhysics
 from quadtrot_env.pipeline import StepPipeline, TrotSetup
-from quadtrot_env.tables import COMMAND, MOTION, OUTCOME, PARAMS
+from quadtrot_env.tables import COMMAND, OUTCOME, PARAMS
 from quadtrot_env.world import build_model
 
-_ROLL, _PITCH, _HEADING = MOTION.index("roll"), MOTION.index("pitch"), MOTION.index("heading_error")
-_FORWARD, _LATERAL = MOTION.index("forward_velocity"), MOTION.index("lateral_velocity")
-_YAW_RATE = MOTION.index("yaw_rate")
 _TERMINATED, _TRUNCATED = OUTCOME.index("terminated"), OUTCOME.index("truncated")
-RESET_INFO_KEYS = ("time", "physics_error")
-"""Keys of a reset's info (the single env's ``_get_reset_info``)."""
 
 
 def _autoreset_mode(value: AutoresetMode | str) -> AutoresetMode:
@@ -80,8 +75,9 @@ class QuadTrotVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
-        if not (isinstance(num_envs, int) and num_envs >= 1):
-            raise ValueError(f"num_envs must be an int >= 1; got {num_envs!r}")
+        if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an integer >= 1; got {num_envs!r}")
+        num_envs = int(num_envs)
         if render_mode is not None:
             raise ValueError(
                 f"{type(self).__name__} does not render; render one robot with gym.make (got {render_mode!r})"
@@ -114,6 +110,7 @@ class QuadTrotVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._all_true = np.ones(num_envs, dtype=bool)
+        self._was_reset = False
 
     # --- what the PI reference reads (as from the single env) ----------------------------------
 
@@ -127,8 +124,14 @@ class QuadTrotVectorEnv(VectorEnv):
         stance depth) is the batch's config's; a command strides the feet within it, so robot ``i``
         walks the episodes of ``gym.make("QuadTrot-v0", **kwargs)`` with its command's strides. Raises
         a ValueError for a command out of range or out of the legs' reach."""
-        rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
-        values = np.broadcast_to(np.asarray(commands, dtype=np.float64), (len(rows), 3))
+        rows = self._rows(ids)
+        values = np.asarray(commands, dtype=np.float64)
+        if values.shape not in ((3,), (len(rows), 3)):
+            raise ValueError(
+                f"commands must be one (vx, vy, yaw_rate) of shape (3,) or one per robot, ({len(rows)}, 3); "
+                f"got shape {values.shape}"
+            )
+        values = np.broadcast_to(values, (len(rows), 3))
         distinct = np.unique(values, axis=0)
         for command in distinct:
             check_command(*(float(c) for c in command))
@@ -139,11 +142,33 @@ class QuadTrotVectorEnv(VectorEnv):
         """:meth:`set_commands` with only the yaw rate changed (rad/s, one value or one per robot,
         within ±1): robot ``i`` then walks the episodes of ``gym.make("QuadTrot-v0",
         yaw_rate=yaw_rate[i], **kwargs)``."""
-        rows = np.arange(self.num_envs) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
-        rates = np.broadcast_to(np.asarray(yaw_rate, dtype=np.float64), rows.shape)
+        rows = self._rows(ids)
+        rates = np.asarray(yaw_rate, dtype=np.float64)
+        if rates.shape not in ((), (len(rows),)):
+            raise ValueError(f"yaw_rate must be one value or one per robot, ({len(rows)},); got shape {rates.shape}")
+        rates = np.broadcast_to(rates, rows.shape)
         commands = self.pipeline.next_commands[rows].copy()
         commands[:, COMMAND.index("yaw_rate")] = rates
         self.set_commands(commands, rows)
+
+    def _rows(self, ids: Any) -> np.ndarray:
+        """The robots ``ids`` names: all for ``None``, else integer ids in ``[0, num_envs)`` or a bool
+        mask of length ``num_envs``."""
+        n = self.num_envs
+        if ids is None:
+            return np.arange(n)
+        a = np.asarray(ids)
+        if a.dtype == np.bool_:
+            if a.shape != (n,):
+                raise ValueError(f"ids as a bool mask must have shape ({n},); got {a.shape}")
+            return np.flatnonzero(a)
+        if a.ndim > 1 or (a.size and not np.issubdtype(a.dtype, np.integer)):
+            raise ValueError(f"ids must be integer robot ids or a bool mask of length {n}; got {ids!r}")
+        rows = a.astype(np.int64).reshape(-1)
+        bad = rows[(rows < 0) | (rows >= n)]
+        if bad.size:
+            raise ValueError(f"ids must lie in [0, {n - 1}]; got {bad.tolist()}")
+        return rows
 
     @property
     def commands(self) -> np.ndarray:
@@ -168,12 +193,9 @@ class QuadTrotVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        self._check_open()
         n = self.num_envs
-        seeds = [seed + i for i in range(n)] if isinstance(seed, int) else seed
-        if seeds is None:
-            seeds = [None] * n
-        if len(seeds) != n:
-            raise ValueError(f"seed must be an int, None or a list of num_envs={n} seeds; got {len(seeds)}")
+        seeds = _seeds(seed, n)
         mask = self._all_true
         if options is not None and "reset_mask" in options:
             mask = np.asarray(options["reset_mask"])
@@ -185,10 +207,14 @@ class QuadTrotVectorEnv(VectorEnv):
                 self._rngs[i], _ = seeding.np_random(seeds[i])
         self._reset_rows(ids)
         self._autoreset[ids] = False
+        self._was_reset = True
         infos = self._reset_infos(mask)
         return self.pipeline.obs.copy(), infos
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        self._check_open()
+        if not self._was_reset:
+            raise RuntimeError(f"{type(self).__name__}.step called before reset(); call reset() first")
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, C.N_JOINTS):
             raise ValueError(f"actions must have shape ({self.num_envs}, {C.N_JOINTS}); got {a.shape}")
@@ -250,45 +276,44 @@ class QuadTrotVectorEnv(VectorEnv):
         """Called before robots ``rows`` step (a subclass's hook; nothing here)."""
 
     def _reset_infos(self, mask: np.ndarray) -> dict[str, Any]:
-        n = self.num_envs
-        return {
-            "time": self.pipeline.report_time.copy(),
-            "_time": mask.copy(),
-            "physics_error": np.zeros(n, dtype=bool),
-            "_physics_error": mask.copy(),
-        }
+        return _masked(reset_info(self.pipeline), mask)
 
     def _step_infos(self, mask: np.ndarray) -> dict[str, Any]:
         """The single env's ``info`` keys as ``(n, ...)`` arrays, each with its ``_key`` mask."""
-        p = self.pipeline
-        m = p.motion
-        values = {
-            "time": p.report_time.copy(),
-            "roll_deg": np.degrees(m[:, _ROLL]),
-            "pitch_deg": np.degrees(m[:, _PITCH]),
-            "heading_error_deg": np.degrees(m[:, _HEADING]),
-            "base_pos": p.base_pos.copy(),
-            "forward_velocity": m[:, _FORWARD].copy(),
-            "lateral_velocity": m[:, _LATERAL].copy(),
-            "yaw_rate": m[:, _YAW_RATE].copy(),
-            "ik_clamped": p.flag("ik_clamped"),
-            "physics_error": p.flag("physics_error"),
-            "fell": p.flag("fell"),
-            "foot_contact": p.contact > 0.5,
-            "foot_force": p.foot_force.copy(),
-            "foot_pos": p.foot_pos(),
-            "planned_swing": p.swing.copy(),
-            "command": p.v_command.copy(),
-        }
-        for k, key in enumerate(rewards.INFO_KEYS):
-            values[key] = p.terms[:, k].copy()
-        infos: dict[str, Any] = {}
-        for key, value in values.items():
-            infos[key], infos[f"_{key}"] = value, mask.copy()
-        return infos
+        return _masked(step_info(self.pipeline, self.pipeline.foot_pos()), mask)
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError(f"{type(self).__name__} is closed; make a new one")
 
     def close_extras(self, **kwargs: Any) -> None:
         self.physics.close()
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(num_envs={self.num_envs}, num_threads={self.num_threads}, {self.kwargs})"
+
+
+def _seeds(seed: Any, n: int) -> list[int | None]:
+    """Each robot's seed from ``reset(seed=...)``: ``s + i`` for an integer ``s`` (numpy ones too),
+    ``None`` for all, or a list of ``n`` integers or ``None``."""
+
+    def is_int(value: Any) -> bool:
+        return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+    if seed is None:
+        return [None] * n
+    if is_int(seed):
+        return [int(seed) + i for i in range(n)]
+    if isinstance(seed, (list, tuple, np.ndarray)) and all(s is None or is_int(s) for s in seed):
+        if len(seed) != n:
+            raise ValueError(f"seed must be an integer, None or a list of num_envs={n} seeds; got {len(seed)} seeds")
+        return [None if s is None else int(s) for s in seed]
+    raise ValueError(f"seed must be an integer, None or a list of num_envs={n} integers or None; got {seed!r}")
+
+
+def _masked(values: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """Gymnasium's vector info: each key with its ``_key`` mask of the robots it holds for."""
+    infos: dict[str, Any] = {}
+    for key, value in values.items():
+        infos[key], infos[f"_{key}"] = value, mask.copy()
+    return infos

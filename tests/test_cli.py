@@ -88,3 +88,60 @@ def test_evaluate_runs_the_foot_placement_controller(tmp_path):
     args = ["evaluate", "--policy", "foot-placement", "--episodes", "1", "--json", str(out)]
     assert main([*args, "--env-kwargs", json.dumps({"forward_speed": 0.4, "episode_duration": 3.0})]) == 0
     assert json.loads(out.read_text())["summary"]["fell"]["max"] == 0.0
+
+
+def test_evaluate_scores_a_classical_policy_on_the_joystick_with_its_tracking(tmp_path, capsys):
+    out = tmp_path / "joy.json"
+    args = ["evaluate", "--policy", "foot-placement", "--env-id", "QuadTrotJoystick-v0", "--episodes", "1"]
+    assert main([*args, "--env-kwargs", json.dumps({"episode_duration": 3.0}), "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["env_id"] == "QuadTrotJoystick-v0"
+    assert 0.0 <= result["summary"]["tracking_error_mps"]["mean"] < 1.0
+    table = capsys.readouterr().out
+    assert "tracking_error_mps" in table and "yaw_rate_error_radps" in table
+
+
+def test_bad_inputs_end_in_one_sentence_not_a_traceback(tmp_path, capsys):
+    for kwargs in ("[1, 2]", "{not json"):
+        with pytest.raises(SystemExit) as exit_info:
+            main(["evaluate", "--env-kwargs", kwargs])
+        assert exit_info.value.code == 2 and "--env-kwargs" in capsys.readouterr().err
+    with pytest.raises(SystemExit, match=r"--out .*walk: name an .mp4 or .gif file"):
+        main(["video", "--out", str(tmp_path / "walk")])
+    agent = tmp_path / "agent"
+    agent.mkdir()
+    (agent / "model.zip").write_bytes(b"PK")
+    (agent / "env_kwargs.json").write_text("{}")
+    (agent / "env_id.txt").write_text("Ant-v5\n")
+    (agent / "hyperparams.yml").write_text("QuadTrot-v0:\n  normalize: false\n")
+    assert main(["evaluate", "--policy", str(agent)]) == 2
+    assert "names env 'Ant-v5', not a quadtrot env" in capsys.readouterr().err
+    assert main(["evaluate", "--env-kwargs", json.dumps({"gait_perod": 2.0})]) == 2
+    assert "unknown QuadTrot-v0 argument(s) ['gait_perod']" in capsys.readouterr().err
+
+
+def test_paper_prints_a_short_summary_and_where_the_report_is(tmp_path, capsys, monkeypatch):
+    import quadtrot_env.experiment
+
+    def tiny(out, seeds, video):
+        metrics = {c: {"mean": 0.5} for c in ("rms_attitude_deg", "max_abs_roll_deg", "max_abs_pitch_deg")}
+        summary = {name: {**metrics, "forward_distance_m": {"mean": 0.8}, "fell": {"mean": 0.0}} for name in ("pi",)}
+        return {"summary": summary, "files": ["a", "b"]}
+
+    monkeypatch.setattr(quadtrot_env.experiment, "run_paper_experiment", tiny)
+    assert main(["paper", "--out", str(tmp_path), "--no-video"]) == 0
+    printed = capsys.readouterr().out
+    assert len(printed.splitlines()) < 10 and str(tmp_path / "report.md") in printed
+    row = next(line.split() for line in printed.splitlines() if line.startswith("pi "))
+    assert row == ["pi", "0.500", "0.500", "0.500", "0.800", "0.000"]
+
+
+def test_help_lists_every_command_and_train_help_reads_whole():
+    top = build_parser().format_help()
+    for command in ("paper", "evaluate", "train", "video", "figures", "render"):
+        assert command in top
+    from quadtrot_env.run_plan import build_parser as train_parser
+
+    text = train_parser().format_help()
+    assert "--resume." in " ".join(text.split()) and "pip install" not in text  # the extra is installed here
+    assert train_parser().parse_args([]).vec == "batch"

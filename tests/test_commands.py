@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 import quadtrot_env
-from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
-from controllers.foot_placement import PLACEMENT
+from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig, PushRecoveryConfig
 from controllers.odometry import contact_mean, foot_velocities, heading_frame
 from quadtrot_env import rewards
 from quadtrot_env.gait import cadence_period, command_speed, gait_for_command, linear_stride
@@ -168,7 +167,9 @@ def test_odometry_tracks_the_true_velocity_of_a_fast_trot():
         start = False
         obs, _, terminated, truncated, info = env.step(action)
         if info["time"] >= 2.0:
-            errors.append(state[0, PLACEMENT["velocity"]] - [info["forward_velocity"], info["lateral_velocity"]])
+            errors.append(
+                policy.layout.get(state, "velocity")[0] - [info["forward_velocity"], info["lateral_velocity"]]
+            )
         if terminated or truncated:
             break
     assert not terminated
@@ -202,10 +203,17 @@ def test_stride_feedback_is_what_makes_the_backward_walk_track():
 
 
 def test_foot_placement_config_rejects_bad_gains():
-    with pytest.raises(ValueError, match=r"FootPlacementConfig.stride_ki must be a finite number >= 0; got -1"):
+    with pytest.raises(
+        ValueError, match=r"FootPlacementConfig.stride_ki must be a finite number in \[0, 1000\] 1/s; got -1"
+    ):
         FootPlacementConfig(stride_ki=-1)
     with pytest.raises(TypeError, match="must be a PIConfig"):
         FootPlacementConfig(pi={"kp": 1.0})
+    with pytest.raises(TypeError, match="must be a PushRecoveryConfig"):
+        FootPlacementConfig(recovery={"quick_steps": 3})
+    assert FootPlacementConfig.from_dict({"pi": {"kp": 2.0}, "recovery": {"quick_steps": 3}, "stride_ki": 0.5}) == (
+        FootPlacementConfig(pi=PIConfig(kp=2.0), recovery=PushRecoveryConfig(quick_steps=3), stride_ki=0.5)
+    )
 
 
 # --- joystick --------------------------------------------------------------------------------
@@ -266,6 +274,20 @@ def test_joystick_refuses_command_kwargs_and_bad_ranges():
         gym.make("QuadTrotJoystick-v0", forward_range=(0.0, 2.0))
     with pytest.raises(ValueError, match="zero_fraction \\+ small_fraction must be <= 1"):
         gym.make("QuadTrotJoystick-v0", zero_fraction=0.6, small_fraction=0.6)
+
+
+def test_joystick_command_interval_is_at_least_one_control_step_and_unknown_args_name_its_own():
+    dt = gym.make("QuadTrotJoystick-v0").unwrapped.dt
+    for env_id in ("QuadTrotJoystick-v0",):
+        with pytest.raises(ValueError, match=r"command_interval must be at least one control step"):
+            gym.make(env_id, command_interval=1e-6)
+        with pytest.raises(ValueError, match=r"command_interval must be at least one control step"):
+            gym.make_vec(env_id, num_envs=2, command_interval=dt / 2)
+    assert gym.make("QuadTrotJoystick-v0", command_interval=dt).unwrapped.schedules.count > 1
+    with pytest.raises(TypeError, match="unknown QuadTrotJoystick-v0 argument") as raised:
+        gym.make("QuadTrotJoystick-v0", comand_interval=2.0)
+    allowed = str(raised.value).split("allowed:")[1]
+    assert "command_interval" in allowed and "zero_fraction" in allowed and "'forward_speed'" not in allowed
 
 
 def test_joystick_vector_robots_walk_the_single_env_s_episodes_bit_for_bit():

@@ -38,6 +38,7 @@ def _trajectory(duration: float = 9.0, **overrides) -> Trajectory:
         rpy=np.zeros((n, 3)),
         base_pos=base,
         forward_velocity=np.where(t >= STAND, 0.1, 0.0),
+        velocity_error=np.zeros((n, 2)),
         reward=np.ones(n),
         foot_pos=feet,
         foot_contact=~swing,

@@ -18,7 +18,7 @@ pytest.importorskip("stable_baselines3")
 from quadtrot_env.agents import load_agent
 from quadtrot_env.cli import main
 from quadtrot_env.evaluation import run_episode, score_episode
-from quadtrot_env.train import load_hyperparams
+from quadtrot_env.run_plan import load_hyperparams
 from quadtrot_env.train import main as train_main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,9 +66,9 @@ def test_the_batch_recipe_is_the_default_on_64_robots():
 
 
 def test_the_learning_rate_trial_changes_only_the_learning_rate():
-    """``benchmarks/results/lr_schedule/ppo_batch_lin.yml`` is, as its README says, the shipped
+    """``benchmarks/results/archive/lr_schedule/ppo_batch_lin.yml`` is, as its README says, the shipped
     recipe with ``learning_rate: lin_3e-4``."""
-    trial_file = ROOT / "benchmarks" / "results" / "lr_schedule" / "ppo_batch_lin.yml"
+    trial_file = ROOT / "benchmarks" / "results" / "archive" / "lr_schedule" / "ppo_batch_lin.yml"
     batch, trial = (load_hyperparams("ppo", path=p) for p in (ROOT / "hyperparams" / "ppo_batch.yml", trial_file))
     assert batch.pop("learning_rate") == 3e-4 and trial.pop("learning_rate")(0.5) == pytest.approx(1.5e-4)
     assert trial == batch
@@ -217,7 +217,7 @@ def test_a_joystick_run_trains_evaluates_on_tracking_and_loads_into_its_own_env(
 
 def test_tracking_score_reads_the_commands_of_the_episode():
     from controllers import FootPlacementPI, OpenLoopTrot
-    from quadtrot_env.train import tracking_score
+    from quadtrot_env.train_eval import tracking_score
 
     env = gym.make("QuadTrotJoystick-v0", episode_duration=4.0)
     tracked = tracking_score(env, FootPlacementPI(env), [3])
@@ -258,7 +258,7 @@ def test_checkpoints_and_best_folder_load_with_their_own_normalization(ppo_run):
     assert best.env_kwargs["base_policy"] == "pi"
 
 
-def test_an_agent_without_its_statistics_or_env_kwargs_does_not_load(ppo_run, tmp_path):
+def test_an_agent_without_its_statistics_or_env_kwargs_does_not_load(ppo_run, tmp_path, capsys):
     import shutil
 
     lone = tmp_path / "copy" / "checkpoints"
@@ -273,8 +273,8 @@ def test_an_agent_without_its_statistics_or_env_kwargs_does_not_load(ppo_run, tm
     (lone / "model_vecnormalize_128_steps.pkl").write_bytes(b"not a pickle")
     with pytest.raises(ValueError, match=r"model_vecnormalize_128_steps.pkl: not readable VecNormalize statistics"):
         load_agent(lone / "model_128_steps.zip")
-    with pytest.raises(ValueError, match=r"model_vecnormalize_128_steps.pkl: not readable"):
-        main(["evaluate", "--policy", str(lone / "model_128_steps.zip"), "--episodes", "1"])
+    assert main(["evaluate", "--policy", str(lone / "model_128_steps.zip"), "--episodes", "1"]) == 2
+    assert "model_vecnormalize_128_steps.pkl: not readable" in capsys.readouterr().err  # a sentence, no traceback
 
 
 def test_rl_zoo3_run_folders_and_checkpoints_load_with_their_statistics(ppo_run, tmp_path):
@@ -410,6 +410,30 @@ def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
     assert load_agent(run).obs_rms is not None and (run / "training_curve.png").is_file()
 
 
+def test_a_total_below_one_rollout_is_refused_and_a_ragged_one_rounds_up_to_what_runs():
+    from quadtrot_env.run_plan import RunPlan, parse_args
+
+    # hyperparams/ppo.yml: n_steps 2048, so 64 robots collect 131,072 steps a rollout
+    with pytest.raises(SystemExit, match=r"--timesteps 8192 is less than one PPO collection round \(131072 env"):
+        RunPlan.from_args(parse_args(["--env-id", "QuadTrotJoystick-v0", "--n-envs", "64", "--timesteps", "8192"]))
+    plan = RunPlan.from_args(parse_args(["--n-envs", "2", "--timesteps", "5000"]))
+    assert plan.total == plan.hyperparams["n_timesteps"] == 2 * 2048 * 2  # two rollouts, recorded as they run
+    sac = RunPlan.from_args(parse_args(["--algo", "sac", "--n-envs", "3", "--timesteps", "100"]))
+    assert sac.total == 102
+
+
+def test_hyperparams_by_bare_name_come_from_the_shipped_files_and_missing_entries_are_named(tmp_path, monkeypatch):
+    from quadtrot_env.run_plan import RunPlan, hyperparams_dir, parse_args
+
+    monkeypatch.chdir(tmp_path)  # away from the repository's hyperparams/
+    plan = RunPlan.from_args(parse_args(["--hyperparams", "ppo_batch.yml", "--timesteps", "8192"]))
+    assert plan.hyperparams["n_steps"] == load_hyperparams("ppo", path=hyperparams_dir() / "ppo_batch.yml")["n_steps"]
+    with pytest.raises(SystemExit, match=r"has no entry for QuadTrotJoystick-v0; it has \['QuadTrot-v0'\]"):
+        RunPlan.from_args(parse_args(["--hyperparams", "ppo_batch.yml", "--env-id", "QuadTrotJoystick-v0"]))
+    with pytest.raises(SystemExit, match=r"nope.yml not found; the shipped ones are \['ppo.yml', 'ppo_batch.yml'"):
+        RunPlan.from_args(parse_args(["--hyperparams", "nope.yml"]))
+
+
 def test_a_run_that_cannot_start_leaves_no_folder(tmp_path):
     hp = tmp_path / "sac.yml"
     hp.write_text(TINY_SAC)
@@ -423,8 +447,18 @@ def test_a_run_that_cannot_start_leaves_no_folder(tmp_path):
 
 def test_train_rejects_bad_runtime_options_before_making_a_run_folder(tmp_path, capsys):
     out = ["--out", str(tmp_path / "runs"), "--no-progress"]
-    with pytest.raises(SystemExit, match=r"--torch-threads must be >= 1; got 0"):
+    with pytest.raises(SystemExit, match=r"--torch-threads must be a whole number >= 1; got 0"):
         train_main([*out, "--torch-threads", "0"])
+    for option, value, low in (
+        ("--timesteps", "0", 1),  # not "the YAML's total"
+        ("--timesteps", "-5", 1),
+        ("--timesteps", "nan", 1),
+        ("--n-envs", "0", 1),  # not "the YAML's n_envs"
+        ("--checkpoint-freq", "0", 1),  # not "every step"
+        ("--eval-freq", "-1", 0),
+    ):
+        with pytest.raises(SystemExit, match=rf"{option} must be a whole number >= {low}; got {value}"):
+            train_main([*out, option, value])
     for episodes in ("0", "1001"):  # the eval seeds run from 1000 and must stay below the test seeds (2000)
         with pytest.raises(SystemExit, match=rf"--eval-episodes must be in \[1, 1000\]; got {episodes}"):
             train_main([*out, "--eval-episodes", episodes])
@@ -432,3 +466,26 @@ def test_train_rejects_bad_runtime_options_before_making_a_run_folder(tmp_path, 
         train_main([*out, "--vec", "gpu"])
     assert "invalid choice: 'gpu'" in capsys.readouterr().err
     assert not (tmp_path / "runs").exists()
+
+
+def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path):
+    from quadtrot_env.train import _new_run_dir
+
+    name = "QuadTrot-v0__ppo__0__1700000000"
+    first = _new_run_dir(tmp_path, name)
+    first.mkdir()
+    second = _new_run_dir(tmp_path, name)
+    assert first.name == name and second.name == f"{name}_2"
+
+
+def test_ctrl_c_says_how_to_resume(tmp_path, monkeypatch):
+    import quadtrot_env.train
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(quadtrot_env.train, "_learn", interrupted)
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO)
+    with pytest.raises(SystemExit, match=r"interrupted at 0 env steps.*quadtrot train --resume .*QuadTrot-v0__ppo__0"):
+        train_main(["--hyperparams", str(hp), "--out", str(tmp_path / "runs"), "--no-progress", "--eval-freq", "0"])

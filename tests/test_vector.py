@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
+import controllers  # noqa: F401  (registers base_policy="pi")
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from quadtrot_env.observation import OBS_SIZE
 from quadtrot_env.vector import QuadTrotVectorEnv
@@ -224,3 +225,64 @@ def test_per_robot_yaw_rate_commands():
         pending = terminated | truncated
     with pytest.raises(ValueError, match="yaw_rate"):
         envs.set_yaw_rates(2.0)
+
+
+def test_set_commands_takes_integer_ids_or_a_bool_mask_and_refuses_the_rest():
+    envs = gym.make_vec("QuadTrot-v0", num_envs=4)
+    envs.set_commands([0.2, 0.0, 0.0], ids=np.array([False, False, True, False]))
+    envs.reset(seed=0)
+    np.testing.assert_array_equal(envs.commands[:, 0], [0.1, 0.1, 0.2, 0.1])  # only robot 2
+    envs.set_commands([0.3, 0.0, 0.0], ids=[np.int64(3)])
+    envs.set_yaw_rates(0.25, ids=np.array([True, False, False, False]))
+    envs.reset(seed=0)
+    np.testing.assert_array_equal(envs.commands[:, 0], [0.1, 0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(envs.commands[:, 2], [0.25, 0.0, 0.0, 0.0])
+    for bad, match in (
+        ([1.9], "integer robot ids or a bool mask"),
+        ([4], r"\[0, 3\]"),
+        ([-1], r"\[0, 3\]"),
+        (np.array([True, False]), r"shape \(4,\)"),
+        ([[0, 1]], "integer robot ids"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            envs.set_commands([0.2, 0.0, 0.0], ids=bad)
+        with pytest.raises(ValueError, match=match):
+            envs.set_yaw_rates(0.1, ids=bad)
+    with pytest.raises(ValueError, match=r"shape \(3,\)"):
+        envs.set_commands(0.2)  # one number is not a command
+    with pytest.raises(ValueError, match=r"\(2, 3\)"):
+        envs.set_commands(np.zeros((3, 3)), ids=[0, 1])
+    with pytest.raises(ValueError, match="yaw_rate must be one value"):
+        envs.set_yaw_rates([0.1, 0.2], ids=[0, 1, 2])
+
+
+def test_reset_takes_numpy_seeds_and_refuses_others():
+    envs = gym.make_vec("QuadTrot-v0", num_envs=2)
+    a, _ = envs.reset(seed=np.int64(3))
+    b, _ = envs.reset(seed=3)
+    np.testing.assert_array_equal(a, b)
+    c, _ = envs.reset(seed=[np.int32(3), 4])
+    np.testing.assert_array_equal(a, c)
+    for bad in (1.5, "3", True, [1, 2.5]):
+        with pytest.raises(ValueError, match="seed must be an integer"):
+            envs.reset(seed=bad)
+
+
+def test_num_envs_must_be_a_positive_integer():
+    assert QuadTrotVectorEnv(num_envs=np.int64(2)).num_envs == 2
+    for bad in (True, 0, 2.0, "2"):
+        with pytest.raises(ValueError, match="num_envs must be an integer >= 1"):
+            QuadTrotVectorEnv(num_envs=bad)
+
+
+def test_step_before_reset_and_after_close_raise():
+    envs = gym.make_vec("QuadTrot-v0", num_envs=2)
+    with pytest.raises(RuntimeError, match="before reset"):
+        envs.step(np.zeros((2, 12)))
+    envs.reset(seed=0)
+    envs.step(np.zeros((2, 12)))
+    envs.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        envs.step(np.zeros((2, 12)))
+    with pytest.raises(RuntimeError, match="closed"):
+        envs.reset(seed=0)
