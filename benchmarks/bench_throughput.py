@@ -9,7 +9,9 @@ One robot (``QuadTrot-v0``, BLAS threads pinned to 1):
 * ``env_pi``: the same with the PI reference computing every action (policy + env).
 * ``raw_physics``: the same model and state sequence stepped by bare ``mujoco.mj_step`` with the
   same substeps (``frame_skip``) and the joint targets the env sent, in the same process: the
-  physics limit. ``overhead_ratio = env step time / raw physics time`` (floor ≤ 1.25). The model
+  physics limit. ``overhead_ratio = env step time / raw physics time`` (floor ≤ 1.2), for the env
+  unwrapped and, ``gym_make_overhead_ratio`` (median over rounds), as ``gymnasium.make`` returns it
+  (``OrderEnforcing`` and ``PassiveEnvChecker`` around it), the way a user steps it. The model
   is the env's, ground-contact sensors included (the env reads its contacts through them);
   ``raw_physics_without_contact_sensors`` replays the same steps on the model without them.
 * ``ant_v5``: Gymnasium's ``Ant-v5`` steps/s with a zero action, measured in the same run.
@@ -59,6 +61,8 @@ from quadtrot_env.physics import BatchPhysics  # noqa: E402
 from quadtrot_env.vector import QuadTrotVectorEnv  # noqa: E402
 from quadtrot_env.world import edit_ground  # noqa: E402
 
+OVERHEAD_FLOOR = 1.2
+"""Most an env step may cost against the raw physics of its substeps (env time / mj_step time)."""
 RAW_REPLAY_ROBOTS = 16
 """Robots of a batch replayed on one thread to measure the single-thread raw rate of the same work."""
 BATCH_WARMUP = 100
@@ -215,18 +219,23 @@ def best(fn, repeats: int) -> float:
     return min(fn() for _ in range(repeats))
 
 
-def time_env_and_physics(env: gym.Env, steps: int, repeats: int) -> tuple[list[float], list[float], list[float]]:
-    """Alternating rounds of the zero-action env, of bare ``mj_step`` over its joint targets, and of
-    the same on the model without the contact sensors."""
+def time_env_and_physics(
+    made: gym.Env, steps: int, repeats: int
+) -> tuple[list[float], list[float], list[float], list[float]]:
+    """Alternating rounds of the zero-action env as ``gymnasium.make`` returns it (``made``, its
+    wrappers included), of the same env unwrapped, of bare ``mj_step`` over its joint targets, and
+    of the same on the model without the contact sensors."""
+    env = made.unwrapped
     episode = round(env.config.episode_duration / env.dt)
     plain = model_without_contact_sensors(env)
-    t_env, t_raw, t_plain = [], [], []
+    t_made, t_env, t_raw, t_plain = [], [], [], []
     for _ in range(repeats):
+        t_made.append(time_env(made, steps)[0])
         seconds, ctrl = time_env(env, steps)
         t_env.append(seconds)
         t_raw.append(time_raw_physics(env, ctrl, episode))
         t_plain.append(time_raw_physics(env, ctrl, episode, plain))
-    return t_env, t_raw, t_plain
+    return t_made, t_env, t_raw, t_plain
 
 
 # --- a batch -----------------------------------------------------------------------------------
@@ -320,10 +329,13 @@ def main() -> None:
     steps = args.steps
     load_before = os.getloadavg()
 
-    env = gym.make("QuadTrot-v0").unwrapped  # no wrappers: the env's own cost
-    runs_env, runs_raw, runs_plain = time_env_and_physics(env, steps, args.repeats)
+    made = gym.make("QuadTrot-v0")  # as a user makes it, Gymnasium's wrappers included
+    env = made.unwrapped
+    runs_made, runs_env, runs_raw, runs_plain = time_env_and_physics(made, steps, args.repeats)
     t_zero, t_raw, t_plain = min(runs_env), min(runs_raw), min(runs_plain)
     ratios = [e / r for e, r in zip(runs_env, runs_raw, strict=True)]
+    made_ratios = [m / r for m, r in zip(runs_made, runs_raw, strict=True)]
+    made_ratio = float(np.median(made_ratios))
     t_pi = best(lambda: time_env(env, steps, PIAttitudeController(env))[0], args.repeats)
     ant = gym.make("Ant-v5").unwrapped
     t_ant = best(lambda: time_env(ant, steps)[0], args.repeats)
@@ -336,8 +348,10 @@ def main() -> None:
     key64 = "64x2" if "64x2" in scaling else max(scaling, key=lambda k: scaling[k]["env_steps_per_s"])
     b64 = scaling[key64]
     floors = {
-        "overhead_ratio_max": 1.25,
-        "overhead_ratio_met": ratio <= 1.25,
+        "overhead_ratio_max": OVERHEAD_FLOOR,
+        "overhead_ratio_met": ratio <= OVERHEAD_FLOOR,
+        "gym_make_overhead_ratio_max": OVERHEAD_FLOOR,
+        "gym_make_overhead_ratio_met": made_ratio <= OVERHEAD_FLOOR,
         "batch_speedup_min": 1.7,
         "batch": key64,
         "batch_speedup": b64["speedup_vs_raw_single_thread"],
@@ -358,6 +372,8 @@ def main() -> None:
         "overhead_ratio_runs": ratios,
         "overhead_ratio_median": float(np.median(ratios)),
         "overhead_ratio_with_pi": t_pi / t_raw,
+        "gym_make_overhead_ratio": made_ratio,
+        "gym_make_overhead_ratio_runs": made_ratios,
         "contact_sensor_cost_ratio": t_raw / t_plain,
         "real_time_factor": sps["env_zero"] * env.dt,
         "per_step_us": {"env_zero": t_zero / steps * 1e6, "raw_physics": t_raw / steps * 1e6},
@@ -380,7 +396,11 @@ def main() -> None:
         *(f"| {k} | {v:,.0f} | {v * env.dt:,.1f} |" for k, v in sps.items() if k != "ant_v5"),
         f"| Ant-v5 (peer, its own dt {ant.dt} s) | {sps['ant_v5']:,.0f} | {sps['ant_v5'] * ant.dt:,.1f} |",
         "",
-        f"Env step / raw physics of its {env.frame_skip} substeps: **{ratio:.3f}×** (floor ≤ 1.25); "
+        f"An env step as `gymnasium.make` returns the env (its wrappers included) / raw physics of its "
+        f"{env.frame_skip} substeps, median over {len(made_ratios)} paired rounds: **{made_ratio:.3f}×** "
+        f"(floor ≤ {OVERHEAD_FLOOR}, {'met' if floors['gym_make_overhead_ratio_met'] else 'not met'}).",
+        "",
+        f"The env unwrapped / raw physics: **{ratio:.3f}×** best round (floor ≤ {OVERHEAD_FLOOR}); "
         f"with the PI computing actions: {t_pi / t_raw:.3f}×. Median over the {len(ratios)} paired rounds: "
         f"{np.median(ratios):.3f}×. The raw physics includes the ground-contact sensors the env reads its "
         f"contacts from; they cost {100 * (t_raw / t_plain - 1):+.1f} % of the physics without them.",
