@@ -27,6 +27,7 @@ import json
 import pickle
 import re
 import warnings
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -123,16 +124,29 @@ def load_agent(path: str | Path) -> Agent:
         try:
             model = algo.load(files.model, device="cpu")
             break
-        except (ValueError, KeyError, RuntimeError, TypeError):
+        except (ValueError, KeyError, RuntimeError, TypeError, AttributeError):
             continue
     if model is None:
-        raise ValueError(f"{files.model} is not a stable-baselines3 PPO or SAC model")
+        raise ValueError(
+            f"{files.model} is not a stable-baselines3 PPO or SAC model (its policy class is from "
+            f"{saved_policy_module(files.model)})"
+        )
     agent = Agent(model, env_kwargs=files.env_kwargs, env_id=files.env_id)
     if files.vecnormalize is not None:
         vecnorm = read_vecnormalize(files.vecnormalize)
         if vecnorm.norm_obs:
             agent.obs_rms, agent.clip_obs, agent.epsilon = vecnorm.obs_rms, vecnorm.clip_obs, vecnorm.epsilon
     return agent
+
+
+def saved_policy_module(path: Path) -> str:
+    """The module of the policy class an SB3 zip was saved with (``stable_baselines3.td3.policies``
+    for TD3), read from the zip's ``data`` without unpickling; ``"an unreadable zip"`` if it has none."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return str(json.loads(archive.read("data"))["policy_class"]["__module__"])
+    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
+        return "an unreadable zip"
 
 
 def read_vecnormalize(path: Path) -> Any:

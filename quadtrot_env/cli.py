@@ -1,4 +1,4 @@
-"""The ``quadtrot`` command: ``paper``, ``evaluate``, ``train``, ``video``, ``figures``, ``render``.
+"""The ``quadtrot`` command: ``paper``, ``evaluate``, ``train``, ``export``, ``video``, ``figures``, ``render``.
 
 Outputs go to ``quadtrot_out/`` (``paper``, ``figures``, ``video``, ``render``) and ``runs/``
 (``train``) under the current folder unless ``--out`` says otherwise. A bad argument or input file
@@ -56,10 +56,10 @@ def _say_if_compiling() -> None:
 
 
 def load_policy(spec: str, env_kwargs: dict[str, Any], env_id: str | None = None) -> tuple[Any, Any]:
-    """``(env, policy)`` for ``pi``, ``open-loop``, ``foot-placement``, or a path to a
+    """``(env, policy)`` for ``pi``, ``open-loop``, ``foot-placement``, a path to a
     stable-baselines3 agent (its ``model.zip`` or folder, with the agent's ``env_kwargs.json``
-    under ``env_kwargs``). The env is ``env_id``, by default ``QuadTrot-v0`` for a classical
-    policy and the one an agent was trained on.
+    under ``env_kwargs``) or to an ONNX file from ``quadtrot export``. The env is ``env_id``, by
+    default ``QuadTrot-v0`` for a classical policy and the one an agent was trained on.
 
     Loading a zip unpickles Python objects: only load files you trust.
     """
@@ -72,17 +72,33 @@ def load_policy(spec: str, env_kwargs: dict[str, Any], env_id: str | None = None
         env = gym.make(env_id or ENV_ID, **env_kwargs)
         return env, classical[spec](env)
     path = Path(spec)
+    if path.suffix == ".onnx":
+        from quadtrot_env.export import load_onnx_policy
+
+        _require_export_extra("quadtrot evaluate --policy FILE.onnx")
+        agent: Any = load_onnx_policy(path)
+        return _agent_env(agent, env_kwargs, env_id), agent
     if not (path.is_dir() or (path.suffix == ".zip" and path.is_file())):
-        raise SystemExit(f"--policy must be one of {sorted(classical)} or an SB3 agent .zip / folder; got {spec!r}")
+        raise SystemExit(
+            f"--policy must be one of {sorted(classical)}, an SB3 agent .zip / folder or an .onnx export; got {spec!r}"
+        )
     from quadtrot_env.agents import load_agent, require_rl_extra
-    from quadtrot_env.config import SCENARIO_KNOBS
 
     require_rl_extra("quadtrot evaluate --policy AGENT")
     agent = load_agent(path)
+    return _agent_env(agent, env_kwargs, env_id), agent
+
+
+def _agent_env(agent: Any, env_kwargs: dict[str, Any], env_id: str | None) -> Any:
+    """The env an agent (SB3 or ONNX) acts in: its own kwargs and env id unless overridden."""
+    import gymnasium as gym
+
+    from quadtrot_env.config import SCENARIO_KNOBS
+
     own = agent.env_kwargs
     if "scenario" in env_kwargs:  # a new world: keep only the agent's own settings (base policy, rewards)
         own = {k: v for k, v in own.items() if k not in SCENARIO_KNOBS}
-    return gym.make(env_id or agent.env_id, **{**own, **env_kwargs}), agent
+    return gym.make(env_id or agent.env_id, **{**own, **env_kwargs})
 
 
 def classical_policies() -> dict[str, Any]:
@@ -195,6 +211,32 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _require_export_extra(what: str) -> None:
+    """Exit with the install hint where the ``export`` extra is missing (instead of a traceback)."""
+    from quadtrot_env.export import require_export_extra
+
+    try:
+        require_export_extra(what)
+    except ImportError as exc:
+        raise SystemExit(str(exc)) from None
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from quadtrot_env.agents import require_rl_extra
+    from quadtrot_env.export import export_onnx
+
+    require_rl_extra("quadtrot export")
+    _require_export_extra("quadtrot export")
+    result = export_onnx(args.agent, args.onnx)
+    norm = "normalisation folded in" if result.normalized else "no normalisation"
+    print(
+        f"wrote {result.path}: {result.algo.upper()} policy for {result.env_id}, observation {result.obs_dim} "
+        f"-> action {result.act_dim}, {norm}; max |action - SB3's| on {result.checked} observations "
+        f"{result.max_abs_diff:.2g}"
+    )
+    return 0
+
+
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
@@ -235,7 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("evaluate", help="score a policy over seeded episodes (QuadTrot-v0 or the joystick task)")
     p.add_argument(
-        "--policy", default="pi", help="pi | open-loop | foot-placement | PATH.zip or agent folder (trusted files only)"
+        "--policy",
+        default="pi",
+        help="pi | open-loop | foot-placement | PATH.zip or agent folder (trusted files only) | FILE.onnx",
     )
     p.add_argument(
         "--env-id",
@@ -251,6 +295,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_evaluate)
 
     sub.add_parser("train", help="train PPO/SAC with stable-baselines3 (see quadtrot train --help)")
+
+    p = sub.add_parser("export", help="write an SB3 agent as one ONNX graph (normalisation and action scaling in it)")
+    p.add_argument("agent", type=Path, help="agent or run folder, or model .zip (trusted files only)")
+    p.add_argument("--onnx", type=Path, required=True, help="the .onnx file to write")
+    p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("video", help="record one episode of a classical policy (MP4, or GIF by the file name)")
     p.add_argument("--policy", default="foot-placement", help="pi | open-loop | foot-placement")

@@ -57,7 +57,7 @@ MODULE_LAYER: dict[str, str] = {
     ),
     # application: what a user runs (CLI, the paper's experiment, training and its agents)
     **dict.fromkeys(
-        ("agents", "cli", "experiment", "figures", "run_plan", "train", "train_eval", "zoo"), "application"
+        ("agents", "cli", "experiment", "export", "figures", "run_plan", "train", "train_eval", "zoo"), "application"
     ),
 }
 
