@@ -61,13 +61,11 @@ CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
 
 
-def plot_training_curve(progress_csvs: Path | list[Path], out: Path) -> None:
-    """Training return and held-out attitude error (agent vs PI) against env steps. Several
-    ``progress.csv`` files (a run and its ``--resume`` continuations, whose step counts go on) are
-    joined: rows an earlier part logged past the step where the next one restarted are dropped."""
+def read_progress(progress_csvs: Path | list[Path]) -> list[dict[str, float]]:
+    """The logged rows of a run's ``progress.csv`` files (the run and its ``--resume``
+    continuations, whose step counts go on), joined: rows an earlier part logged past the step where
+    the next one restarted are dropped."""
     import csv
-
-    import matplotlib.pyplot as plt
 
     rows: list[dict[str, float]] = []
     for path in [progress_csvs] if isinstance(progress_csvs, Path) else progress_csvs:
@@ -75,6 +73,21 @@ def plot_training_curve(progress_csvs: Path | list[Path], out: Path) -> None:
             part = [{k: float(v) for k, v in r.items() if v not in (None, "")} for r in csv.DictReader(f)]
         start = min((r["time/total_timesteps"] for r in part), default=float("inf"))
         rows = [r for r in rows if r["time/total_timesteps"] < start] + part
+    return rows
+
+
+def progress_files(run_dir: Path) -> list[Path]:
+    """A run's ``progress.csv`` and its continuations', in order."""
+    parts = [run_dir / "progress.csv", *sorted(run_dir.glob("resumed_*_steps/progress.csv"), key=_resumed_at)]
+    return [p for p in parts if p.is_file()]
+
+
+def plot_training_curve(progress_csvs: Path | list[Path], out: Path) -> None:
+    """Training return and held-out attitude error (agent vs PI) against env steps, from
+    :func:`read_progress` of ``progress_csvs``."""
+    import matplotlib.pyplot as plt
+
+    rows = read_progress(progress_csvs)
 
     def column(name: str) -> tuple[list[float], list[float]]:
         kept = [r for r in rows if name in r]
@@ -162,8 +175,7 @@ def main(argv: list[str] | None = None) -> Path:
     if args.resume:
         stats["resumed_at_env_steps"] = resumed_at or 0
     (run_dir / STATS_FILE).write_text(json.dumps(stats, indent=2) + "\n")
-    parts = [run_dir / "progress.csv", *sorted(run_dir.glob("resumed_*_steps/progress.csv"), key=_resumed_at)]
-    plot_training_curve([p for p in parts if p.is_file()], run_dir / "training_curve.png")
+    plot_training_curve(progress_files(run_dir), run_dir / "training_curve.png")
     venv.close()
     print(json.dumps({"run": run_dir.name, "dir": str(run_dir), **stats}, indent=2))
     return run_dir

@@ -1,0 +1,456 @@
+"""RL agents against the classical controllers, with the statistics of Agarwal et al. (2021, rliable).
+
+Usage: python -m benchmarks.rl_statistics [--methods NAME=DIR ...] [--episodes 10] [--workers 2]
+
+A *method* is a folder of agents, one ``seed_*`` folder per training seed (default: every such
+folder under ``benchmarks/agents``). All agents of a run must be for one env id; the *tasks* are
+that env's cases (:data:`TASKS`), each with a raw score where lower is better (RMS tilt in deg on
+``QuadTrot-v0``; tracking error ``e_v + 0.3·e_ω`` on the joystick, with ``e_v`` the mean planar
+velocity error in m/s and ``e_ω`` the mean yaw-rate error in rad/s over the trot). The classical
+controllers (open loop, PI, FootPlacementPI) run every task as rows beside the methods.
+
+Every policy runs the same held-out episodes, seeds :data:`HELD_OUT_SEEDS` onward (training used
+its ``--seed`` and the in-training evaluation seeds 1000-1004; see docs/benchmarks.md, "Seed splits").
+
+Statistics (all from rliable):
+
+* a method's score on a task is, per training seed, the mean over the held-out episodes of the raw
+  score, normalised by the reference's (:data:`REFERENCE`, the PI): ``s = raw_ref / raw``, so the
+  PI scores 1 and higher is better; ``scores`` in the JSON are the per-seed means over tasks;
+* the aggregate is the interquartile mean (IQM) over the (training seed × task) matrix, with a
+  95 % stratified-bootstrap percentile interval over training seeds (runs resampled within each
+  task, :func:`interval`);
+* a classical controller has no training seeds: its rows bootstrap over the held-out episodes;
+* the probability of improvement ``P(method > controller)`` (Mann-Whitney over training seeds,
+  averaged over tasks) with its interval, and performance profiles (fraction of runs above τ).
+
+Writes ``benchmarks/results/rl_statistics.{json,md}`` and ``rl_statistics_{iqm,profile}.png``.
+Loading an SB3 agent unpickles Python objects: only load trusted files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from benchmarks.common import RESULTS, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
+
+AGENT_ROOT = Path(__file__).resolve().parent / "agents"
+HELD_OUT_SEEDS = 9000
+"""First held-out seed (used by no tuning, training or other benchmark)."""
+EPISODES = 10
+REPS = 5000
+"""Bootstrap replications of every interval."""
+CI_SIZE = 0.95
+BOOTSTRAP_SEED = 0
+REFERENCE = "pi"
+CLASSICAL = ("open-loop", "pi", "foot-placement")
+YAW_WEIGHT = 0.3
+"""Weight of the yaw-rate error (rad/s) in the joystick's tracking score (1 rad/s ≈ 0.3 m/s)."""
+PROFILE_TAUS = np.linspace(0.0, 2.0, 81)
+MAX_SLIP = {"QuadTrot-v0": 0.02, "QuadTrotJoystick-v0": 0.05}
+"""Trot floors' stance slip limit (m/s) per env (see :func:`benchmarks.common.meets_trot_floors`)."""
+
+
+def rms_tilt(m: dict[str, float]) -> float:
+    return m["rms_attitude_deg"]
+
+
+def tracking(m: dict[str, float]) -> float:
+    return m["tracking_error_mps"] + YAW_WEIGHT * m["yaw_rate_error_radps"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One case of the benchmark: env kwargs on top of the policy's own, and its raw score."""
+
+    name: str
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    score: Callable[[dict[str, float]], float] = rms_tilt
+
+
+HARD_JOYSTICK = {"push_force": 400.0, "push_duration": 0.1, "push_interval": 3.0, "domain_randomization": True}
+TASKS: dict[str, tuple[Task, ...]] = {
+    "QuadTrot-v0": (
+        Task("flat", {"scenario": "flat"}),
+        Task("push", {"scenario": "push"}),
+        Task("payload", {"scenario": "payload"}),
+        Task("push+payload", {"scenario": "push", "payload_mass": 10.0, "payload_offset": 0.1}),
+    ),
+    "QuadTrotJoystick-v0": (
+        Task("flat", {}, tracking),
+        Task("hard", HARD_JOYSTICK, tracking),
+    ),
+}
+"""The cases of each env id; every policy runs each with the same seeds."""
+SCORE_NAMES = {"QuadTrot-v0": "RMS tilt (deg)", "QuadTrotJoystick-v0": "tracking error e_v + 0.3·e_ω"}
+
+# --- statistics (pure; tested on synthetic scores) ------------------------------------------------
+
+
+def normalise(raw: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Lower-is-better raw scores ``(runs, tasks)`` as ``reference / raw`` per task (``reference``
+    ``(tasks,)``): 1 is the reference, 2 is half its score; a raw score of 0 is refused."""
+    raw = np.asarray(raw, dtype=np.float64)
+    if np.any(raw <= 0) or np.any(np.asarray(reference) <= 0):
+        raise ValueError(f"raw scores must be > 0 to normalise; got min {raw.min()} (reference {reference})")
+    return np.asarray(reference, dtype=np.float64)[None, :] / raw
+
+
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean over every entry of ``scores`` (rliable's ``aggregate_iqm``)."""
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(np.asarray(scores, dtype=np.float64)))
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray) -> float:
+    """``P(X > Y)`` of two ``(runs, tasks)`` matrices, averaged over tasks (rliable's)."""
+    from rliable import metrics
+
+    return float(metrics.probability_of_improvement(x, y))
+
+
+def stratified_resample(matrix: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One stratified bootstrap resample of ``(runs, tasks)``: each task's runs drawn with
+    replacement, independently of the other tasks (rliable's ``StratifiedBootstrap``)."""
+    runs, tasks = matrix.shape
+    return matrix[rng.integers(0, runs, size=(runs, tasks)), np.arange(tasks)]
+
+
+def interval(fn: Callable[..., float], matrices: Sequence[np.ndarray], reps: int = REPS) -> tuple[float, list[float]]:
+    """``fn(*matrices)`` and its 95 % stratified-bootstrap percentile interval (each matrix
+    resampled on its own; seeded, so the same scores give the same interval).
+
+    rliable's own ``get_interval_estimates`` cannot run on today's ``arch`` (its bootstrap passes
+    ``random_state``, which arch no longer takes), so the resampling is done here, as rliable does it."""
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    mats = [np.asarray(m, dtype=np.float64) for m in matrices]
+    boot = np.array([fn(*(stratified_resample(m, rng) for m in mats)) for _ in range(reps)])
+    lo, hi = np.percentile(boot, [50 * (1 - CI_SIZE), 50 * (1 + CI_SIZE)])
+    return float(fn(*mats)), [float(lo), float(hi)]
+
+
+def profile(matrix: np.ndarray, reps: int = 500) -> tuple[np.ndarray, np.ndarray]:
+    """Performance profile: the fraction of (run, task) scores above each of :data:`PROFILE_TAUS`
+    (rliable's score distribution), and its 95 % interval ``(2, taus)``."""
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+
+    def fractions(m: np.ndarray) -> np.ndarray:
+        return (m.ravel()[:, None] > PROFILE_TAUS[None, :]).mean(axis=0)
+
+    boot = np.array([fractions(stratified_resample(matrix, rng)) for _ in range(reps)])
+    return fractions(matrix), np.percentile(boot, [50 * (1 - CI_SIZE), 50 * (1 + CI_SIZE)], axis=0)
+
+
+# --- episodes ---------------------------------------------------------------------------------------
+
+
+def methods_under(root: Path) -> dict[str, list[Path]]:
+    """Every folder under ``root`` holding ``seed_*`` agent folders: method name → its agents."""
+    found = {}
+    for folder in sorted(p for p in root.iterdir() if p.is_dir()):
+        seeds = sorted(p for p in folder.glob("seed_*") if (p / "model.zip").is_file())
+        if seeds:
+            found[folder.name] = seeds
+    return found
+
+
+def env_id_of(agents: Sequence[Path]) -> str:
+    ids = {(a / "env_id.txt").read_text().strip() for a in agents}
+    if len(ids) != 1:
+        raise ValueError(f"the agents are for different envs {sorted(ids)}; compare one env id at a time")
+    (env_id,) = ids
+    if env_id not in TASKS:
+        raise ValueError(f"no tasks for env id {env_id!r}; known: {sorted(TASKS)}")
+    return env_id
+
+
+@functools.lru_cache(maxsize=2)
+def _agent(agent_dir: str) -> Any:
+    """One load per worker process (loading imports torch and unpickles the model)."""
+    import torch
+
+    from quadtrot_env.agents import load_agent
+
+    torch.set_num_threads(1)  # one core per worker: a tiny MLP, and the workers fill the cores
+    return load_agent(agent_dir)
+
+
+def _classical(name: str) -> Callable[[Any], Any]:
+    from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
+
+    return {"open-loop": OpenLoopTrot, "pi": PIAttitudeController, "foot-placement": FootPlacementPI}[name]
+
+
+def run_episode(env_id: str, task_index: int, policy: str, seed: int) -> dict[str, float]:
+    """One held-out episode of ``policy`` (a classical name or an agent folder) on a task."""
+    from quadtrot_env.config import SCENARIO_KNOBS
+
+    task = TASKS[env_id][task_index]
+    if policy in CLASSICAL:
+        kwargs, build = dict(task.env_kwargs), _classical(policy)
+    else:
+        agent = _agent(policy)
+        own = {k: v for k, v in agent.env_kwargs.items() if k not in SCENARIO_KNOBS}
+        kwargs, build = {**own, **task.env_kwargs}, (lambda env: agent)
+    (m,) = scored_episodes(kwargs, build, [seed], env_id=env_id)
+    return m | {"score": task.score(m), "trots": float(meets_trot_floors(m, MAX_SLIP[env_id]))}
+
+
+def collect(env_id: str, policies: list[str], episodes: int, workers: int) -> dict[str, np.ndarray]:
+    """Per policy, the episodes' ``(tasks, episodes)`` metric rows, as a dict of arrays by metric."""
+    seeds = range(HELD_OUT_SEEDS, HELD_OUT_SEEDS + episodes)
+    n_tasks = len(TASKS[env_id])
+    jobs = [(env_id, t, p, s) for p in policies for t in range(n_tasks) for s in seeds]
+    rows = iter(parallel_map(run_episode, jobs, workers, desc="episodes"))
+    out = {}
+    for p in policies:
+        grid = [[next(rows) for _ in seeds] for _ in range(n_tasks)]
+        out[p] = {k: np.array([[m[k] for m in task] for task in grid]) for k in ("score", "fell", "trots")}
+    return out
+
+
+# --- learning curves ---------------------------------------------------------------------------------
+
+
+def learning_curve(agent: Path, key: str) -> np.ndarray:
+    """An agent's in-training evaluations ``(evals, 3)``: env steps, wall time (s), ``eval/agent_{key}``,
+    from its run's ``progress.csv`` files (empty when it has none)."""
+    from quadtrot_env.train import progress_files, read_progress
+
+    rows = [r for r in read_progress(progress_files(agent)) if f"eval/agent_{key}" in r]
+    return np.array(
+        [[r["time/total_timesteps"], r.get("time/time_elapsed", np.nan), r[f"eval/agent_{key}"]] for r in rows]
+    )
+
+
+def time_to_beat(curves: Sequence[np.ndarray], reference: float) -> dict[str, float] | None:
+    """When a method first beats ``reference`` (lower is better): the first evaluation at which the
+    IQM over training seeds of the logged score is below it, as the median over seeds of that
+    evaluation's env steps and wall time; ``None`` when it never does (or nothing was logged)."""
+    n = min((len(c) for c in curves), default=0)
+    for k in range(n):
+        at = np.array([c[k] for c in curves])
+        if iqm(at[:, 2]) < reference:
+            return {"env_steps": float(np.median(at[:, 0])), "wall_s": float(np.median(at[:, 1]))}
+    return None
+
+
+def curve_statistics(env_id: str, methods: dict[str, list[str]], references: dict[str, float]) -> dict[str, Any]:
+    """Per method with logged evaluations, when its IQM first passes each classical controller's
+    score on the in-training evaluation's own seeds (``references``)."""
+    from quadtrot_env.train_eval import EVAL_TASKS
+
+    key = EVAL_TASKS[env_id].key
+    out = {}
+    for name, agents in methods.items():
+        curves = [learning_curve(Path(a), key) for a in agents]
+        if all(len(c) for c in curves):
+            out[name] = {"key": key, **{c: time_to_beat(curves, ref) for c, ref in references.items()}}
+    return out
+
+
+def eval_references(env_id: str, agent: str) -> dict[str, float]:
+    """Each classical controller's in-training evaluation score (the default evaluation seeds, the
+    agent's env without its residual), the bar its learning curve is read against."""
+    import gymnasium as gym
+
+    from quadtrot_env.agents import load_agent
+    from quadtrot_env.train_eval import DEFAULT_EVAL_EPISODES, EVAL_TASKS, eval_seeds
+
+    task = EVAL_TASKS[env_id]
+    env = gym.make(env_id, **{**load_agent(agent).env_kwargs, "base_policy": "trot"})
+    try:
+        return {c: task.score(env, _classical(c)(env), eval_seeds(DEFAULT_EVAL_EPISODES))[task.key] for c in CLASSICAL}
+    finally:
+        env.close()
+
+
+def logged(methods: dict[str, list[str]]) -> bool:
+    from quadtrot_env.train import progress_files
+
+    return any(progress_files(Path(a)) for agents in methods.values() for a in agents)
+
+
+# --- the table --------------------------------------------------------------------------------------
+
+
+def statistics(
+    env_id: str, methods: dict[str, list[str]], episodes: dict[str, dict[str, np.ndarray]], reps: int = REPS
+) -> dict[str, Any]:
+    """The JSON of this benchmark from the episodes of :func:`collect` (classical names and agent
+    folders as keys; ``methods`` groups the folders by method)."""
+    reference = episodes[REFERENCE]["score"].mean(axis=1)  # (tasks,)
+    matrices: dict[str, np.ndarray] = {}
+    for name in CLASSICAL:  # episodes as the runs: (episodes, tasks)
+        matrices[name] = normalise(episodes[name]["score"].T, reference)
+    for name, agents in methods.items():  # training seeds as the runs
+        matrices[name] = normalise(np.stack([episodes[a]["score"].mean(axis=1) for a in agents]), reference)
+    estimates = {name: interval(iqm, [m], reps) for name, m in matrices.items()}
+    out: dict[str, Any] = {}
+    for name, matrix in matrices.items():
+        runs = [name] if name in CLASSICAL else methods[name]
+        fell = np.concatenate([episodes[r]["fell"].ravel() for r in runs])
+        trots = np.concatenate([episodes[r]["trots"].ravel() for r in runs])
+        raw = np.stack([episodes[r]["score"].mean(axis=1) for r in runs])
+        out[name] = {
+            "kind": "classical" if name in CLASSICAL else "rl",
+            "training_seeds": 0 if name in CLASSICAL else len(runs),
+            "scores": (_per_task_means(matrix) if name in CLASSICAL else matrix).mean(axis=1).tolist(),
+            "score_matrix": matrix.tolist(),
+            "iqm": estimates[name][0],
+            "ci95": estimates[name][1],
+            "raw_per_task": dict(zip((t.name for t in TASKS[env_id]), raw.mean(axis=0).tolist(), strict=True)),
+            "falls": int(fell.sum()),
+            "episodes": int(fell.size),
+            "trot_fraction": float(trots.mean()),
+        }
+        if name not in CLASSICAL:
+            out[name]["probability_of_improvement"] = {
+                c: dict(
+                    zip(
+                        ("p", "ci95"),
+                        interval(probability_of_improvement, [matrix, _per_task_means(matrices[c])], reps),
+                        strict=True,
+                    )
+                )
+                for c in CLASSICAL
+            }
+    return {
+        "task": env_id,
+        "score": f"{REFERENCE}-normalised {SCORE_NAMES[env_id]}: raw_{REFERENCE} / raw (higher is better)",
+        "tasks": [t.name for t in TASKS[env_id]],
+        "held_out_seeds": [HELD_OUT_SEEDS, HELD_OUT_SEEDS + next(iter(episodes.values()))["score"].shape[1] - 1],
+        "bootstrap": {"reps": reps, "ci": CI_SIZE, "method": "stratified percentile", "seed": BOOTSTRAP_SEED},
+        "methods": out,
+    }
+
+
+def _per_task_means(matrix: np.ndarray) -> np.ndarray:
+    """A classical controller as one run: its per-task mean normalised score ``(1, tasks)``."""
+    return matrix.mean(axis=0, keepdims=True)
+
+
+def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Sequence[str]) -> list[str]:
+    tasks, rows = result["tasks"], result["methods"]
+    lo, hi = result["held_out_seeds"]
+    lines = [
+        f"# RL against the classical controllers on {result['task']} (rliable)",
+        "",
+        f"Score: {result['score']}; IQM over (run × task) with a 95 % stratified-bootstrap interval "
+        f"({result['bootstrap']['reps']} resamples). Tasks: {', '.join(tasks)}. Held-out seeds {lo}-{hi}. "
+        "RL runs are training seeds (each the mean over the held-out episodes); a classical "
+        "controller has none, so its interval is over the held-out episodes.",
+        "",
+        "| policy | training seeds | IQM [95 % CI] | per-seed scores | falls | trots | "
+        + " | ".join(f"raw {t}" for t in tasks)
+        + " |",
+        "|---" * (6 + len(tasks)) + "|",
+    ]
+    for name, row in rows.items():
+        lo_ci, hi_ci = row["ci95"]
+        seeds = ", ".join(f"{s:.3f}" for s in row["scores"])
+        raw = " | ".join(f"{row['raw_per_task'][t]:.3f}" for t in tasks)
+        lines.append(
+            f"| {name} | {row['training_seeds'] or '-'} | {row['iqm']:.3f} [{lo_ci:.3f}, {hi_ci:.3f}] | {seeds} | "
+            f"{row['falls']}/{row['episodes']} | {100 * row['trot_fraction']:.0f} % | {raw} |"
+        )
+    lines += ["", "| method | P(method > controller) [95 % CI] |", "|---|---|"]
+    for name, row in rows.items():
+        for c, p in row.get("probability_of_improvement", {}).items():
+            lines.append(f"| {name} vs {c} | {p['p']:.2f} [{p['ci95'][0]:.2f}, {p['ci95'][1]:.2f}] |")
+    lines += ["", *(f"![{f}]({f})" for f in figures), "", "Produced by `python -m benchmarks.rl_statistics`."]
+    return lines
+
+
+def plot_iqm(result: dict[str, Any], path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    rows = result["methods"]
+    names = list(rows)
+    fig, ax = plt.subplots(figsize=(7, 0.5 + 0.45 * len(names)))
+    for k, name in enumerate(names):
+        lo, hi = rows[name]["ci95"]
+        color = "tab:gray" if rows[name]["kind"] == "classical" else "tab:red"
+        ax.barh(k, hi - lo, left=lo, height=0.6, color=color, alpha=0.35)
+        ax.plot([rows[name]["iqm"]] * 2, [k - 0.3, k + 0.3], color=color, lw=2)
+    ax.axvline(1.0, color="k", lw=0.8, ls=":")
+    ax.set_yticks(range(len(names)), names)
+    ax.set_xlabel(f"IQM of the {REFERENCE}-normalised score (95 % CI); {REFERENCE} = 1, higher is better")
+    ax.set_title(f"{result['task']}: {', '.join(result['tasks'])}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_profiles(matrices: dict[str, np.ndarray], path: Path) -> None:
+    import matplotlib.pyplot as plt
+    from rliable import plot_utils
+
+    curves = {name: profile(m) for name, m in matrices.items()}
+    point, ci = {k: v[0] for k, v in curves.items()}, {k: v[1] for k, v in curves.items()}
+    fig, ax = plt.subplots(figsize=(7, 4))
+    plot_utils.plot_performance_profiles(
+        point, PROFILE_TAUS, performance_profile_cis=ci, ax=ax, xlabel=rf"{REFERENCE}-normalised score ($\tau$)"
+    )
+    ax.legend(list(point), loc="lower left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def parse_methods(specs: Sequence[str] | None) -> dict[str, list[Path]]:
+    """``NAME=DIR`` pairs (DIR holds ``seed_*`` agents); every method under :data:`AGENT_ROOT` when none."""
+    if not specs:
+        return methods_under(AGENT_ROOT)
+    out = {}
+    for spec in specs:
+        name, sep, folder = spec.partition("=")
+        agents = sorted(p for p in Path(folder).glob("seed_*") if (p / "model.zip").is_file()) if sep else []
+        if not agents:
+            raise SystemExit(f"--methods {spec!r}: expected NAME=DIR with seed_*/model.zip agents under DIR")
+        if name in CLASSICAL:
+            raise SystemExit(f"--methods {spec!r}: {name!r} is a classical controller's name; pick another")
+        out[name] = agents
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--methods", nargs="*", help="NAME=DIR pairs (default: every method in benchmarks/agents)")
+    parser.add_argument("--episodes", type=int, default=EPISODES, help="held-out episodes per task and policy")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--reps", type=int, default=REPS, help="bootstrap replications")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args(argv)
+    if args.episodes < 2:
+        parser.error(f"--episodes must be >= 2 (a bootstrap needs two); got {args.episodes}")
+    paths = parse_methods(args.methods)
+    if not paths:
+        parser.error(f"no agents found under {AGENT_ROOT}; name them with --methods NAME=DIR")
+    env_id = env_id_of([a for agents in paths.values() for a in agents])
+    methods = {name: [str(a) for a in agents] for name, agents in paths.items()}
+    policies = [*CLASSICAL, *(a for agents in methods.values() for a in agents)]
+    episodes = collect(env_id, policies, args.episodes, args.workers)
+    result = statistics(env_id, methods, episodes, args.reps)
+    if logged(methods):
+        first = next(iter(methods.values()))[0]
+        result["time_to_beat"] = curve_statistics(env_id, methods, eval_references(env_id, first))
+    result["machine"] = machine()
+    result["methods_from"] = {name: [Path(a).name for a in agents] for name, agents in methods.items()}
+    args.out.mkdir(parents=True, exist_ok=True)
+    figures = ["rl_statistics_iqm.png", "rl_statistics_profile.png"]
+    plot_iqm(result, args.out / figures[0])
+    plot_profiles({k: np.array(v["score_matrix"]) for k, v in result["methods"].items()}, args.out / figures[1])
+    write_results("rl_statistics", result, markdown(result, methods, figures), args.out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,137 @@
+"""benchmarks.rl_statistics on synthetic scores with known answers (no episodes run)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rliable")
+
+from benchmarks import rl_statistics as rs
+
+REPS = 500
+
+
+def test_normalise_divides_the_reference_by_the_raw_score():
+    raw = np.array([[1.0, 4.0], [2.0, 8.0]])
+    np.testing.assert_allclose(rs.normalise(raw, np.array([2.0, 4.0])), [[2.0, 1.0], [1.0, 0.5]])
+    with pytest.raises(ValueError, match="> 0"):
+        rs.normalise(np.array([[0.0, 1.0]]), np.array([1.0, 1.0]))
+
+
+def test_iqm_is_the_mean_of_the_middle_half():
+    # 8 entries: the IQM drops the lowest two and highest two
+    scores = np.array([[0.0, 1.0], [2.0, 3.0], [4.0, 5.0], [6.0, 100.0]])
+    assert rs.iqm(scores) == pytest.approx(np.mean([2.0, 3.0, 4.0, 5.0]))
+
+
+def test_interval_contains_the_point_and_collapses_on_identical_runs():
+    spread = np.random.default_rng(0).normal(1.0, 0.1, size=(10, 3))
+    point, (lo, hi) = rs.interval(rs.iqm, [spread], reps=REPS)
+    assert lo < point < hi and point == pytest.approx(rs.iqm(spread))
+    assert rs.interval(rs.iqm, [np.full((5, 3), 1.3)], reps=REPS) == (1.3, [1.3, 1.3])
+
+
+def test_interval_is_reproducible_and_narrows_with_more_runs():
+    rng = np.random.default_rng(1)
+    few, many = rng.normal(size=(4, 2)), rng.normal(size=(64, 2))
+    assert rs.interval(rs.iqm, [few], reps=REPS) == rs.interval(rs.iqm, [few], reps=REPS)
+    width = [np.diff(rs.interval(rs.iqm, [m], reps=REPS)[1])[0] for m in (few, many)]
+    assert width[1] < width[0]
+
+
+def test_stratified_resample_keeps_each_task_in_its_column():
+    matrix = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0]])
+    boot = rs.stratified_resample(matrix, np.random.default_rng(0))
+    assert boot.shape == matrix.shape
+    assert set(boot[:, 0]) <= {1.0, 2.0, 3.0} and set(boot[:, 1]) <= {10.0, 20.0, 30.0}
+
+
+def test_probability_of_improvement_known_cases():
+    better, worse = np.full((5, 2), 2.0), np.full((1, 2), 1.0)
+    assert rs.probability_of_improvement(better, worse) == pytest.approx(1.0)
+    assert rs.probability_of_improvement(worse, better) == pytest.approx(0.0)
+    assert rs.probability_of_improvement(better, better[:1]) == pytest.approx(0.5)
+    # 3 of 4 seeds beat the controller on task 0, 1 of 4 on task 1: P = (0.75 + 0.25) / 2
+    mixed = np.array([[2.0, 0.0], [2.0, 0.0], [2.0, 0.0], [0.0, 2.0]])
+    assert rs.probability_of_improvement(mixed, np.ones((1, 2))) == pytest.approx(0.5)
+    p, (lo, hi) = rs.interval(rs.probability_of_improvement, [mixed[:, :1], np.ones((1, 1))], reps=REPS)
+    assert p == pytest.approx(0.75) and lo <= p <= hi and lo < hi
+
+
+def test_profile_counts_scores_above_each_tau():
+    matrix = np.array([[0.5, 1.5], [1.0, 2.5]])
+    point, ci = rs.profile(matrix, reps=50)
+    for tau, frac in zip(rs.PROFILE_TAUS, point, strict=True):
+        assert frac == np.mean(matrix > tau)
+    assert ci.shape == (2, len(rs.PROFILE_TAUS)) and np.all(ci[0] <= point) and np.all(point <= ci[1])
+
+
+def _episodes(score: np.ndarray, fell: float = 0.0) -> dict[str, np.ndarray]:
+    return {"score": score, "fell": np.full_like(score, fell), "trots": np.ones_like(score)}
+
+
+def test_statistics_table_reproduces_from_its_own_scores():
+    """Two tasks, 4 held-out episodes; the PI scores (1, 2) raw, a method of 5 seeds half of that."""
+    tasks = len(rs.TASKS["QuadTrot-v0"])
+    pi = np.tile(np.arange(1.0, tasks + 1)[:, None], (1, 4))
+    episodes = {"pi": _episodes(pi), "open-loop": _episodes(4 * pi), "foot-placement": _episodes(pi, fell=1.0)}
+    agents = [f"seed_{k}" for k in range(5)]
+    for k, a in enumerate(agents):
+        episodes[a] = _episodes(pi / (2.0 + 0.1 * k))
+    result = rs.statistics("QuadTrot-v0", {"m": agents}, episodes, reps=REPS)
+    rows = result["methods"]
+    assert rows["pi"]["iqm"] == pytest.approx(1.0) and rows["pi"]["scores"] == [pytest.approx(1.0)]
+    assert rows["open-loop"]["iqm"] == pytest.approx(0.25)
+    assert rows["foot-placement"]["falls"] == rows["foot-placement"]["episodes"] == 4 * tasks
+    m = rows["m"]
+    assert m["kind"] == "rl" and m["training_seeds"] == 5
+    np.testing.assert_allclose(m["scores"], [2.0, 2.1, 2.2, 2.3, 2.4])
+    assert m["iqm"] == pytest.approx(rs.iqm(np.array(m["score_matrix"])))
+    assert m["ci95"][0] <= m["iqm"] <= m["ci95"][1] and m["ci95"][0] >= 2.0
+    assert m["probability_of_improvement"]["pi"]["p"] == pytest.approx(1.0)
+    assert set(result) >= {"task", "score", "tasks", "held_out_seeds", "methods"}
+    assert result["held_out_seeds"] == [rs.HELD_OUT_SEEDS, rs.HELD_OUT_SEEDS + 3]
+
+
+def test_markdown_names_every_row():
+    tasks = len(rs.TASKS["QuadTrot-v0"])
+    one = np.ones((tasks, 2))
+    episodes = {name: _episodes(one) for name in rs.CLASSICAL} | {"s1": _episodes(one), "s2": _episodes(one / 2)}
+    result = rs.statistics("QuadTrot-v0", {"m": ["s1", "s2"]}, episodes, reps=REPS)
+    text = "\n".join(rs.markdown(result, {"m": ["s1", "s2"]}, []))
+    for name in (*rs.CLASSICAL, "m", "m vs pi"):
+        assert f"| {name} " in text
+
+
+def test_bad_method_specs_are_refused(tmp_path):
+    with pytest.raises(SystemExit, match="NAME=DIR"):
+        rs.parse_methods([str(tmp_path)])
+    (tmp_path / "seed_1").mkdir()
+    (tmp_path / "seed_1" / "model.zip").write_bytes(b"")
+    with pytest.raises(SystemExit, match="classical"):
+        rs.parse_methods([f"pi={tmp_path}"])
+    assert rs.parse_methods([f"mine={tmp_path}"]) == {"mine": [tmp_path / "seed_1"]}
+
+
+def test_time_to_beat_reads_the_iqm_over_seeds():
+    steps = np.array([1e5, 2e5, 3e5, 4e5])
+    walls = steps / 1000.0
+
+    def curve(values):
+        return np.column_stack([steps, walls, values])
+
+    # seeds cross 1.0 at the 2nd, 3rd, 3rd, 3rd evaluation and never: the IQM (the middle three) at the 3rd
+    curves = [
+        curve(v) for v in ([2, 0.9, 0.8, 0.7], [2, 2, 0.9, 0.8], [2, 2, 0.9, 0.8], [2, 2, 0.9, 0.9], [2, 2, 2, 2])
+    ]
+    assert rs.time_to_beat(curves, 1.0) == {"env_steps": 3e5, "wall_s": 300.0}
+    assert rs.time_to_beat(curves, 0.1) is None
+    assert rs.time_to_beat([], 1.0) is None
+
+
+def test_learning_curve_from_a_progress_csv(tmp_path):
+    (tmp_path / "progress.csv").write_text(
+        "time/total_timesteps,time/time_elapsed,eval/agent_rms_attitude_deg\n1000,10,2.5\n2000,20,\n3000,30,1.5\n"
+    )
+    np.testing.assert_array_equal(rs.learning_curve(tmp_path, "rms_attitude_deg"), [[1000, 10, 2.5], [3000, 30, 1.5]])
