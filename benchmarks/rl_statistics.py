@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,6 +43,8 @@ import numpy as np
 from benchmarks.common import RESULTS, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
+EPISODES_FILE = Path("runs") / "rl_statistics" / "episodes.json"
+"""Where the episodes' scores are kept (a run artifact), for ``--reuse``."""
 HELD_OUT_SEEDS = 9000
 """First held-out seed (used by no tuning, training or other benchmark)."""
 EPISODES = 10
@@ -279,6 +282,22 @@ def logged(methods: dict[str, list[str]]) -> bool:
     return any(progress_files(Path(a)) for agents in methods.values() for a in agents)
 
 
+def save_episodes(path: Path, episodes: dict[str, dict[str, np.ndarray]]) -> None:
+    """Keep the episodes' scores (an hour of episodes on two cores) before any statistics run."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({p: {k: v.tolist() for k, v in rows.items()} for p, rows in episodes.items()}))
+
+
+def load_episodes(path: Path, policies: list[str]) -> dict[str, dict[str, np.ndarray]]:
+    if not path.is_file():
+        raise SystemExit(f"--reuse: no episodes at {path}; run once without --reuse")
+    kept = json.loads(path.read_text())
+    missing = sorted(set(policies) - set(kept))
+    if missing:
+        raise SystemExit(f"--reuse: {path} has no episodes of {missing}; run without --reuse")
+    return {p: {k: np.array(v) for k, v in kept[p].items()} for p in policies}
+
+
 # --- the table --------------------------------------------------------------------------------------
 
 
@@ -288,38 +307,28 @@ def statistics(
     """The JSON of this benchmark from the episodes of :func:`collect` (classical names and agent
     folders as keys; ``methods`` groups the folders by method)."""
     reference = episodes[REFERENCE]["score"].mean(axis=1)  # (tasks,)
-    matrices: dict[str, np.ndarray] = {}
-    for name in CLASSICAL:  # episodes as the runs: (episodes, tasks)
-        matrices[name] = normalise(episodes[name]["score"].T, reference)
-    for name, agents in methods.items():  # training seeds as the runs
-        matrices[name] = normalise(np.stack([episodes[a]["score"].mean(axis=1) for a in agents]), reference)
-    estimates = {name: interval(iqm, [m], reps) for name, m in matrices.items()}
+    groups = {name: [name] for name in CLASSICAL} | methods
+    # a controller as one run: the reference over its per-task mean score (the PI's is exactly 1)
+    single = {c: normalise(episodes[c]["score"].mean(axis=1)[None], reference) for c in CLASSICAL}
     out: dict[str, Any] = {}
-    for name, matrix in matrices.items():
-        runs = [name] if name in CLASSICAL else methods[name]
-        fell = np.concatenate([episodes[r]["fell"].ravel() for r in runs])
-        trots = np.concatenate([episodes[r]["trots"].ravel() for r in runs])
-        raw = np.stack([episodes[r]["score"].mean(axis=1) for r in runs])
+    for name, runs in groups.items():
+        classical = name in CLASSICAL
+        if classical:  # no training seeds: the held-out episodes are the runs
+            matrix = normalise(episodes[name]["score"].T, reference)
+        else:
+            matrix = normalise(np.stack([episodes[a]["score"].mean(axis=1) for a in runs]), reference)
         out[name] = {
-            "kind": "classical" if name in CLASSICAL else "rl",
-            "training_seeds": 0 if name in CLASSICAL else len(runs),
-            "scores": (_per_task_means(matrix) if name in CLASSICAL else matrix).mean(axis=1).tolist(),
+            "kind": "classical" if classical else "rl",
+            "training_seeds": 0 if classical else len(runs),
+            "scores": (single[name] if classical else matrix).mean(axis=1).tolist(),
             "score_matrix": matrix.tolist(),
-            "iqm": estimates[name][0],
-            "ci95": estimates[name][1],
-            "raw_per_task": dict(zip((t.name for t in TASKS[env_id]), raw.mean(axis=0).tolist(), strict=True)),
-            "falls": int(fell.sum()),
-            "episodes": int(fell.size),
-            "trot_fraction": float(trots.mean()),
+            **dict(zip(("iqm", "ci95"), interval(iqm, [matrix], reps), strict=True)),
+            **_outcomes(env_id, [episodes[r] for r in runs]),
         }
-        if name not in CLASSICAL:
+        if not classical:
             out[name]["probability_of_improvement"] = {
                 c: dict(
-                    zip(
-                        ("p", "ci95"),
-                        interval(probability_of_improvement, [matrix, _per_task_means(matrices[c])], reps),
-                        strict=True,
-                    )
+                    zip(("p", "ci95"), interval(probability_of_improvement, [matrix, single[c]], reps), strict=True)
                 )
                 for c in CLASSICAL
             }
@@ -327,15 +336,22 @@ def statistics(
         "task": env_id,
         "score": f"{REFERENCE}-normalised {SCORE_NAMES[env_id]}: raw_{REFERENCE} / raw (higher is better)",
         "tasks": [t.name for t in TASKS[env_id]],
-        "held_out_seeds": [HELD_OUT_SEEDS, HELD_OUT_SEEDS + next(iter(episodes.values()))["score"].shape[1] - 1],
+        "held_out_seeds": [HELD_OUT_SEEDS, HELD_OUT_SEEDS + episodes[REFERENCE]["score"].shape[1] - 1],
         "bootstrap": {"reps": reps, "ci": CI_SIZE, "method": "stratified percentile", "seed": BOOTSTRAP_SEED},
         "methods": out,
     }
 
 
-def _per_task_means(matrix: np.ndarray) -> np.ndarray:
-    """A classical controller as one run: its per-task mean normalised score ``(1, tasks)``."""
-    return matrix.mean(axis=0, keepdims=True)
+def _outcomes(env_id: str, runs: list[dict[str, np.ndarray]]) -> dict[str, Any]:
+    """Raw score per task (mean over runs and episodes), falls and the share of trotting episodes."""
+    fell = np.concatenate([r["fell"].ravel() for r in runs])
+    raw = np.mean([r["score"].mean(axis=1) for r in runs], axis=0)
+    return {
+        "raw_per_task": dict(zip((t.name for t in TASKS[env_id]), raw.tolist(), strict=True)),
+        "falls": int(fell.sum()),
+        "episodes": int(fell.size),
+        "trot_fraction": float(np.mean([r["trots"].mean() for r in runs])),
+    }
 
 
 def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Sequence[str]) -> list[str]:
@@ -400,7 +416,7 @@ def plot_profiles(matrices: dict[str, np.ndarray], path: Path) -> None:
     plot_utils.plot_performance_profiles(
         point, PROFILE_TAUS, performance_profile_cis=ci, ax=ax, xlabel=rf"{REFERENCE}-normalised score ($\tau$)"
     )
-    ax.legend(list(point), loc="lower left", fontsize=8)
+    ax.legend(ax.get_lines()[: len(point)], list(point), loc="lower left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -429,6 +445,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--reps", type=int, default=REPS, help="bootstrap replications")
     parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--episodes-file", type=Path, default=EPISODES_FILE, help="where the episodes' scores are kept")
+    parser.add_argument("--reuse", action="store_true", help="recompute the statistics from --episodes-file")
     args = parser.parse_args(argv)
     if args.episodes < 2:
         parser.error(f"--episodes must be >= 2 (a bootstrap needs two); got {args.episodes}")
@@ -438,7 +456,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     env_id = env_id_of([a for agents in paths.values() for a in agents])
     methods = {name: [str(a) for a in agents] for name, agents in paths.items()}
     policies = [*CLASSICAL, *(a for agents in methods.values() for a in agents)]
-    episodes = collect(env_id, policies, args.episodes, args.workers)
+    if args.reuse:
+        episodes = load_episodes(args.episodes_file, policies)
+    else:
+        episodes = collect(env_id, policies, args.episodes, args.workers)
+        save_episodes(args.episodes_file, episodes)
     result = statistics(env_id, methods, episodes, args.reps)
     if logged(methods):
         first = next(iter(methods.values()))[0]

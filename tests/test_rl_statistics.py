@@ -135,3 +135,16 @@ def test_learning_curve_from_a_progress_csv(tmp_path):
         "time/total_timesteps,time/time_elapsed,eval/agent_rms_attitude_deg\n1000,10,2.5\n2000,20,\n3000,30,1.5\n"
     )
     np.testing.assert_array_equal(rs.learning_curve(tmp_path, "rms_attitude_deg"), [[1000, 10, 2.5], [3000, 30, 1.5]])
+
+
+def test_episodes_are_kept_and_reused(tmp_path):
+    path = tmp_path / "episodes.json"
+    episodes = {"pi": _episodes(np.array([[0.1, 0.2], [0.3, 0.4]]))}
+    rs.save_episodes(path, episodes)
+    back = rs.load_episodes(path, ["pi"])
+    for k, v in episodes["pi"].items():
+        np.testing.assert_array_equal(back["pi"][k], v)
+    with pytest.raises(SystemExit, match="no episodes of"):
+        rs.load_episodes(path, ["pi", "open-loop"])
+    with pytest.raises(SystemExit, match="run once without --reuse"):
+        rs.load_episodes(tmp_path / "missing.json", ["pi"])
