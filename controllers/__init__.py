@@ -3,7 +3,8 @@
 :class:`FootPlacementPI` (plus leg-odometry velocity feedback through the feet, and feet that follow
 the slope the stance feet feel, and push recovery, :mod:`controllers.push_recovery`).
 
-Importing it registers the PI reference as ``base_policy="pi"`` of the envs."""
+Importing it registers the PI reference as ``base_policy="pi"`` of the envs and FootPlacementPI as
+``base_policy="foot-placement"``."""
 
 from controllers.foot_placement import FootPlacementConfig, FootPlacementPI
 from controllers.open_loop import OpenLoopTrot
@@ -21,3 +22,4 @@ __all__ = [
 ]
 
 register_base_policy("pi", PIAttitudeController)
+register_base_policy("foot-placement", FootPlacementPI)

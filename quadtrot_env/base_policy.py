@@ -3,7 +3,8 @@
 The env core never imports :mod:`controllers` (the layers run application → controllers → env core
 → kernels). A base policy is a factory ``setup -> policy`` (the policy has SB3's ``predict`` and
 runs on a :class:`~quadtrot_env.pipeline.TrotSetup` as on an env), registered under a name by the
-package that defines it: importing :mod:`controllers` registers ``"pi"``, the paper's PI reference.
+package that defines it: importing :mod:`controllers` registers ``"pi"``, the paper's PI reference,
+and ``"foot-placement"``, FootPlacementPI.
 ``"trot"`` is built in: no base policy, the action adds to the plain quintic trot.
 """
 

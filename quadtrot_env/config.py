@@ -52,6 +52,12 @@ class RewardScales:
     linear_tracking: float = 0.0
     yaw_tracking: float = 0.0
     gait: float = 0.0
+    vertical_velocity: float = 0.0
+    roll_pitch_rate: float = 0.0
+    feet_air_time: float = 0.0
+    feet_clearance: float = 0.0
+    feet_slip: float = 0.0
+    termination: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})
@@ -230,7 +236,7 @@ class QuadTrotConfig:
         base_policy: ``"trot"`` (the action adds to the open-loop trot) or a name registered in
             :mod:`quadtrot_env.base_policy`: ``"pi"`` (registered by ``import controllers``) adds
             the action to the PI reference controller's, run inside the env: a residual on the
-            classical loop.
+            classical loop; ``"foot-placement"`` (also registered there) to FootPlacementPI's.
     """
 
     _NULLABLE = ("forward_speed", "friction")

@@ -107,8 +107,17 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     * gait: ``(1/4)·Σ_i [c_i = ¬s_i]``, the share of the feet on the ground where the plan has them in
       stance and off it where in swing (``c``: ``info["foot_contact"]``, ``s``: ``info["planned_swing"]``;
       weight 0 here: a residual policy can be paid for keeping the planned trot)
+    * vertical_velocity: ``-(v_z - v_x·tan(slope))²`` (m/s, off the slope plane); roll_pitch_rate:
+      ``-(ω_x² + ω_y²)`` (rad/s, body frame)
+    * feet_air_time: ``Σ_feet (t_air - t₀)·first_contact`` while the command is non-zero (s; each
+      touchdown pays its time aloft beyond ``t₀``, half the plan's airborne time)
+    * feet_clearance: ``-Σ_feet |z_foot - step_height|·√|v_xy,foot|``; feet_slip: ``-Σ_feet
+      contact·|v_xy,foot|²`` (foot-sphere bottoms above the slope plane, m; horizontal foot
+      velocities over the control step, m/s)
+    * termination: ``-1`` at a fall (not at the time limit)
 
-    Each scaled term is in ``info["reward_<name>"]``.
+    These last six are weight 0 here (the joystick task's legged terms; see
+    :class:`~quadtrot_env.joystick.QuadTrotJoystickEnv`). Each scaled term is in ``info["reward_<name>"]``.
 
     ## Episode end
     Terminated when the base tilts more than ``max_tilt`` from vertical, its height above the slope
@@ -174,8 +183,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     reference turns at ``ωz``. ``step_height`` stays a kwarg. A command whose feet leave the leg's
     reach raises a ValueError at make time, naming the command.
     ``base_policy="pi"`` adds the action to the PI reference controller's (run inside the env),
-    so an agent learns a residual on the classical loop; the default ``"trot"`` adds it to the
-    open-loop trot.
+    so an agent learns a residual on the classical loop; ``"foot-placement"`` adds it to
+    FootPlacementPI's; the default ``"trot"`` adds it to the open-loop trot.
 
     ## Many robots
     ``gymnasium.make_vec("QuadTrot-v0", num_envs=N, **kwargs)`` is the native
@@ -195,7 +204,9 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       plane (they used the world height, so a robot walking down a 10° slope "fell" after 1.4 m);
       the reward gained the ``gait`` term (weight 0 by default, so the default reward is unchanged);
       ``push_probability`` and ``payload_probability`` (1 by default: every episode as before) give
-      the pushes and the payload to a share of the episodes, drawn per reset.
+      the pushes and the payload to a share of the episodes, drawn per reset; the legged reward
+      terms (vertical velocity, roll/pitch rate, feet air time, clearance, slip, termination),
+      weight 0 by default.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

@@ -30,14 +30,46 @@ from quadtrot_env.pipeline import StepPipeline
 from quadtrot_env.validation import Bound, check_fields
 from quadtrot_env.vector import QuadTrotVectorEnv
 
+PEER_CONTROL_DT = 0.02
+"""Control step (s) of legged_gym's ANYmal C and MuJoCo Playground's Go1 joystick."""
+PEER_REWARD_WEIGHTS: dict[str, tuple[float, bool]] = {
+    "linear_tracking": (1.0, False),  # both peers (σ 0.25 m/s)
+    "yaw_tracking": (0.5, False),  # both
+    "attitude": (5.0, False),  # orientation, both (flat)
+    "vertical_velocity": (2.0, False),  # lin_vel_z, legged_gym (Playground 0.5)
+    "roll_pitch_rate": (0.05, False),  # ang_vel_xy, both
+    "action_rate": (0.01, False),  # both
+    "torque": (2.5e-5, False),  # legged_gym, ANYmal C flat
+    "feet_air_time": (2.0, True),  # legged_gym, ANYmal C flat (paid at touchdowns)
+    "feet_clearance": (2.0, False),  # Playground
+    "feet_slip": (0.1, False),  # Playground
+    "termination": (1.0, True),  # Playground (paid once, at the fall)
+}
+"""The peers' weight of each term (its magnitude; the term carries the sign) and whether it is paid
+per event rather than per step, relative to their linear-tracking weight 1.0."""
+LINEAR_TRACKING_WEIGHT = 2.0
+"""This env's weight of ``linear_tracking``, the unit the peers' weights are carried over in."""
+
+
+def _peer_scales(control_dt: float) -> dict[str, float]:
+    """The peers' weights in this env: relative to their linear tracking, times ours; per-event
+    terms also times ``PEER_CONTROL_DT / control_dt``, as the per-step terms are paid that many
+    times as often here."""
+    ratio = PEER_CONTROL_DT / control_dt
+    base = LINEAR_TRACKING_WEIGHT / PEER_REWARD_WEIGHTS["linear_tracking"][0]
+    return {name: w * base * (ratio if event else 1.0) for name, (w, event) in PEER_REWARD_WEIGHTS.items()}
+
+
 JOYSTICK_REWARD_SCALES: dict[str, float] = {
     "forward_velocity": 0.0,
     "lateral_drift": 0.0,
     "heading": 0.0,
-    "linear_tracking": 2.0,
-    "yaw_tracking": 1.0,
+    **_peer_scales(QuadTrotConfig().control_dt),
 }
-"""Reward weights the joystick task changes from ``QuadTrot-v0``'s (the rest are the same)."""
+"""Reward weights the joystick task changes from ``QuadTrot-v0``'s (the rest are the same): the
+Gaussian forward-velocity, lateral-drift and heading terms off, the peers' weights
+(:data:`PEER_REWARD_WEIGHTS`, carried over by :func:`_peer_scales` at the 0.01 s control step; the
+table is in :class:`QuadTrotJoystickEnv`) for the rest."""
 
 
 SAMPLER_RANGE_BOUNDS: dict[str, Bound] = {
@@ -184,21 +216,56 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
     it is continuous across command changes.
 
     ## Action and observation spaces
-    As ``QuadTrot-v0``; the observation's ``command`` (slice 50:53) is the current command (0 while
-    standing up).
+    As ``QuadTrot-v0``. The observation carries what a policy needs to follow the joystick: the
+    current command (``command``, slice 50:53, 0 while standing up) and the gait phase (``phase``,
+    slice 31:33, ``sin, cos`` of ``2π·(t - stand_duration) / T0`` at the joystick's single period),
+    besides the attitude, gyro, joints, contacts and last action.
+
+    ## Residual modes
+    ``base_policy`` picks what the action adds to: ``"trot"`` (default) the plain trot with the
+    command's strides; ``"pi"`` the PI reference controller; ``"foot-placement"`` FootPlacementPI
+    (both registered by ``import controllers``, run inside the env on the same observation). A
+    zero action is then exactly that controller (tested), on this env and on its vector env.
+    Domain randomisation (``domain_randomization=True``) and pushes (``push_force``,
+    ``push_duration``, ``push_interval``, ``push_probability``) are ``QuadTrot-v0``'s kwargs.
 
     ## Rewards
-    ``QuadTrot-v0``'s terms with the weights changed by :data:`JOYSTICK_REWARD_SCALES`: the
-    command-tracking terms lead,
+    ``reward = Σ_k w_k · term_k`` (each scaled term in ``info["reward_<name>"]``): ``QuadTrot-v0``'s
+    terms with the weights of :data:`JOYSTICK_REWARD_SCALES`, set after legged_gym's ANYmal C (flat)
+    and MuJoCo Playground's Go1 joystick: each peer weight relative to the peer's linear-tracking
+    weight (1.0) times ours (2.0), the per-event terms (air time, termination) also ×2, since this
+    env takes two 0.01 s steps to the peers' one of 0.02 s. Velocities are along the commanded
+    heading; ``c`` is the command (0 while standing up).
 
-    * linear_tracking (×2): ``exp(-|v_xy - c_xy|² / σ²)``, ``σ = 0.5·max(|c_xy|, 0.1 m/s)``
-    * yaw_tracking (×1): ``exp(-(ω_z - ω_cmd)² / σ_ω²)``, ``σ_ω = 0.5·max(|ω_cmd|, 0.2 rad/s)``
+    | term              | formula                                                     | unit     | weight | peer (weight)             |
+    |-------------------|-------------------------------------------------------------|----------|--------|---------------------------|
+    | linear_tracking   | ``exp(-‖v_xy - c_xy‖² / σ²)``, ``σ = 0.5·max(‖c_xy‖, 0.1)`` | -        | 2.0    | both 1.0 (σ 0.25 fixed)   |
+    | yaw_tracking      | ``exp(-(ω_z - c_ω)² / σ²)``, ``σ = 0.5·max(abs(c_ω), 0.2)`` | -        | 1.0    | both 0.5                  |
+    | alive             | ``1``                                                       | -        | 1.0    | none (they clip Σ at ≥ 0) |
+    | attitude          | ``-(roll² + pitch²)``                                       | rad²     | 10     | orientation, both −5      |
+    | vertical_velocity | ``-(v_z - v_x·tan(slope))²``                                | m²/s²    | 4.0    | lin_vel_z, legged_gym −2  |
+    | roll_pitch_rate   | ``-(ω_x² + ω_y²)``, body frame                              | rad²/s²  | 0.1    | ang_vel_xy, both −0.05    |
+    | height            | ``-(z - x·tan(slope) - base_height)²``                      | m²       | 20     | none (``QuadTrot-v0``'s)  |
+    | action            | ``-‖a‖²``                                                   | -        | 0.05   | none (``QuadTrot-v0``'s)  |
+    | action_rate       | ``-‖a - a_prev‖²``                                          | -        | 0.02   | both −0.01                |
+    | torque            | ``-Σ τ²``                                                   | N²·m²    | 5e-5   | legged_gym flat −2.5e-5   |
+    | feet_air_time     | ``Σ_feet (t_air - t₀)·first_contact`` while ``c ≠ 0``       | s        | 8.0    | legged_gym flat 2.0       |
+    | feet_clearance    | ``-Σ_feet abs(z_foot - h)·√‖v_xy,foot‖``                    | m·√(m/s) | 4.0    | Playground −2.0           |
+    | feet_slip         | ``-Σ_feet contact·‖v_xy,foot‖²``                            | m²/s²    | 0.2    | Playground −0.1           |
+    | termination       | ``-1`` at a fall (not at the time limit)                    | -        | 4.0    | Playground −1.0           |
+    | forward_velocity, lateral_drift, heading, gait | as ``QuadTrot-v0``             |          | 0      | -                         |
 
-    so standing still under any command earns ``e^-4`` (1.8 %) of them, however small the command
-    (a fixed σ of 0.25 m/s would pay 96 % of the term for standing still under 0.1 m/s); the
-    Gaussian forward-velocity, lateral-drift and heading terms are off; alive, attitude, height,
-    action, action-rate and torque are as in ``QuadTrot-v0``. ``reward_scales`` overrides any.
-    Each term is in ``info["reward_<name>"]``; ``info["command"]`` is the command being tracked.
+    ``t_air``: a foot's time aloft before its touchdown at this step (whole steps, the touchdown's
+    counted, as legged_gym counts); ``t₀ = 0.5·(Ts - τ)``, half the plan's airborne time (0.10 s
+    here; legged_gym's 0.5 s and Playground's 0.2 s are for gaits that pick their own step time).
+    ``z_foot``: the foot sphere's bottom above the slope plane; ``h = step_height`` (0.04 m), the
+    planned swing apex. Foot velocities are the foot-sphere centres' horizontal displacement over
+    the control step divided by ``dt`` (MuJoCo's ``geom_xpos`` after each step). Unlike
+    Playground's, slip and clearance are not gated on the command: this robot trots in place under
+    a zero command. Energy is not a term (torque is). ``reward_scales`` overrides any weight.
+    Standing still under any command earns ``e^-4`` (1.8 %) of the tracking terms, however small
+    the command (a fixed σ of 0.25 m/s would pay 96 % for standing still under 0.1 m/s).
+    ``info["command"]`` is the command being tracked.
 
     ## Episode end
     As ``QuadTrot-v0`` (fall, physics divergence, or ``episode_duration``, 20 s here).

@@ -31,7 +31,7 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait, linear_stride, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
 from quadtrot_env.observation import OBSERVATION
-from quadtrot_env.tables import COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
+from quadtrot_env.tables import COUNTERS, FOOT, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 from quadtrot_env.world import World, imu_delay
 
 MAX_ANGULAR_RATE = 100.0
@@ -191,6 +191,9 @@ class TrotSetup:
             "bias_step": cfg.imu_bias_drift * math.sqrt(self.dt) if cfg.imu_bias_drift > 0 else 0.0,
             "tilt_noise": cfg.imu_noise,
             "gyro_noise": cfg.gyro_noise,
+            "control_dt": self.dt,
+            "air_time_target": rewards.AIR_TIME_TARGET_FRACTION * self.gait.air_duration,
+            "clearance_height": cfg.step_height,
         }
         params = np.zeros(PARAMS.size)
         for name, value in values.items():
@@ -210,7 +213,8 @@ class StepPipeline:
 
     State lives in ``(n, ...)`` arrays, read by the envs after each call: ``obs`` (the last
     observation; after a divergence the last finite one), ``motion`` (:data:`~quadtrot_env.tables.MOTION`),
-    ``base_pos``, ``report_time``, ``contact``/``foot_force``, ``terms``/``reward``, ``outcome``
+    ``base_pos``, ``report_time``, ``contact``/``foot_force``, ``feet`` (:data:`~quadtrot_env.tables.FOOT`
+    per foot, with ``air_time`` each foot's time aloft so far), ``terms``/``reward``, ``outcome``
     (:data:`~quadtrot_env.tables.OUTCOME` flags), ``counters`` (:data:`~quadtrot_env.tables.COUNTERS`).
     """
 
@@ -235,6 +239,11 @@ class StepPipeline:
         self.foot_force = np.zeros((n, C.N_LEGS))
         self.swing = np.zeros((n, C.N_LEGS), dtype=bool)  # the plan has the foot in the air (this step)
         self.v_command = np.zeros((n, 3))  # the command being tracked (0 while standing)
+        self.feet = np.zeros((n, C.N_LEGS, FOOT.size))
+        self.air_time = np.zeros((n, C.N_LEGS))  # each foot's time aloft so far (s), 0 on the ground
+        self._last_feet = np.zeros((n, C.N_LEGS, 3))  # foot-sphere centres a control step ago (m, world)
+        self._foot_geoms = np.ascontiguousarray(world.ids.foot_geoms, dtype=np.int64)
+        self._foot_radius = np.ascontiguousarray(setup.kinematics.foot_radius, dtype=np.float64)
         self.terms = np.zeros((n, REWARD_TERMS.size))
         self.reward = np.zeros(n)
         self.outcome = np.zeros((n, OUTCOME.size), dtype=np.uint8)
@@ -303,6 +312,9 @@ class StepPipeline:
         ph.qpos[ids] = np.array(starts)
         ph.forward(batch_ids)
         self.last_action[ids] = 0.0
+        self._last_feet[ids] = ph.geom_xpos[ids[:, None], self._foot_geoms]
+        self.air_time[ids] = 0.0
+        self.feet[ids] = 0.0
         self._reference_fresh[ids] = True
         self._update_split_groups()
         step_math.observe_reset(
@@ -424,6 +436,10 @@ class StepPipeline:
             self.outcome,
         )
         self.swing = self.planned_swing()  # once a step: the gait reward and info read it
+        step_math.feet(
+            ph.geom_xpos, self._foot_geoms, self._foot_radius, self.contact, setup.params, r, self._last_feet,
+            self.air_time, self.feet,
+        )  # fmt: skip
         rewards.reward_terms(
             self.motion,
             self.v_command,
@@ -433,6 +449,8 @@ class StepPipeline:
             self.actuators,
             self.contact,
             self.swing.astype(np.float64),
+            self.feet,
+            setup.params,
             setup.reward_scales,
             self.outcome,
             r,

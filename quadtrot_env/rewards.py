@@ -20,7 +20,7 @@ from numba import njit
 
 from quadtrot_env import config, jit, layout, tables
 from quadtrot_env.config import RewardScales
-from quadtrot_env.tables import COMMAND, MOTION, OUTCOME, REWARD_TERMS
+from quadtrot_env.tables import COMMAND, FOOT, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 
 FORWARD_VELOCITY_SIGMA = 0.1
 """Width (m/s) of the Gaussian velocity-tracking kernel."""
@@ -33,6 +33,12 @@ MIN_TRACKING_SPEED = 0.1
 MIN_TRACKING_YAW_RATE = 0.2
 """Yaw-rate command (rad/s) below which the yaw-tracking width stops shrinking (σ ≥ 0.1 rad/s)."""
 
+AIR_TIME_TARGET_FRACTION = 0.5
+"""``feet_air_time``'s target as a share of the plan's airborne time per swing (``Ts - τ``): a
+touchdown after less than half the planned swing (a scuff, a stumble) costs reward, one after the
+full swing pays. legged_gym's 0.5 s and Playground's 0.2 s are set for gaits that choose their own
+step time; this trot's steps are planned (0.2 s aloft at the joystick's 0.45 s period)."""
+
 TERM_NAMES: tuple[str, ...] = REWARD_TERMS.names
 """Reward terms in :class:`RewardScales` order, the order of :func:`scaled_terms`' output."""
 
@@ -44,10 +50,17 @@ _R_LATERAL, _R_HEADING, _R_HEIGHT = (REWARD_TERMS.index(k) for k in ("lateral_dr
 _R_ACTION, _R_ACTION_RATE, _R_TORQUE = (REWARD_TERMS.index(k) for k in ("action", "action_rate", "torque"))
 _R_LINEAR, _R_YAW = REWARD_TERMS.index("linear_tracking"), REWARD_TERMS.index("yaw_tracking")
 _R_GAIT = REWARD_TERMS.index("gait")
+_R_VERTICAL, _R_RP_RATE = REWARD_TERMS.index("vertical_velocity"), REWARD_TERMS.index("roll_pitch_rate")
+_R_AIR, _R_CLEARANCE = REWARD_TERMS.index("feet_air_time"), REWARD_TERMS.index("feet_clearance")
+_R_SLIP, _R_TERMINATION = REWARD_TERMS.index("feet_slip"), REWARD_TERMS.index("termination")
 _M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
 _M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
-_M_YAW_RATE = MOTION.index("yaw_rate")
-_O_ERROR = OUTCOME.index("physics_error")
+_M_YAW_RATE, _M_VERTICAL = MOTION.index("yaw_rate"), MOTION.index("vertical_velocity")
+_M_ROLL_RATE, _M_PITCH_RATE = MOTION.index("roll_rate"), MOTION.index("pitch_rate")
+_F_CLEARANCE, _F_SPEED = FOOT.index("clearance"), FOOT.index("speed")
+_F_FIRST, _F_AIR = FOOT.index("first_contact"), FOOT.index("air_time")
+_P_AIR_TARGET, _P_CLEARANCE = PARAMS.index("air_time_target"), PARAMS.index("clearance_height")
+_O_ERROR, _O_FELL = OUTCOME.index("physics_error"), OUTCOME.index("fell")
 _CMD_FORWARD, _CMD_LATERAL, _CMD_YAW = (COMMAND.index(k) for k in ("forward", "lateral", "yaw_rate"))
 
 
@@ -145,6 +158,56 @@ def torque(force: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def vertical_velocity(v_z: float) -> float:
+    """``-v_z²`` (m/s), the base's velocity off the slope plane."""
+    return -(v_z * v_z)
+
+
+@njit(cache=True)
+def roll_pitch_rate(omega_x: float, omega_y: float) -> float:
+    """``-(ω_x² + ω_y²)`` (rad/s), the base's body-frame roll and pitch rates."""
+    return -(omega_x * omega_x + omega_y * omega_y)
+
+
+@njit(cache=True)
+def feet_air_time(air_time: np.ndarray, first_contact: np.ndarray, target: float, command: np.ndarray) -> float:
+    """``Σ_feet (t_air - target)·first_contact`` (s) while the command is non-zero, else 0
+    (legged_gym's): each touchdown pays its time aloft beyond ``target``, or costs the shortfall."""
+    if command[0] == 0.0 and command[1] == 0.0 and command[2] == 0.0:
+        return 0.0
+    total = 0.0
+    for i in range(air_time.shape[0]):
+        total += (air_time[i] - target) * first_contact[i]
+    return total
+
+
+@njit(cache=True)
+def feet_clearance(clearance: np.ndarray, speed: np.ndarray, height: float) -> float:
+    """``-Σ_feet |z_foot - h|·√|v_xy,foot|`` (Playground's): a foot moving over the ground should
+    be at the swing apex ``h`` (m); a still foot costs nothing."""
+    total = 0.0
+    for i in range(clearance.shape[0]):
+        total += abs(clearance[i] - height) * math.sqrt(speed[i])
+    return -total
+
+
+@njit(cache=True)
+def feet_slip(contact: np.ndarray, speed: np.ndarray) -> float:
+    """``-Σ_feet contact·|v_xy,foot|²`` (m²/s²): stance feet sliding over the ground."""
+    total = 0.0
+    for i in range(contact.shape[0]):
+        if contact[i] > 0.5:
+            total += speed[i] * speed[i]
+    return -total
+
+
+@njit(cache=True)
+def termination(fell: bool) -> float:
+    """``-1`` at the step that ends the episode in a fall (not at a truncation), else 0."""
+    return -1.0 if fell else 0.0
+
+
+@njit(cache=True)
 def scaled_terms(
     motion: np.ndarray,
     command: np.ndarray,
@@ -153,16 +216,22 @@ def scaled_terms(
     force: np.ndarray,
     contact: np.ndarray,
     swing: np.ndarray,
+    feet: np.ndarray,
+    fell: bool,
+    params: np.ndarray,
     scales: np.ndarray,
     out: np.ndarray,
 ) -> float:
     """Write ``scale · term`` of every term into ``out`` (``REWARD_TERMS`` columns); return their sum.
 
     ``motion`` is the base motion (:data:`~quadtrot_env.tables.MOTION`: roll, pitch, heading error
-    in rad, forward and lateral velocity in m/s, height error in m, yaw rate in rad/s); ``command`` the command being
-    tracked (:data:`~quadtrot_env.tables.COMMAND`; 0 while standing up); ``contact`` the feet on the
-    ground and ``swing`` the feet the plan has in the air (``(4,)``, 1/0); ``scales`` is
-    :func:`scale_vector` of the scales.
+    in rad, forward and lateral velocity in m/s, height error in m, yaw rate in rad/s, vertical
+    velocity in m/s, roll and pitch rates in rad/s); ``command`` the command being tracked
+    (:data:`~quadtrot_env.tables.COMMAND`; 0 while standing up); ``contact`` the feet on the
+    ground and ``swing`` the feet the plan has in the air (``(4,)``, 1/0); ``feet (4, FOOT)`` the
+    feet's motion (:data:`~quadtrot_env.tables.FOOT`); ``fell`` whether the step ended in a fall;
+    ``params`` the :data:`~quadtrot_env.tables.PARAMS` (air-time target, clearance height);
+    ``scales`` is :func:`scale_vector` of the scales.
     """
     out[_R_ALIVE] = alive()
     out[_R_ATTITUDE] = attitude(motion[_M_ROLL], motion[_M_PITCH])
@@ -178,6 +247,12 @@ def scaled_terms(
     )
     out[_R_YAW] = yaw_tracking(motion[_M_YAW_RATE], command[_CMD_YAW])
     out[_R_GAIT] = gait(contact, swing)
+    out[_R_VERTICAL] = vertical_velocity(motion[_M_VERTICAL])
+    out[_R_RP_RATE] = roll_pitch_rate(motion[_M_ROLL_RATE], motion[_M_PITCH_RATE])
+    out[_R_AIR] = feet_air_time(feet[:, _F_AIR], feet[:, _F_FIRST], params[_P_AIR_TARGET], command)
+    out[_R_CLEARANCE] = feet_clearance(feet[:, _F_CLEARANCE], feet[:, _F_SPEED], params[_P_CLEARANCE])
+    out[_R_SLIP] = feet_slip(contact, feet[:, _F_SPEED])
+    out[_R_TERMINATION] = termination(fell)
     total = 0.0
     for k in range(out.shape[0]):
         out[k] *= scales[k]
@@ -195,6 +270,8 @@ def reward_terms(
     actuators: np.ndarray,
     contact: np.ndarray,
     swing: np.ndarray,
+    feet: np.ndarray,
+    params: np.ndarray,
     scales: np.ndarray,
     outcome: np.ndarray,
     rows: np.ndarray,
@@ -202,15 +279,16 @@ def reward_terms(
     reward: np.ndarray,
 ) -> None:
     """:func:`scaled_terms` for each listed robot (arrays ``(n, ...)``, ``v_command (n, 3)``; ``actuator_force (n, nu)``
-    read at ``actuators``; ``contact``, ``swing (n, 4)``), into ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a
-    physics divergence."""
+    read at ``actuators``; ``contact``, ``swing (n, 4)``; ``feet (n, 4, FOOT)``; the fall from ``outcome``), into
+    ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a physics divergence."""
     force = np.empty(actuators.shape[0])
     for r in rows:
         for j in range(actuators.shape[0]):
             force[j] = actuator_force[r, actuators[j]]
         total = scaled_terms(
-            motion[r], v_command[r], a[r], last_action[r], force, contact[r], swing[r], scales, terms[r]
-        )
+            motion[r], v_command[r], a[r], last_action[r], force, contact[r], swing[r], feet[r],
+            outcome[r, _O_FELL] != 0, params, scales, terms[r],
+        )  # fmt: skip
         if outcome[r, _O_ERROR]:
             total = 0.0
             for k in range(terms.shape[1]):

@@ -30,7 +30,7 @@ from numba import njit
 from quadtrot_env import jit, layout, observation, rotations, tables
 from quadtrot_env.observation import OBSERVATION
 from quadtrot_env.rotations import mul_quat, rotvec_quat, wrap_angle, yaw_of_quat
-from quadtrot_env.tables import COMMAND, CONTACT_SLOT, COUNTERS, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS
+from quadtrot_env.tables import COMMAND, CONTACT_SLOT, COUNTERS, FOOT, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS
 
 # Field offsets, compiled in as constants.
 _OBS_GRAVITY, _OBS_HEADING, _OBS_GYRO = (OBSERVATION.start(k) for k in ("gravity", "heading_error", "gyro"))
@@ -40,7 +40,10 @@ _OBS_LAST_ACTION, _OBS_COMMAND = OBSERVATION.start("last_action"), OBSERVATION.s
 _N_JOINTS, _N_ACTION = OBSERVATION.sizes["joint_pos"], OBSERVATION.sizes["last_action"]
 _M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
 _M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
-_M_YAW_RATE = MOTION.index("yaw_rate")
+_M_YAW_RATE, _M_VERTICAL = MOTION.index("yaw_rate"), MOTION.index("vertical_velocity")
+_M_ROLL_RATE, _M_PITCH_RATE = MOTION.index("roll_rate"), MOTION.index("pitch_rate")
+_F_CLEARANCE, _F_SPEED = FOOT.index("clearance"), FOOT.index("speed")
+_F_FIRST, _F_AIR = FOOT.index("first_contact"), FOOT.index("air_time")
 _I_FREE_QPOS, _I_FREE_QVEL = MODEL_INDEX.index("free_qpos"), MODEL_INDEX.index("free_qvel")
 _I_QUAT, _I_GYRO, _I_SLOTS = (
     MODEL_INDEX.index("imu_quat"),
@@ -60,7 +63,7 @@ _CMD_FORWARD, _CMD_LATERAL, _CMD_YAW_RATE = (
     COMMAND.index("yaw_rate"),
 )
 _P_MAX_TILT, _P_MIN_H, _P_MAX_H = (PARAMS.index(k) for k in ("max_tilt", "min_height", "max_height"))
-_P_MAX_STEPS = PARAMS.index("max_steps")
+_P_MAX_STEPS, _P_DT = PARAMS.index("max_steps"), PARAMS.index("control_dt")
 _P_BIAS, _P_TILT_NOISE, _P_GYRO_NOISE = (PARAMS.index(k) for k in ("bias_step", "tilt_noise", "gyro_noise"))
 _C_STEP, _C_DELAY, _C_SPLIT = (COUNTERS.index(k) for k in ("step", "imu_delay", "imu_split"))
 _C_READINGS, _C_NOISE_ROW = COUNTERS.index("imu_readings"), COUNTERS.index("noise_row")
@@ -346,9 +349,9 @@ def _motion(
     """The base's true motion from its free joint (``qpos (7,)``: position, quaternion; ``qvel (6,)``,
     world linear velocity first) into ``out`` (:data:`~quadtrot_env.tables.MOTION`): roll, pitch,
     heading error to ``heading``, forward and lateral velocity along it, height above the slope plane
-    ``z = x·slope_tan`` minus ``height``,
-    and the yaw rate (MuJoCo's free-joint angular velocity is in the body frame, so ``ω_z,world =
-    R[2, :]·ω``)."""
+    ``z = x·slope_tan`` minus ``height``, the yaw rate (MuJoCo's free-joint angular velocity is in
+    the body frame, so ``ω_z,world = R[2, :]·ω``), the velocity off the slope plane ``v_z -
+    v_x·slope_tan`` and the body-frame roll and pitch rates ``ω_x``, ``ω_y``."""
     roll, pitch, yaw = rotations.rpy_of_quat(free_qpos[3], free_qpos[4], free_qpos[5], free_qpos[6])
     out[_M_ROLL], out[_M_PITCH] = roll, pitch
     out[_M_HEADING] = wrap_angle(yaw - heading)
@@ -360,6 +363,52 @@ def _motion(
     w, x, y, z = free_qpos[3], free_qpos[4], free_qpos[5], free_qpos[6]
     r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
     out[_M_YAW_RATE] = r20 * free_qvel[3] + r21 * free_qvel[4] + r22 * free_qvel[5]
+    out[_M_VERTICAL] = free_qvel[2] - vx * slope_tan
+    out[_M_ROLL_RATE], out[_M_PITCH_RATE] = free_qvel[3], free_qvel[4]
+
+
+@njit(cache=True)
+def feet(
+    geom_xpos: np.ndarray,
+    foot_geoms: np.ndarray,
+    foot_radius: np.ndarray,
+    contact: np.ndarray,
+    params: np.ndarray,
+    rows: np.ndarray,
+    last_pos: np.ndarray,
+    air_time: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Each listed robot's feet over the control step just taken, into ``out (n, 4, FOOT)``
+    (:data:`~quadtrot_env.tables.FOOT`), from the foot-sphere centres ``geom_xpos[r, foot_geoms]``
+    (m, world, as MuJoCo's last forward pass left them) and ``contact (n, 4)`` (1/0):
+
+    * clearance: the sphere's bottom above the slope plane, ``z - x·slope_tan - foot_radius`` (m);
+    * speed: ``|Δp_xy| / dt`` against ``last_pos (n, 4, 3)``, the centres a control step earlier
+      (m/s; the mean horizontal speed over the step, 0 in the first step after a reset);
+    * first_contact and air_time: a foot on the ground now that was in the air at the end of the
+      last step has just touched down after ``air_time`` s aloft (whole control steps, this one
+      counted, as legged_gym counts them); otherwise both are 0.
+
+    Updates ``last_pos`` and ``air_time (n, 4)``, each foot's time aloft so far (0 on the ground);
+    the pipeline sets them at a reset."""
+    dt, slope_tan = params[_P_DT], params[_P_SLOPE_TAN]
+    for r in rows:
+        for leg in range(foot_geoms.shape[0]):
+            p = geom_xpos[r, foot_geoms[leg]]
+            dx, dy = p[0] - last_pos[r, leg, 0], p[1] - last_pos[r, leg, 1]
+            out[r, leg, _F_SPEED] = math.sqrt(dx * dx + dy * dy) / dt
+            out[r, leg, _F_CLEARANCE] = p[2] - p[0] * slope_tan - foot_radius[leg]
+            for a in range(3):
+                last_pos[r, leg, a] = p[a]
+            if contact[r, leg] > 0.5:
+                landed = air_time[r, leg] > 0.0
+                out[r, leg, _F_FIRST] = 1.0 if landed else 0.0
+                out[r, leg, _F_AIR] = air_time[r, leg] + dt if landed else 0.0
+                air_time[r, leg] = 0.0
+            else:
+                out[r, leg, _F_FIRST], out[r, leg, _F_AIR] = 0.0, 0.0
+                air_time[r, leg] += dt
 
 
 @njit(cache=True)

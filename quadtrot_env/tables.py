@@ -8,7 +8,10 @@ Per robot:
 
 * :data:`MOTION`: the base body's true motion, from its free joint: roll, pitch (z-y-x Euler),
   heading error to the commanded heading, forward and lateral velocity along that heading, height
-  minus ``base_height``. Rewards and ``info`` read it (never the IMU).
+  minus ``base_height``, yaw rate, vertical velocity, roll and pitch rates. Rewards and ``info``
+  read it (never the IMU).
+* :data:`FOOT`: each foot's true motion over the step (clearance, horizontal speed, air time at a
+  touchdown), for the feet's reward terms.
 * :data:`REWARD_TERMS`: one column per reward term, in :class:`~quadtrot_env.config.RewardScales`
   field order (so a scale vector ``astuple(scales)`` lines up by construction).
 * :data:`IMU_READING`: one reading of the IMU: orientation quaternion ``(w, x, y, z)`` and gyro.
@@ -39,9 +42,23 @@ MOTION = Layout(
         "lateral_velocity": 1,
         "height_error": 1,
         "yaw_rate": 1,  # world-vertical angular velocity (rad/s)
+        "vertical_velocity": 1,  # velocity off the slope plane, v_z - v_x·tan(slope) (m/s)
+        "roll_rate": 1,  # body-frame angular velocity ω_x (rad/s)
+        "pitch_rate": 1,  # body-frame angular velocity ω_y (rad/s)
     }
 )
 """The base body's motion (rad, m/s, m), measured from the free joint along the commanded heading."""
+
+FOOT = Layout(
+    {
+        "clearance": 1,  # foot-sphere bottom above the slope plane (m)
+        "speed": 1,  # horizontal (world xy) speed over the control step (m/s)
+        "first_contact": 1,  # 1 at the step the foot touches down after being in the air, else 0
+        "air_time": 1,  # time (s) in the air before that touchdown (0 when none)
+    }
+)
+"""Per foot (rows LF..RH): its motion over the last control step, read from the simulator's foot
+spheres (:func:`quadtrot_env.step_math.feet`)."""
 
 REWARD_TERMS = Layout({f.name: 1 for f in fields(RewardScales)})
 """Reward terms, in :class:`RewardScales` field order (the order of ``info``'s ``reward_<name>``)."""
@@ -113,6 +130,9 @@ PARAMS = Layout(
         "bias_step": 1,  # IMU bias random-walk std per reading (rad), 0 = off
         "tilt_noise": 1,  # IMU orientation noise std (rad), 0 = off
         "gyro_noise": 1,  # gyro noise std (rad/s), 0 = off
+        "control_dt": 1,  # one control step (s)
+        "air_time_target": 1,  # air time (s) below which a touchdown costs reward (feet_air_time)
+        "clearance_height": 1,  # the swing apex (m) feet_clearance measures against: step_height
     }
 )
 """The config's numbers (float64) the kernels read; built by :class:`quadtrot_env.pipeline.StepPipeline`."""

@@ -19,7 +19,7 @@ from quadtrot_env.config import RewardScales
 from quadtrot_env.kinematics import _ik_closed_form
 from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
 from quadtrot_env.rotations import quat_to_rpy
-from quadtrot_env.tables import MOTION, REWARD_TERMS
+from quadtrot_env.tables import FOOT, MOTION, PARAMS, REWARD_TERMS
 
 
 def _unit_quat(rng: np.random.Generator) -> np.ndarray:
@@ -71,8 +71,11 @@ def test_compiled_kernels_match_their_python_source():
             rng.normal(size=12) * 40,
             (rng.uniform(size=4) > 0.5).astype(float),
             (rng.uniform(size=4) > 0.5).astype(float),
+            np.c_[rng.uniform(-0.01, 0.06, 4), rng.uniform(0, 1, 4), [1.0, 0.0, 0.0, 1.0], [0.3, 0.0, 0.0, 0.05]],
+            bool(rng.uniform() > 0.5),
+            params,
         )
-        scales = rewards.scale_vector(RewardScales())
+        scales = rewards.scale_vector(RewardScales(**{name: 1.0 for name in rewards.TERM_NAMES}))
         n_terms = len(rewards.TERM_NAMES)
         out_fast, out_slow = np.empty(n_terms), np.empty(n_terms)
         total = rewards.scaled_terms(*args, scales, out_fast)
@@ -118,6 +121,12 @@ def test_reward_terms_come_out_in_named_order():
     m = {name: float(motion[MOTION[name]][0]) for name in MOTION}
     a, a_prev, tau = rng.uniform(-1, 1, 12), rng.uniform(-1, 1, 12), rng.normal(size=12) * 30
     contact, swing = np.array([1.0, 0.0, 1.0, 1.0]), np.array([0.0, 1.0, 1.0, 0.0])
+    command = np.array([0.1, 0.05, -0.3])
+    clearance, speed = rng.uniform(-0.01, 0.06, 4), rng.uniform(0, 1, 4)
+    first, air = np.array([1.0, 0.0, 0.0, 1.0]), np.array([0.3, 0.0, 0.0, 0.05])
+    feet = np.zeros((4, FOOT.size))
+    for name, column in (("clearance", clearance), ("speed", speed), ("first_contact", first), ("air_time", air)):
+        feet[:, FOOT.index(name)] = column
     expected = {
         "alive": rewards.alive(),
         "attitude": rewards.attitude(m["roll"], m["pitch"]),
@@ -131,11 +140,19 @@ def test_reward_terms_come_out_in_named_order():
         "linear_tracking": rewards.linear_tracking(m["forward_velocity"], m["lateral_velocity"], 0.1, 0.05),
         "yaw_tracking": rewards.yaw_tracking(m["yaw_rate"], -0.3),
         "gait": rewards.gait(contact, swing),
+        "vertical_velocity": rewards.vertical_velocity(m["vertical_velocity"]),
+        "roll_pitch_rate": rewards.roll_pitch_rate(m["roll_rate"], m["pitch_rate"]),
+        "feet_air_time": rewards.feet_air_time(air, first, 0.1, command),
+        "feet_clearance": rewards.feet_clearance(clearance, speed, 0.04),
+        "feet_slip": rewards.feet_slip(contact, speed),
+        "termination": rewards.termination(True),
     }
     assert set(expected) == set(rewards.TERM_NAMES) == set(REWARD_TERMS)
     scales = np.arange(1.0, 1.0 + len(rewards.TERM_NAMES))
     out = np.empty(len(rewards.TERM_NAMES))
-    total = rewards.scaled_terms(motion, np.array([0.1, 0.05, -0.3]), a, a_prev, tau, contact, swing, scales, out)
+    params = np.zeros(PARAMS.size)
+    params[PARAMS["air_time_target"]], params[PARAMS["clearance_height"]] = 0.1, 0.04
+    total = rewards.scaled_terms(motion, command, a, a_prev, tau, contact, swing, feet, True, params, scales, out)
     for k, name in enumerate(rewards.TERM_NAMES):
         assert out[REWARD_TERMS.index(name)] == out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
     assert total == pytest.approx(out.sum(), rel=1e-12)
