@@ -241,9 +241,9 @@ class StepPipeline:
         self.v_command = np.zeros((n, 3))  # the command being tracked (0 while standing)
         self.feet = np.zeros((n, C.N_LEGS, FOOT.size))
         self.air_time = np.zeros((n, C.N_LEGS))  # each foot's time aloft so far (s), 0 on the ground
-        self._last_feet = np.zeros((n, C.N_LEGS, 3))  # foot-sphere centres a control step ago (m, world)
-        self._foot_geoms = np.ascontiguousarray(world.ids.foot_geoms, dtype=np.int64)
-        self._foot_radius = np.ascontiguousarray(setup.kinematics.foot_radius, dtype=np.float64)
+        self.last_feet = np.zeros((n, C.N_LEGS, 3))  # foot-sphere centres a control step ago (m, world)
+        self.foot_geoms = np.ascontiguousarray(world.ids.foot_geoms, dtype=np.int64)
+        self.foot_radius = np.ascontiguousarray(setup.kinematics.foot_radius, dtype=np.float64)
         self.terms = np.zeros((n, REWARD_TERMS.size))
         self.reward = np.zeros(n)
         self.outcome = np.zeros((n, OUTCOME.size), dtype=np.uint8)
@@ -312,7 +312,7 @@ class StepPipeline:
         ph.qpos[ids] = np.array(starts)
         ph.forward(batch_ids)
         self.last_action[ids] = 0.0
-        self._last_feet[ids] = ph.geom_xpos[ids[:, None], self._foot_geoms]
+        self.last_feet[ids] = ph.geom_xpos[ids[:, None], self.foot_geoms]
         self.air_time[ids] = 0.0
         self.feet[ids] = 0.0
         self._reference_fresh[ids] = True
@@ -437,7 +437,7 @@ class StepPipeline:
         )
         self.swing = self.planned_swing()  # once a step: the gait reward and info read it
         step_math.feet(
-            ph.geom_xpos, self._foot_geoms, self._foot_radius, self.contact, setup.params, r, self._last_feet,
+            ph.geom_xpos, self.foot_geoms, self.foot_radius, self.contact, setup.params, r, self.last_feet,
             self.air_time, self.feet,
         )  # fmt: skip
         rewards.reward_terms(
