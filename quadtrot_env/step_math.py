@@ -8,9 +8,9 @@ case of the same calls.
 
 Stages: :func:`clip_actions` (action check), :func:`foot_targets` (plan + offsets), then the IK
 (:func:`quadtrot_env.kinematics.solve_rows`), :func:`apply_pushes`, the physics, then
-:func:`observe` (divergence check, contacts, IMU faults, observation, base motion, termination);
-rewards are :func:`quadtrot_env.rewards.reward_terms`. :func:`observe_reset` is :func:`observe`
-at a reset.
+:func:`observe` (divergence check, contacts, IMU faults, observation, base motion, termination),
+:func:`feet` (each foot's clearance, speed and air time over the step); rewards are
+:func:`quadtrot_env.rewards.reward_terms`. :func:`observe_reset` is :func:`observe` at a reset.
 
 Arrays are read and written by the names of their layouts (:mod:`quadtrot_env.observation`,
 :mod:`quadtrot_env.tables`); those offsets are compiled in as constants, and :mod:`quadtrot_env.jit`
