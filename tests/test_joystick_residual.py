@@ -107,3 +107,20 @@ def test_each_residual_mode_trains_on_the_native_batch(base):
         action, _ = model.predict(obs, deterministic=True)
         obs, reward, terminated, _, _ = env.step(action)
         assert np.isfinite(reward) and not terminated
+
+
+def test_domain_randomisation_and_pushes_train_on_the_joystick_residual():
+    """The robustness knobs of ``QuadTrot-v0`` on the joystick, under a residual: each episode draws
+    its own trunk mass, and 400 N pushes land on the trunk every 3 s of trot."""
+    kwargs = {"domain_randomization": True, "push_force": 400.0, "push_duration": 0.1, "push_interval": 3.0}
+    env = gym.make(JOYSTICK_ENV_ID, base_policy="foot-placement", episode_duration=5.0, **kwargs)
+    u = env.unwrapped
+    masses, pushed = set(), 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        masses.add(float(u.model.body_mass[u.world.ids.base_body]))
+        assert u.pipeline.push_counts[0] == 1  # one push in the 4 s of trot
+        for _ in range(500):
+            env.step(np.zeros(12))
+            pushed += bool(np.any(u.data.xfrc_applied[u.world.ids.base_body, :3]))
+    assert len(masses) == 3 and pushed == 3 * 10  # 0.1 s = 10 steps of push per episode
