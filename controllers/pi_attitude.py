@@ -61,7 +61,8 @@ import gymnasium as gym
 import numpy as np
 
 from controllers.balance import SwayPlan, plan_sway
-from controllers.common import as_batch
+from controllers.common import as_batch, checked_episode_start, checked_state
+from controllers.env_check import EnvCheck, new_episodes
 from controllers.state import StateLayout
 from quadtrot_env import constants as C
 from quadtrot_env.gait import FootPlanner, TrotGait, turn_directions, turning_stride
@@ -193,11 +194,16 @@ class PIAttitudeController:
         config: gains and features (:meth:`PIConfig.paper` for the paper's plain loop).
 
     ``predict(obs, state, episode_start)`` follows SB3: ``obs`` is one observation or ``(n, obs)``;
-    ``state`` is ``(n, state_size)`` (fields :attr:`layout`, :data:`PI_STATE` here) or ``None``; rows where
-    ``episode_start`` is True start afresh. Returns ``(action, state)``. Called with ``state=None``
-    the controller keeps the state itself (one env, or one batch of a fixed size), so a plain
-    ``a, _ = pi.predict(obs)`` loop behaves like one that passes the state back; it starts afresh
-    when ``episode_start`` says so or when an observation's stand-up progress is 0 (a reset).
+    ``state`` is ``(n, state_size)`` (fields :attr:`layout`, :data:`PI_STATE` here) or ``None``.
+    Returns ``(action, state)``. Called with ``state=None`` the controller keeps the state itself
+    (one env, or one batch of a fixed size), so a plain ``a, _ = pi.predict(obs)`` loop behaves like
+    one that passes the state back. A row starts afresh where ``episode_start`` is True or where its
+    observation is an episode's first (stand-up progress 0, which only a reset gives), so passing the
+    state back across episodes, or through a vector env's autoreset, needs no ``episode_start``.
+    Every call checks its inputs (:mod:`controllers.env_check`): an observation whose clock (stand-up
+    progress, gait phase) is not the controller's, or whose command its gait cannot stride, comes
+    from another env and raises a ValueError, as do NaN/inf observations and a ``state`` or
+    ``episode_start`` of the wrong shape or with NaN/inf entries.
     """
 
     def __init__(self, env: gym.Env, config: PIConfig | None = None) -> None:
@@ -218,6 +224,7 @@ class PIAttitudeController:
             min(1.0, self.gait.period / self.config.yaw_hold_period) ** 2 if self.config.yaw_hold_period > 0 else 1.0
         )
         self._state: np.ndarray | None = None
+        self._env_check = EnvCheck(core, self.dt)
         self._tables = self._step_tables()
 
     def _step_tables(self) -> dict[str, np.ndarray] | None:
@@ -288,13 +295,13 @@ class PIAttitudeController:
         internal = state is None
         if internal:
             state = self._state if self._state is not None and len(self._state) == n else self.initial_state(n)
-            fresh = obs[:, OBS_SLICES["stand_progress"]][:, 0] == 0.0
         else:
-            state = np.array(state, dtype=np.float64).reshape(n, self.state_size)
-            fresh = np.zeros(n, dtype=bool)
+            state = checked_state(state, n, self.layout.columns)
+        fresh = new_episodes(obs)
         if episode_start is not None:
-            fresh |= np.asarray(episode_start, dtype=bool).reshape(n)
+            fresh |= checked_episode_start(episode_start, n)
         state[fresh] = 0.0
+        self._env_check.check(obs, self.layout.get(state, "time"), fresh)
         actions, state = self._step(obs, state)
         if internal:
             self._state = state

@@ -140,7 +140,7 @@ FIELD_BOUNDS: dict[str, Bound] = {
     "handover_fraction": Bound(0.0, 0.25, open_high=True),  # < ¼: the load transfer fits in half a period
     "stance_depth": Bound(0.0, 0.05, "m"),
     "base_height": Bound(0.0, 1.5, "m", open_low=True),
-    "max_foot_offset": Bound(0.0, 0.5, "m"),
+    "max_foot_offset": Bound(0.0, 0.5, "m", open_low=True),  # 0 would scale every action to nothing
     "actuator_kp": Bound(0.0, 1e5, "N·m/rad", open_low=True),
     "actuator_kv": Bound(0.0, 1e4, "N·m·s/rad"),
     "torque_limit": Bound(0.0, 1e4, "N·m", open_low=True),

@@ -6,6 +6,9 @@ Everything that writes or reads the observation does so by these names: the comp
 
 from __future__ import annotations
 
+import numpy as np
+from numpy.typing import ArrayLike
+
 from quadtrot_env.layout import Layout
 
 OBSERVATION = Layout(
@@ -31,3 +34,21 @@ OBS_SLICES = OBSERVATION.slices
 """Slice of each named part of the observation."""
 
 OBS_SIZE = OBSERVATION.size
+
+
+def observed_clock(t: ArrayLike, stand_duration: float, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """The observation's ``phase`` ``(..., 2)`` (sin, cos of 2π·phase) and ``stand_progress``
+    ``(...)`` at episode times ``t`` (s), as the step kernel writes them."""
+    t = np.asarray(t, dtype=np.float64)
+    angle = 2 * np.pi * ((np.maximum(t - stand_duration, 0.0) / period) % 1.0)
+    return np.stack([np.sin(angle), np.cos(angle)], axis=-1), np.minimum(t / stand_duration, 1.0)
+
+
+def with_clock(obs: ArrayLike, t: ArrayLike, stand_duration: float, period: float) -> np.ndarray:
+    """A copy of observations ``obs`` ``(..., OBS_SIZE)`` with the phase and stand-up progress of
+    episode times ``t`` (for feeding a controller observations made up field by field)."""
+    out = np.array(obs, dtype=np.float64)
+    phase, progress = observed_clock(t, stand_duration, period)
+    out[..., OBS_SLICES["phase"]] = phase
+    out[..., OBS_SLICES["stand_progress"]] = np.asarray(progress)[..., None]
+    return out

@@ -17,7 +17,7 @@ from quadtrot_env import constants as C
 from quadtrot_env import rewards, step_math
 from quadtrot_env.config import RewardScales
 from quadtrot_env.kinematics import _ik_closed_form
-from quadtrot_env.observation import OBS_SIZE, OBS_SLICES
+from quadtrot_env.observation import OBS_SIZE, OBS_SLICES, observed_clock
 from quadtrot_env.rotations import quat_to_rpy
 from quadtrot_env.tables import MOTION, REWARD_TERMS
 
@@ -185,6 +185,9 @@ def test_observation_slices_and_info_match_independent_readings():
         phase = 2 * math.pi * env.gait.phase(max(d.time - env.config.stand_duration, 0.0))
         np.testing.assert_allclose(obs[OBS_SLICES["phase"]], [math.sin(phase), math.cos(phase)], atol=1e-12)
         assert obs[OBS_SLICES["stand_progress"]][0] == min(d.time / env.config.stand_duration, 1.0)
+        clock_phase, clock_progress = observed_clock(d.time, env.config.stand_duration, env.gait.period)
+        np.testing.assert_allclose(obs[OBS_SLICES["phase"]], clock_phase, atol=1e-12)
+        assert obs[OBS_SLICES["stand_progress"]][0] == clock_progress
         feet, touching, force = _python_contacts(env)
         np.testing.assert_array_equal(obs[OBS_SLICES["foot_contact"]], feet)
         np.testing.assert_array_equal(info["foot_contact"], feet > 0)
