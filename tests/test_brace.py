@@ -21,7 +21,7 @@ from controllers.pi_attitude import PI_STATE
 from controllers.push_recovery import tip_over_lift
 from quadtrot_env import constants as C
 from quadtrot_env.evaluation import fall_times, vector_episode
-from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.observation import OBS_SLICES, with_clock
 from quadtrot_env.rotations import gravity_to_roll_pitch
 from quadtrot_env.vector import QuadTrotVectorEnv
 
@@ -35,6 +35,13 @@ def _tilted(obs: np.ndarray, roll: float, pitch: float) -> np.ndarray:
     out = obs.copy()
     out[OBS_SLICES["gravity"]] = (math.sin(pitch), -math.sin(roll) * math.cos(pitch), -math.cos(roll) * math.cos(pitch))
     return out
+
+
+def _now(env: gym.Env, obs: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """A held observation ``obs`` with the env's clock moved on to where the controller's ``state``
+    expects its next observation."""
+    core = env.unwrapped
+    return with_clock(obs, PI_STATE.get(state, "time")[0], core.config.stand_duration, core.gait.period)
 
 
 def _walk_to(env: gym.Env, policy: FootPlacementPI, t_end: float) -> tuple[np.ndarray, np.ndarray, int]:
@@ -77,8 +84,8 @@ def test_a_lifting_foot_is_kept_down_when_the_body_falls_towards_it():
     kept_state, swung_state = state.copy(), state.copy()
     gap = []
     for _ in range(30):  # 0.3 s of the same fall, the plan's swing rising towards its apex
-        kept, kept_state = policy.predict(falling, state=kept_state)
-        swung, swung_state = off.predict(falling, state=swung_state)
+        kept, kept_state = policy.predict(_now(env, falling, kept_state), state=kept_state)
+        swung, swung_state = off.predict(_now(env, falling, swung_state), state=swung_state)
         assert _braced(policy, kept_state) == [False, True, False, False]  # RF only: LH is on the rising side
         gap.append((kept - swung).reshape(C.N_LEGS, 3)[:, 2] * env.unwrapped.config.max_foot_offset)
     gap = np.array(gap)
@@ -111,7 +118,7 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
     falling = _tilted(obs, roll=math.radians(3.0), pitch=math.radians(3.0))
     actions = []
     for k in range(20):  # braced for 10 steps, then the body is level again and RF lets go
-        a, state = policy.predict(falling if k < 10 else obs, state=state)
+        a, state = policy.predict(_now(env, falling if k < 10 else obs, state), state=state)
         actions.append(a.reshape(C.N_LEGS, 3)[RF] * env.unwrapped.config.max_foot_offset)
         if k < 10:
             assert _braced(policy, state)[RF]
@@ -123,7 +130,7 @@ def test_a_released_foot_rejoins_its_swing_without_a_jump():
     _, state2, _ = _walk_to(env, unfaded, _after_lift_off(env, 0.05))
     jumps = []
     for k in range(12):
-        a, state2 = unfaded.predict(falling if k < 10 else obs, state=state2)
+        a, state2 = unfaded.predict(_now(env, falling if k < 10 else obs, state2), state=state2)
         jumps.append(a.reshape(C.N_LEGS, 3)[RF] * env.unwrapped.config.max_foot_offset)
     assert np.abs(np.diff(np.array(jumps[9:]), axis=0)).max() > 2 * steps
 
@@ -154,7 +161,7 @@ def test_the_stance_legs_lean_less_for_a_while_after_a_push():
     for name, controller in (("pushed", policy), ("unlimited", unlimited)):
         s = state.copy()
         for _ in range(20):  # 0.2 s: unchecked, the PI's roll output would run to -ki·0.1·0.2 = -0.8 rad
-            _, s = controller.predict(pushed, state=s)
+            _, s = controller.predict(_now(env, pushed, s), state=s)
         stance = ~PI_STATE.get(s, "in_air")[0]
         u = cfg.pi.kp * -(rec.push_tilt + 0.03) + PI_STATE.get(s, "integral")[0, 0]
         leans[name] = u - PI_STATE.get(s, "touchdown")[0, stance, 0].max()
@@ -164,7 +171,7 @@ def test_the_stance_legs_lean_less_for_a_while_after_a_push():
     assert leans["unlimited"] == pytest.approx(-cfg.pi.max_correction, abs=1e-9)
     left = []
     for _ in range(round(rec.lean_hold / dt) + 2):  # level again: the lower limit runs out
-        _, state = policy.predict(obs, state=state)
+        _, state = policy.predict(_now(env, obs, state), state=state)
         left.append(policy.recovery_status(state).lean_left[0])
     expected = np.maximum(rec.lean_hold - dt * np.arange(1, len(left) + 1), 0.0)
     np.testing.assert_allclose(left, expected, atol=1e-9)
@@ -407,7 +414,7 @@ def test_a_push_softens_the_attitude_integral_for_a_while():
     tilted = _tilted(obs, roll=rec.push_tilt + 0.03, pitch=0.0)
     gains = []
     for k in range(round((rec.quick_hold + 0.5) / policy.dt)):
-        _, state = policy.predict(tilted if k == 0 else obs, state=state)
+        _, state = policy.predict(_now(env, tilted if k == 0 else obs, state), state=state)
         gains.append(policy.recovery.integral_gain(state)[0])
     held = round(rec.quick_hold / policy.dt)
     assert gains[0] == gains[held - 2] == pytest.approx(rec.ki_scale * ki)
@@ -443,7 +450,7 @@ def test_a_push_makes_a_slow_trot_step_faster_for_a_while():
     max_offset = env.unwrapped.config.max_foot_offset
     for k in range(round((rec.quick_hold + 1.0) / policy.dt)):
         seen = tilted if k == 0 else obs
-        action, state = policy.predict(seen, state=state)
+        action, state = policy.predict(_now(env, seen, state), state=state)
         weights.append(policy.recovery_status(state).quick_weight[0])
         if weights[-1] == 1.0:
             t = PI_STATE.get(state, "time")
@@ -475,7 +482,7 @@ def test_quick_steps_stay_off_under_a_turning_command():
     obs, state, _ = _walk_to(env, policy, env.unwrapped.config.stand_duration + 2.0)
     tilted = _tilted(obs, roll=cfg.recovery.push_tilt + 0.03, pitch=0.0)
     for _ in range(50):
-        _, state = policy.predict(tilted, state=state)
+        _, state = policy.predict(_now(env, tilted, state), state=state)
         assert policy.recovery_status(state).quick_weight[0] == 0.0
         assert policy.recovery.integral_gain(state)[0] == cfg.pi.ki  # nor the softer integral
     assert policy.recovery_status(state).widen_left[0] > 0  # the rest of the push recovery still acts

@@ -14,7 +14,7 @@ import pytest
 from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
 from controllers.pi_attitude import PI_STATE, _nominal_sway
 from quadtrot_env.evaluation import run_episode, score_episode
-from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.observation import OBS_SLICES, with_clock
 from quadtrot_env.rotations import turn_back_yaw
 
 
@@ -32,6 +32,13 @@ def _rolled(obs: np.ndarray, roll: float) -> np.ndarray:
     out = obs.copy()
     out[OBS_SLICES["gravity"]] = [0.0, -np.sin(roll), -np.cos(roll)]
     return out
+
+
+def _at(env: gym.Env, obs: np.ndarray, t: float) -> np.ndarray:
+    """``obs`` with the env's clock at episode time ``t`` (s), so that a controller whose state is at
+    ``t`` takes it for this episode's."""
+    core = env.unwrapped
+    return with_clock(obs, t, core.config.stand_duration, core.gait.period)
 
 
 def assert_real_trot(m: dict[str, float], max_slip: float = 0.02) -> None:
@@ -56,12 +63,12 @@ def test_open_loop_returns_zeros(env):
 def test_pi_predict_batches_and_resets_rows_on_episode_start(env):
     policy = PIAttitudeController(env)
     obs, _ = env.reset(seed=0)
-    tilted = _rolled(obs, 0.05)
-    _, state = policy.predict(np.stack([tilted, tilted]), state=policy.initial_state(2))
-    _, state = policy.predict(np.stack([tilted, tilted]), state=state)
-    assert state.shape == (2, PI_STATE.size) and state[0, PI_STATE["integral"]][0] < 0  # -roll integrates negative
-    _, reset = policy.predict(np.stack([tilted, tilted]), state=state, episode_start=np.array([True, False]))
     dt, cfg = env.unwrapped.dt, policy.config
+    tilted = [np.stack([_at(env, _rolled(obs, 0.05), k * dt)] * 2) for k in range(3)]
+    _, state = policy.predict(tilted[0], state=policy.initial_state(2))
+    _, state = policy.predict(tilted[1], state=state)
+    assert state.shape == (2, PI_STATE.size) and state[0, PI_STATE["integral"]][0] < 0  # -roll integrates negative
+    _, reset = policy.predict(tilted[2], state=state, episode_start=np.array([True, False]))
     step = cfg.stand_gain_scale * cfg.ki * -0.05 * dt  # still in the stand-up: scaled gain
     assert reset[0, PI_STATE["integral"]][0] == pytest.approx(step)
     assert reset[1, PI_STATE["integral"]][0] == pytest.approx(3 * step)
@@ -76,7 +83,7 @@ def test_stand_up_gain_schedule_scales_the_loop_until_the_trot(env):
     standing, trotting = policy.initial_state(1), policy.initial_state(1)
     trotting[0, PI_STATE["time"]] = stand
     _, standing = policy.predict(obs, state=standing)
-    _, trotting = policy.predict(obs, state=trotting)
+    _, trotting = policy.predict(_at(env, obs, stand), state=trotting)
     assert standing[0, PI_STATE["integral"]][0] == pytest.approx(-0.3 * cfg.ki * 0.1 * dt)
     assert trotting[0, PI_STATE["integral"]][0] == pytest.approx(-cfg.ki * 0.1 * dt)
 
@@ -85,8 +92,8 @@ def test_paper_loop_integral_is_clamped(env):
     policy = PIAttitudeController(env, PIConfig.paper())
     obs = _rolled(env.reset(seed=0)[0], 0.1)
     state = policy.initial_state(1)
-    for _ in range(300):
-        _, state = policy.predict(obs, state=state)
+    for k in range(300):
+        _, state = policy.predict(_at(env, obs, k * env.unwrapped.dt), state=state)
     assert state[0, PI_STATE["integral"]][0] == pytest.approx(-policy.config.max_correction)
 
 
@@ -96,10 +103,11 @@ def test_per_leg_integral_does_not_wind_up_past_the_stance_legs_lean(env):
     policy = PIAttitudeController(env)
     obs = _rolled(env.reset(seed=0)[0], 0.3)
     state = policy.initial_state(1)
-    state[0, PI_STATE["time"]] = env.unwrapped.config.stand_duration + 0.05  # trotting, every foot on the ground
+    t0 = env.unwrapped.config.stand_duration + 0.05  # trotting, every foot on the ground
+    state[0, PI_STATE["time"]] = t0
     cfg = policy.config
-    for _ in range(50):  # 0.5 s: unchecked, the integral would reach -ki·0.3·0.5 = -6 rad
-        _, state = policy.predict(obs, state=state)
+    for k in range(50):  # 0.5 s: unchecked, the integral would reach -ki·0.3·0.5 = -6 rad
+        _, state = policy.predict(_at(env, obs, t0 + k * env.unwrapped.dt), state=state)
     touchdown = state[0, PI_STATE["touchdown"]].reshape(4, 2)[:, 0]
     u = cfg.kp * -0.3 + state[0, PI_STATE["integral"]][0]
     assert state[0, PI_STATE["integral"]][0] > -1.0
@@ -111,11 +119,10 @@ def test_heading_integral_is_clamped_both_ways(env, heading_error):
     """Anti-windup: a held heading error of either sign saturates the integral at ±max_yaw_rate."""
     policy = PIAttitudeController(env)
     obs = env.reset(seed=0)[0].copy()
-    obs[OBS_SLICES["stand_progress"]] = 1.0  # trotting, so the heading loop runs
     obs[OBS_SLICES["heading_error"]] = heading_error
     state = policy.initial_state(1)
-    for _ in range(2000):
-        _, state = policy.predict(obs, state=state)
+    for k in range(2000):  # trotting from 1 s on, so the heading loop runs
+        _, state = policy.predict(_at(env, obs, k * env.unwrapped.dt), state=state)
     limit = policy.config.max_yaw_rate
     assert state[0, PI_STATE["heading_integral"]][0] == pytest.approx(-np.sign(heading_error) * limit)
 
@@ -284,7 +291,7 @@ def test_the_catch_steps_into_a_fall(env):
     state = policy.initial_state(1)
     state[0, PI_STATE["time"]] = t
     state[0, PI_STATE["in_air"]] = [1.0, 0.0, 0.0, 1.0]
-    obs = _rolled(env.reset(seed=0)[0], 0.0)
+    obs = _at(env, _rolled(env.reset(seed=0)[0], 0.0), t)
     lean = np.array([0.06, 0.0])  # the stance legs have turned the body 0.06 rad in roll since touch-down
     state[0, PI_STATE["integral"]] = lean
     caught, _ = policy.predict(obs, state=state.copy())
