@@ -96,6 +96,33 @@ def test_the_vector_env_with_autoreset_needs_no_episode_start():
     np.testing.assert_array_equal(run(with_starts=False), run(with_starts=True))
 
 
+def test_next_step_autoreset_starts_afresh_at_the_reset_observation():
+    """With the vector env's default ``next_step`` autoreset, the step after an episode ends returns
+    the reset observation (its action ignored by the env): passing the state back alone, or with
+    ``episode_start`` set on the final observation, both start afresh there; only the ignored
+    actions on the final observations differ."""
+
+    def run(with_starts: bool) -> tuple[np.ndarray, np.ndarray]:
+        envs = gym.make_vec("QuadTrot-v0", num_envs=2, episode_duration=1.2)
+        policy = FootPlacementPI(envs)
+        obs, _ = envs.reset(seed=7)
+        state, start, actions, ignored = None, np.ones(2, dtype=bool), [], []
+        done = np.zeros(2, dtype=bool)
+        for _ in range(200):
+            action, state = policy.predict(obs, state, start if with_starts else None)
+            actions.append(action)
+            ignored.append(done)
+            obs, _, terminated, truncated, _ = envs.step(action)
+            done = terminated | truncated
+            start = done
+        envs.close()
+        return np.array(actions), np.array(ignored)
+
+    (alone, ignored), (started, _) = run(with_starts=False), run(with_starts=True)
+    assert ignored.any(axis=0).all()  # both robots went through a reset
+    np.testing.assert_array_equal(alone[~ignored], started[~ignored])
+
+
 # --- item 5: a controller on the wrong env says so ----------------------------------------------
 
 
