@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from quadtrot_env.observation import OBS_SLICES, observed_clock
+from quadtrot_env.observation import OBS_SLICES
 
 CLOCK_TOLERANCE = 0.1
 """How far (in control steps) the observation's clock may be from the controller's."""
@@ -50,34 +50,37 @@ class EnvCheck:
         of the controller's gait, or (rows not ``fresh``) its clock away from the controller's
         ``time`` ``(n,)`` (s, the time the controller expects the observation at)."""
         self._check_commands(obs[:, OBS_SLICES["command"]])
-        phase, progress = obs[:, OBS_SLICES["phase"]], obs[:, OBS_SLICES["stand_progress"]][:, 0]
-        want_phase, want_progress = observed_clock(time, self.stand, self.period)
         tolerance = CLOCK_TOLERANCE * self.dt
-        off = ~fresh & (np.abs(progress - want_progress) * self.stand > tolerance)
+        progress = obs[:, OBS_SLICES["stand_progress"]][:, 0]
+        want = np.minimum(time / self.stand, 1.0)
+        off = ~fresh & (np.abs(progress - want) * self.stand > tolerance)
         if off.any():
             i = int(np.flatnonzero(off)[0])
             raise ValueError(
                 f"robot {i}: the observation's stand-up progress {progress[i]:.4g} is not the expected "
-                f"{want_progress[i]:.4g} (the env's clock reads {progress[i] * self.stand:.4g} s, the controller's "
+                f"{want[i]:.4g} (the env's clock reads {progress[i] * self.stand:.4g} s, the controller's "
                 f"{time[i]:.4g} s): the env's control step or stand-up differs from the controller's (control step "
                 f"{self.dt:g} s, stand_duration {self.stand:g} s), or the state was not started at this episode's "
                 f"first observation; {_REBUILD}"
             )
-        turn = np.arctan2(
-            phase[:, 0] * want_phase[:, 1] - phase[:, 1] * want_phase[:, 0],
-            phase[:, 0] * want_phase[:, 0] + phase[:, 1] * want_phase[:, 1],
-        )
-        off = ~fresh & (want_progress == 1.0) & (np.abs(turn) / (2 * np.pi) * self.period > tolerance)
+        trotting = ~fresh & (want == 1.0)
+        if trotting.any():
+            self._check_phase(obs[:, OBS_SLICES["phase"]], time, trotting, tolerance)
+
+    def _check_phase(self, phase: np.ndarray, time: np.ndarray, rows: np.ndarray, tolerance: float) -> None:
+        """A ValueError when the gait phase ``phase`` ``(n, 2)`` (sin, cos) of a robot of ``rows``
+        is more than ``tolerance`` (s) of the controller's period away from its ``time`` ``(n,)``."""
+        period = self.period
+        seen = (np.arctan2(phase[:, 0], phase[:, 1]) / (2 * np.pi)) % 1.0 * period  # s into the period
+        want = np.maximum(time - self.stand, 0.0) % period
+        off = rows & (np.abs((seen - want + 0.5 * period) % period - 0.5 * period) > tolerance)
         if off.any():
             i = int(np.flatnonzero(off)[0])
-            seen, want = (
-                (np.arctan2(phase[i, 0], phase[i, 1]) / (2 * np.pi)) % 1.0,
-                ((time[i] - self.stand) / self.period) % 1.0,
-            )
             raise ValueError(
-                f"robot {i}: the observation's gait phase {seen:.4g} is not the expected {want:.4g} (of a period, "
-                f"{time[i] - self.stand:.4g} s into the trot): the env's gait period or control step differs from "
-                f"the controller's (period {self.period:g} s, control step {self.dt:g} s); {_REBUILD}"
+                f"robot {i}: the observation's gait phase {seen[i] / period:.4g} is not the expected "
+                f"{want[i] / period:.4g} (of a period, {time[i] - self.stand:.4g} s into the trot): the env's gait "
+                f"period or control step differs from the controller's (period {period:g} s, control step "
+                f"{self.dt:g} s); {_REBUILD}"
             )
 
     def _check_commands(self, command: np.ndarray) -> None:
@@ -86,7 +89,8 @@ class EnvCheck:
         other = ~np.all((command >= self._own_low) & (command <= self._own_high), axis=1)
         if not other.any():
             return
-        for value in np.unique(command[other], axis=0):
+        values = command[other]
+        for value in values if len(values) == 1 else np.unique(values, axis=0):
             key = value.tobytes()
             if key in self._reachable:
                 continue
