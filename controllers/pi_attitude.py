@@ -189,8 +189,8 @@ class PIAttitudeController:
 
     Args:
         env: a ``QuadTrot-v0`` env (wrapped or not), its native vector env, or anything with their
-            ``dt``, ``gait``, ``planner``, ``nominal_feet``, ``kinematics``, ``config``, ``model_path``
-            and ``nominal_model()`` (:class:`quadtrot_env.pipeline.TrotSetup`); read once.
+            ``dt``, ``gait``, ``planner``, ``nominal_feet``, ``kinematics``, ``config``, ``model_path``,
+            ``command``, ``check_reachable()`` and ``nominal_model()`` (:class:`quadtrot_env.pipeline.TrotSetup`).
         config: gains and features (:meth:`PIConfig.paper` for the paper's plain loop).
 
     ``predict(obs, state, episode_start)`` follows SB3: ``obs`` is one observation or ``(n, obs)``;
