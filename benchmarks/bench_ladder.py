@@ -8,9 +8,13 @@ measured from the simulator state in ``info``:
 
 * **commands**: flat ground, each of :data:`COMMANDS` for :data:`COMMAND_DURATION` s. Over
   ``t ≥ stand + 2 s`` (after the trot has come up to speed): mean forward and lateral velocity
-  along the commanded heading and mean yaw rate, against the command; RMS roll and pitch. Floor
-  per episode: no fall, every component within ``max(10 % of the command, 0.05)``, RMS roll and
-  pitch ≤ 2°.
+  along the commanded heading and mean yaw rate, against the command; RMS roll and pitch; the
+  gait from MuJoCo's contacts (:func:`quadtrot_env.evaluation.gait_metrics`, whole gait cycles
+  after the first half cycle of trot). Floor per episode: no fall, every component within
+  ``max(10 % of the command, 0.05)``, RMS roll and pitch ≤ 2°, and the trot floors
+  (:func:`benchmarks.common.meets_trot_floors`: every swing ≥ 30 mm, duty per foot in
+  [0.40, 0.65], diagonal pairs in the same contact state ≥ 75 %, median stance slip ≤ 2 cm/s at
+  the paper's 2 s period and ≤ 5 cm/s on faster trots).
 * **push**: the paper's gait with 600 N × 0.1 s pushes every 2 s in a random horizontal
   direction (9 s). Floor: no fall.
 * **slope**: ±10° at 0.3 m/s (9 s). Progress along the slope = mean horizontal forward velocity
@@ -29,8 +33,9 @@ import gymnasium as gym
 import numpy as np
 
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import episode_steps, machine, parallel_map, write_results
+from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
+from quadtrot_env.evaluation import gait_metrics, run_episode
 
 POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
 COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.3, 0.0), (0.0, 0.0, 1.0), (-0.3, 0.0, 0.0), (0.6, 0.0, 0.6), (0.1, 0.0, 0.0))
@@ -42,6 +47,10 @@ SETTLE = 2.0
 TRACK_FRACTION, TRACK_FLOOR = 0.10, 0.05
 """Tracking tolerance per component: ``max(10 % of the command, 0.05)`` (m/s or rad/s)."""
 MAX_RMS_TILT_DEG = 2.0
+PAPER_PERIOD, PAPER_SLIP, FAST_SLIP = 2.0, 0.02, 0.05
+"""The trot floors' median stance slip (m/s): 2 cm/s at the paper's 2 s period, 5 cm/s on faster
+trots (as ``benchmarks/bench_gait.py``)."""
+TROT_KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
 SLOPE_DEG, SLOPE_SPEED, SLOPE_PROGRESS = 10.0, 0.3, 0.80
 
@@ -59,46 +68,49 @@ def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
     """One episode's measures (see the module doc)."""
     env = gym.make("QuadTrot-v0", **kwargs)
     cfg = env.unwrapped.config
-    rows, fell = [], False
-    for _, info, terminated, truncated in episode_steps(env, POLICIES[policy](env), seed):
-        if info["time"] >= cfg.stand_duration + SETTLE:
-            rows.append(
-                (
-                    info["forward_velocity"],
-                    info["lateral_velocity"],
-                    info["yaw_rate"],
-                    info["roll_deg"],
-                    info["pitch_deg"],
-                )
-            )
-        if terminated or truncated:
-            fell = bool(terminated)
-    env.close()
-    r = np.array(rows) if rows else np.zeros((1, 5))
+    traj = run_episode(env, POLICIES[policy](env), seed)
     command = np.array(env.unwrapped.setup.command)
-    velocity = r[:, :3].mean(axis=0)
+    env.close()
+    late = traj.time >= cfg.stand_duration + SETTLE
+    if not late.any():
+        late = np.zeros_like(late)
+        late[-1] = True
+    velocity = np.array(
+        [traj.forward_velocity[late].mean(), traj.lateral_velocity[late].mean(), traj.yaw_rate[late].mean()]
+    )
+    roll, pitch = traj.rpy[late, 0], traj.rpy[late, 1]
     tolerance = np.maximum(TRACK_FRACTION * np.abs(command), TRACK_FLOOR)
+    gait = gait_metrics(traj)
     return {
-        "fell": float(fell),
-        "duration_s": float(info["time"]),
+        "fell": float(traj.fell or traj.physics_error),
+        "duration_s": float(traj.time[-1]),
         "vx": float(velocity[0]),
         "vy": float(velocity[1]),
         "wz": float(velocity[2]),
         "worst_error_over_tolerance": float(np.max(np.abs(velocity - command) / tolerance)),
-        "rms_roll_deg": float(np.sqrt(np.mean(r[:, 3] ** 2))),
-        "rms_pitch_deg": float(np.sqrt(np.mean(r[:, 4] ** 2))),
+        "rms_roll_deg": float(np.sqrt(np.mean(roll**2))),
+        "rms_pitch_deg": float(np.sqrt(np.mean(pitch**2))),
         "slope_progress": float(velocity[0] / math.cos(math.radians(cfg.slope_deg)) / command[0])
         if command[0]
         else 0.0,
+        "max_slip_mps": PAPER_SLIP if env.unwrapped.gait.period == PAPER_PERIOD else FAST_SLIP,
+        "physics_error": float(traj.physics_error),
+        **{k: gait[k] for k in TROT_KEYS},
     }
 
 
+def trots(m: dict[str, float]) -> bool:
+    """The trot floors (:func:`benchmarks.common.meets_trot_floors`) of one episode."""
+    return meets_trot_floors(m, m["max_slip_mps"])
+
+
 def meets(part: str, m: dict[str, float]) -> bool:
-    """The issue's floor for one episode of ``part``."""
+    """The issue's floor for one episode of ``part``: on the commands also the trot floors."""
     if m["fell"]:
         return False
     if part == "commands":
-        return m["worst_error_over_tolerance"] <= 1.0 and max(m["rms_roll_deg"], m["rms_pitch_deg"]) <= MAX_RMS_TILT_DEG
+        tracks = m["worst_error_over_tolerance"] <= 1.0
+        return tracks and max(m["rms_roll_deg"], m["rms_pitch_deg"]) <= MAX_RMS_TILT_DEG and trots(m)
     if part == "slope":
         return m["slope_progress"] >= SLOPE_PROGRESS
     return True
@@ -136,6 +148,8 @@ def main() -> None:
             eps = row[p]["episodes"]
             row[p]["meets_floor"] = f"{sum(e['meets_floor'] for e in eps)}/{len(eps)}"
             row[p]["falls"] = int(sum(e["fell"] for e in eps))
+            row[p]["trot_floors_met"] = f"{sum(trots(e) for e in eps)}/{len(eps)}"
+            row[p]["diagonal_agreement_min"] = float(np.min([e["diagonal_agreement"] for e in eps]))
             for k in (
                 "vx",
                 "vy",
@@ -144,6 +158,7 @@ def main() -> None:
                 "rms_pitch_deg",
                 "slope_progress",
                 "worst_error_over_tolerance",
+                *TROT_KEYS,
             ):
                 row[p][f"{k}_mean"] = float(np.mean([e[k] for e in eps]))
     result = {"machine": machine(), "seeds": seeds, "policies": args.policies, "table": table}
@@ -151,7 +166,8 @@ def main() -> None:
         "# Classical ladder: commands, pushes, slopes",
         "",
         f"`python -m benchmarks.bench_ladder`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
-        "the floor; in brackets the mean measure (commands: mean (vx, vy, ωz); slope: progress / command; push: falls).",
+        "the floor; in brackets the mean measure (commands: mean (vx, vy, ωz), the larger RMS tilt, episodes meeting "
+        "the trot floors and the lowest share of time the diagonal pairs agree; slope: progress / command; push: falls).",
         "",
         "| case | " + " | ".join(args.policies) + " |",
         "|---|" + "---|" * len(args.policies),
@@ -161,7 +177,11 @@ def main() -> None:
         for p in args.policies:
             r = row[p]
             if row["part"] == "commands":
-                extra = f"({r['vx_mean']:.2f}, {r['vy_mean']:.2f}, {r['wz_mean']:.2f}); tilt {max(r['rms_roll_deg_mean'], r['rms_pitch_deg_mean']):.1f}°"
+                tilt = max(r["rms_roll_deg_mean"], r["rms_pitch_deg_mean"])
+                extra = (
+                    f"({r['vx_mean']:.2f}, {r['vy_mean']:.2f}, {r['wz_mean']:.2f}); tilt {tilt:.1f}°; "
+                    f"trot {r['trot_floors_met']}, pairs ≥ {r['diagonal_agreement_min']:.2f}"
+                )
             elif row["part"] == "slope":
                 extra = f"progress {r['slope_progress_mean']:.2f}"
             else:

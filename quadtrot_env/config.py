@@ -22,6 +22,7 @@ from quadtrot_env.gait import (
     FORWARD_SPEED_RANGE,
     MAX_LATERAL_SPEED,
     MAX_YAW_RATE,
+    PAPER_SPEED,
     gait_for_command,
     stance_depth_for_period,
 )
@@ -202,14 +203,17 @@ class QuadTrotConfig:
         reward_scales: weights of the reward terms.
         scenario: preset name from :data:`SCENARIOS`; it only sets defaults of the knobs below.
         forward_speed: commanded forward speed (m/s) in ``[-0.5, 1]``; ``None`` = the paper's
-            ``2s/T0``. When set, ``gait_period`` and ``step_length`` come from the whole command
-            (:func:`~quadtrot_env.gait.gait_for_command`: the cadence rises with the command's foot
-            speed) and, unless given, ``stance_depth`` from :func:`~quadtrot_env.gait.stance_depth_for_period`.
+            ``2s/T0``. When any command component is given, ``gait_period`` and ``step_length``
+            come from the whole command (:func:`~quadtrot_env.gait.gait_for_command`: the cadence
+            rises with the command's foot speed; the forward speed is the paper's 0.1 m/s when
+            only ``lateral_speed`` or ``yaw_rate`` is given) and, unless given, ``stance_depth``
+            from :func:`~quadtrot_env.gait.stance_depth_for_period`. Giving ``gait_period`` or
+            ``step_length`` too is an error with ``forward_speed``; with a lateral or yaw command
+            alone it keeps that gait, which the command then strides within.
         lateral_speed: commanded sideways speed (m/s, + = left) in ``[-0.3, 0.3]``; the feet carry a
             sideways stride.
         yaw_rate: commanded yaw rate (rad/s, + = left) in ``[-1, 1]``; the feet carry a turning
-            stride and the heading reference turns. A lateral or yaw command without
-            ``forward_speed`` strides at the paper's period (give ``forward_speed=0.0`` for the cadence).
+            stride and the heading reference turns.
         push_force, push_duration, push_interval: horizontal force (N) on the trunk, held for
             ``push_duration`` (s, rounded to control steps) once in every ``push_interval`` (s) of
             trot, at a random time within the interval and in a random direction.
@@ -318,8 +322,8 @@ class QuadTrotConfig:
         """Build a config from ``gymnasium.make`` keyword arguments, with clear errors.
 
         ``scenario`` fills in its preset first, then explicit kwargs override it; ``reward_scales``
-        and ``randomization`` also take a dict of the fields to change; ``forward_speed`` derives
-        ``gait_period`` and ``step_length`` (giving them too is an error). With
+        and ``randomization`` also take a dict of the fields to change; a command derives
+        ``gait_period`` and ``step_length`` (:func:`_derive_gait`). With
         ``domain_randomization``, every knob of :data:`RANDOMIZED_KNOBS` that the kwargs or the
         preset set is left out of the randomisation (its range becomes ``None``). The command
         (``forward_speed``, ``lateral_speed``, ``yaw_rate``) is checked before the gait is derived.
@@ -338,17 +342,29 @@ class QuadTrotConfig:
         kwargs["randomization"] = (
             replace(randomization, **fixed) if kwargs.get("domain_randomization") else randomization
         )
-        if kwargs.get("forward_speed") is not None:
-            command = [
-                checked_number(name, kwargs.get(name, 0.0), FIELD_BOUNDS[name])
-                for name in ("forward_speed", "lateral_speed", "yaw_rate")
-            ]
-            clash = sorted({"gait_period", "step_length"} & set(kwargs))
-            if clash:
-                raise ValueError(f"forward_speed derives {clash}; give one or the other")
-            kwargs["gait_period"], kwargs["step_length"] = gait_for_command(*command)
-            kwargs.setdefault("stance_depth", stance_depth_for_period(kwargs["gait_period"]))
+        _derive_gait(kwargs)
         return cls(**kwargs)
+
+
+def _derive_gait(kwargs: dict[str, Any]) -> None:
+    """Set ``gait_period``, ``step_length`` and (unless given) ``stance_depth`` in ``kwargs`` from
+    the command when any of its components is given: :func:`~quadtrot_env.gait.gait_for_command`
+    of the whole command, the forward speed being the paper's :data:`PAPER_SPEED` when only the
+    lateral speed or the yaw rate is given. With ``forward_speed`` the gait may not be given too;
+    without it, a gait given explicitly is kept (the command then strides within it)."""
+    names = ("forward_speed", "lateral_speed", "yaw_rate")
+    given = {name for name in names if kwargs.get(name) is not None}
+    if not given:
+        return
+    gait = sorted({"gait_period", "step_length"} & set(kwargs))
+    if "forward_speed" in given and gait:
+        raise ValueError(f"forward_speed derives {gait}; give one or the other")
+    if gait:
+        return
+    defaults = {"forward_speed": PAPER_SPEED, "lateral_speed": 0.0, "yaw_rate": 0.0}
+    command = [checked_number(name, kwargs.get(name, defaults[name]), FIELD_BOUNDS[name]) for name in names]
+    kwargs["gait_period"], kwargs["step_length"] = gait_for_command(*command)
+    kwargs.setdefault("stance_depth", stance_depth_for_period(kwargs["gait_period"]))
 
 
 def _nested(cls: type, what: str, value: Any) -> Any:

@@ -166,10 +166,11 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     stay as given.
 
     The command, constant over an episode: ``forward_speed`` (-0.5 to 1 m/s), ``lateral_speed``
-    (±0.3 m/s), ``yaw_rate`` (±1 rad/s). ``forward_speed`` switches on the cadence: the period
-    shortens with the command's foot speed ``v = √(vx² + vy² + (0.45 m·ωz)²)``, ``T0 = clip(0.2 m /
-    v, 0.6 s, 2 s)`` (:func:`~quadtrot_env.gait.cadence_period`), so steps are the paper's 0.1 m up
-    to 1/3 m/s and lengthen beyond (0.3 m at 1 m/s). Each foot strides ``σ·(vx, vy)·(Ts + τ)`` plus
+    (±0.3 m/s), ``yaw_rate`` (±1 rad/s). Any of them switches on the cadence (the forward speed is
+    the paper's 0.1 m/s when only the others are given): the period shortens with the command's
+    foot speed ``v = √(vx² + vy² + (0.45 m·ωz)²)`` (:func:`~quadtrot_env.gait.cadence_period`: 2 s
+    at 0.1 m/s, 0.6 s from 1/3 to 0.5 m/s, 0.45 s at 1 m/s), so steps are the paper's 0.1 m up to
+    1/3 m/s and lengthen beyond. Each foot strides ``σ·(vx, vy)·(Ts + τ)`` plus
     ``σ·ωz·Ts`` along its turning direction, ``σ ∈ [-½, ½]`` its place in its stride, and the heading
     reference turns at ``ωz``. ``step_height`` stays a kwarg. A command whose feet leave the leg's
     reach raises a ValueError at make time, naming the command.

@@ -37,6 +37,8 @@ class Trajectory:
     rpy: np.ndarray  # (T, 3) roll, pitch, heading error
     base_pos: np.ndarray  # (T, 3)
     forward_velocity: np.ndarray  # (T,)
+    lateral_velocity: np.ndarray  # (T,) along the commanded heading's left (m/s)
+    yaw_rate: np.ndarray  # (T,) (rad/s)
     velocity_error: np.ndarray  # (T, 2) |planar velocity - command| (m/s), |yaw rate - command| (rad/s)
     reward: np.ndarray  # (T,)
     foot_pos: np.ndarray  # (T, 4, 3) foot-sphere centres
@@ -70,6 +72,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
                 info["heading_error_deg"],
                 *info["base_pos"],
                 info["forward_velocity"],
+                info["lateral_velocity"],
+                info["yaw_rate"],
             ]
         )
         command = info["command"]
@@ -93,6 +97,8 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         rpy=arr[:, 1:4],
         base_pos=arr[:, 4:7],
         forward_velocity=arr[:, 7],
+        lateral_velocity=arr[:, 8],
+        yaw_rate=arr[:, 9],
         velocity_error=np.asarray(errors, dtype=np.float64).reshape(-1, 2),
         reward=np.asarray(rewards),
         foot_pos=np.array([f[0] for f in foot_rows]),
@@ -231,6 +237,24 @@ def _sideways(t: np.ndarray, lateral: np.ndarray, period: float) -> dict[str, fl
     return {"max_sideways_m": float(np.max(np.abs(mean - mean[0]))), "lateral_sway_m": float(np.ptp(weave) / 2)}
 
 
+def start_line_offset(t: np.ndarray, local: np.ndarray, heading_deg: np.ndarray, stand: float, period: float) -> float:
+    """How far (m) the gait-cycle average of the base's position strays sideways from the start
+    line, the line through its position at ``t = stand`` along its heading then: the largest
+    ``|n̂·(p̄(t) - p(stand))|`` over the trot, ``p̄`` the moving average of the position over one
+    period (which removes the deliberate weave), ``n̂`` the start heading's left. ``local (T, 2)``:
+    positions (m) in the reset heading's axes; ``heading_deg (T,)``: the heading in those axes."""
+    trot = t >= stand
+    if not trot.any():
+        return 0.0
+    i0 = int(np.argmax(trot))
+    yaw = np.radians(heading_deg[i0])
+    side = (local[trot] - local[i0]) @ np.array([-np.sin(yaw), np.cos(yaw)])
+    n = max(round(period / float(np.median(np.diff(t)))), 1) if t.size > 1 else 1
+    if side.size <= n:
+        return float(np.max(np.abs(side)))
+    return float(np.max(np.abs(np.convolve(side, np.ones(n) / n, mode="valid"))))
+
+
 def episode_metrics(traj: Trajectory) -> dict[str, float]:
     """The paper's numbers for one episode, plus the gait (:func:`gait_metrics`).
 
@@ -242,7 +266,9 @@ def episode_metrics(traj: Trajectory) -> dict[str, float]:
     Straightness, for ``t ≥ stand + 1 s``: ``max_yaw_change_deg`` = max |yaw(t) - yaw(stand)|;
     ``max_sideways_m`` = how far the gait-cycle average of the lateral position (a moving average
     over one period, which removes the deliberate weave of the body) strays from its first value:
-    drift, not sway; ``lateral_sway_m`` = half the peak-to-peak of the weave itself.
+    drift, not sway; ``lateral_sway_m`` = half the peak-to-peak of the weave itself. From the first
+    step: ``start_line_offset_m`` (:func:`start_line_offset`), the same average's distance from the
+    start line through the position at ``t = stand`` along the heading then.
     """
     t = traj.time
     stand, period = traj.stand_duration, traj.gait_period
@@ -268,6 +294,7 @@ def episode_metrics(traj: Trajectory) -> dict[str, float]:
         "lateral_drift_m": float(abs(local[-1, 1] - local[i0, 1])),
         "max_abs_lateral_m": float(np.max(np.abs(local[trot, 1] - local[i0, 1]))) if trot.any() else 0.0,
         **_sideways(t[late], local[late, 1], period),
+        "start_line_offset_m": start_line_offset(t, local, traj.rpy[:, 2], stand, period),
         "height_mean_m": float(np.mean(traj.base_pos[settled, 2])),
         "height_std_m": float(np.std(traj.base_pos[settled, 2])),
         "mean_speed_mps": float(np.mean(traj.forward_velocity[trot])) if trot.any() else 0.0,

@@ -185,6 +185,7 @@ ATTITUDE_ROWS = (
     "forward_distance_m",
     "lateral_drift_m",
     "max_sideways_m",
+    "start_line_offset_m",
     "lateral_sway_m",
     "height_mean_m",
     "height_std_m",
@@ -249,8 +250,9 @@ def write_report(out_dir: Path, results: dict[str, Any]) -> Path:
         "",
         "Definitions: heading drift = |mean heading error over the last gait cycle|; max yaw change = max |yaw(t) − "
         "yaw(1 s)| for t ≥ 2 s; lateral drift = final sideways displacement along the reset heading; max sideways = "
-        "how far the gait-cycle average of the lateral position strays after t = 2 s (drift); lateral sway = half the "
-        "peak-to-peak of the deliberate weave about that average (the body keeps its centre of mass over each "
+        "how far the gait-cycle average of the lateral position strays after t = 2 s (drift); start line offset = "
+        "how far that average strays, from the first step on, from the start line (the line through the position at "
+        "t = 1 s along the heading then); lateral sway = half the peak-to-peak of the deliberate weave about that average (the body keeps its centre of mass over each "
         "support diagonal); forward distance over the 8 s of trot.",
         "",
         "## Floors (worst seed)",

@@ -268,6 +268,8 @@ FAST_SPEED = 0.5
 PERIOD_PER_SPEED = 0.3
 """Period shortening (s per m/s) beyond :data:`FAST_SPEED`: 0.45 s at 1 m/s, where the leg's
 reach ends (a 0.6 s trot at 1 m/s asks 12 mm more than the ANYmal C leg has)."""
+PAPER_SPEED = 2 * NOMINAL_STEP_LENGTH / PERIOD_RANGE[1]
+"""The paper's walking speed (m/s): its 0.1 m steps at its 2 s period."""
 FORWARD_SPEED_RANGE = (-0.5, 1.0)
 """Commanded forward speeds (m/s): backwards to 0.5 m/s, forwards to 1 m/s."""
 MAX_FORWARD_SPEED = FORWARD_SPEED_RANGE[1]

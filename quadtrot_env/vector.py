@@ -122,7 +122,8 @@ class QuadTrotVectorEnv(VectorEnv):
         """Command robots ``ids`` (all by default) with ``commands`` (``(vx m/s, vy m/s, ωz rad/s)``,
         one ``(3,)`` for all or ``(len(ids), 3)``), from each one's next reset on. The gait (period,
         stance depth) is the batch's config's; a command strides the feet within it, so robot ``i``
-        walks the episodes of ``gym.make("QuadTrot-v0", **kwargs)`` with its command's strides. Raises
+        walks the episodes of ``gym.make("QuadTrot-v0", **kwargs)`` with its command's strides (not
+        those of a single env made with the command, which picks its own cadence). Raises
         a ValueError for a command out of range or out of the legs' reach."""
         rows = self._rows(ids)
         values = np.asarray(commands, dtype=np.float64)
@@ -141,7 +142,7 @@ class QuadTrotVectorEnv(VectorEnv):
     def set_yaw_rates(self, yaw_rate: Any, ids: Any = None) -> None:
         """:meth:`set_commands` with only the yaw rate changed (rad/s, one value or one per robot,
         within ±1): robot ``i`` then walks the episodes of ``gym.make("QuadTrot-v0",
-        yaw_rate=yaw_rate[i], **kwargs)``."""
+        yaw_rate=yaw_rate[i], gait_period=..., step_length=..., **kwargs)`` with the batch's gait."""
         rows = self._rows(ids)
         rates = np.asarray(yaw_rate, dtype=np.float64)
         if rates.shape not in ((), (len(rows),)):

@@ -92,12 +92,54 @@ def test_the_pi_walks_sideways_backwards_and_turns_on_command(command, axis):
     )  # the PI lags sideways
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "command"),
+    [
+        ({"lateral_speed": 0.3}, (0.1, 0.3, 0.0)),
+        ({"yaw_rate": 1.0}, (0.1, 0.0, 1.0)),
+        ({"yaw_rate": -1.0}, (0.1, 0.0, -1.0)),
+        ({"forward_speed": 0.4, "yaw_rate": 0.2}, (0.4, 0.0, 0.2)),
+    ],
+)
+def test_any_command_alone_picks_the_cadence_of_the_whole_command(kwargs, command):
+    """A lateral or yaw command without ``forward_speed`` walks the paper's 0.1 m/s forward at the
+    cadence of the whole command, as ``forward_speed`` does; ±1 rad/s alone is within reach."""
+    env = gym.make("QuadTrot-v0", **kwargs)
+    core = env.unwrapped
+    period, step = gait_for_command(*command)
+    assert period < 1.0  # the paper's 2 s would stride 0.3 m sideways, or out of reach for 1 rad/s
+    assert core.gait.period == pytest.approx(period) and core.gait.step_length == pytest.approx(step)
+    np.testing.assert_allclose(core.setup.command, command)
+    assert core.config.stance_depth == pytest.approx(quadtrot_env.gait.stance_depth_for_period(period))
+
+
+def test_a_gait_given_with_a_lateral_or_yaw_command_is_kept():
+    env = gym.make("QuadTrot-v0", yaw_rate=0.2, gait_period=2.0, step_length=0.1)
+    assert env.unwrapped.gait.period == 2.0 and env.unwrapped.gait.step_length == 0.1
+    assert gym.make("QuadTrot-v0", lateral_speed=0.0).unwrapped.gait == gym.make("QuadTrot-v0").unwrapped.gait
+    with pytest.raises(ValueError, match=r"forward_speed derives \['gait_period'\]; give one or the other"):
+        gym.make("QuadTrot-v0", forward_speed=0.2, gait_period=1.0)
+
+
+@pytest.mark.parametrize("seed", [310, 311])
+def test_a_sideways_command_alone_is_walked(seed):
+    """``lateral_speed=0.3`` alone: the PI stays up and FootPlacementPI walks it, without turning."""
+    env = gym.make("QuadTrot-v0", lateral_speed=0.3, episode_duration=5.0)
+    v, fell, _ = _run(env, PIAttitudeController(env), seed=seed)
+    assert not fell and v[1] > 0.1
+    v, fell, _ = _run(env, FootPlacementPI(env), seed=seed)
+    assert not fell and abs(v[1] - 0.3) <= 0.05 and abs(v[2]) <= 0.05, v
+
+
 def test_vector_robots_take_their_own_commands():
-    """A robot given a lateral command by set_commands walks the single env made with it."""
+    """A robot given a lateral command by set_commands walks the single env made with it in the
+    batch's gait (set_commands strides within the batch's gait; a single env made with the command
+    alone would take the command's cadence)."""
     envs = gym.make_vec("QuadTrot-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_duration=1.5)
     envs.unwrapped.set_commands(np.array([[0.1, 0.0, 0.0], [0.1, 0.05, 0.2]]))
     obs, _ = envs.reset(seed=40)
-    single = gym.make("QuadTrot-v0", lateral_speed=0.05, yaw_rate=0.2, episode_duration=1.5)
+    batch_gait = {"gait_period": 2.0, "step_length": 0.1}
+    single = gym.make("QuadTrot-v0", lateral_speed=0.05, yaw_rate=0.2, episode_duration=1.5, **batch_gait)
     s_obs, _ = single.reset(seed=41)
     np.testing.assert_array_equal(obs[1], s_obs)
     rng = np.random.default_rng(0)

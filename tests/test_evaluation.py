@@ -38,6 +38,8 @@ def _trajectory(duration: float = 9.0, **overrides) -> Trajectory:
         rpy=np.zeros((n, 3)),
         base_pos=base,
         forward_velocity=np.where(t >= STAND, 0.1, 0.0),
+        lateral_velocity=np.zeros(n),
+        yaw_rate=np.zeros(n),
         velocity_error=np.zeros((n, 2)),
         reward=np.ones(n),
         foot_pos=feet,
@@ -150,3 +152,35 @@ def test_sideways_of_an_episode_shorter_than_a_cycle_is_its_peak_to_peak():
     base[:, 1] = 0.01 * np.maximum(traj.time - 2.0, 0.0)
     m = episode_metrics(_trajectory(duration=3.0, base_pos=base))
     assert m["max_sideways_m"] == pytest.approx(0.01 * (3.0 - 2.0), rel=0.02) and m["lateral_sway_m"] == 0.0
+
+
+def test_start_line_offset_counts_the_first_cycle_lurch_that_the_drift_leaves_out():
+    """The body stands at +2.6 cm (the weave's extreme) at t = 1 s, then weaves ±2.6 cm about a line
+    shifted 4 cm to the right within the first cycle: the start line through the t = 1 s position
+    sees the 4 cm + 2.6 cm; the drift after t = 2 s, measured from its own first average, does not."""
+    traj = _trajectory()
+    t = traj.time
+    base = traj.base_pos.copy()
+    lurch = -0.04 * np.clip((t - STAND) / PERIOD, 0.0, 1.0)
+    base[:, 1] = np.where(t >= STAND, 0.026 * np.cos(np.pi * (t - STAND)) + lurch, 0.026)
+    m = episode_metrics(_trajectory(base_pos=base))
+    assert m["start_line_offset_m"] == pytest.approx(0.04 + 0.026, rel=0.03)
+    assert m["max_sideways_m"] < 0.02  # the average from t = 2 s on starts after most of the lurch
+
+
+def test_start_line_offset_follows_the_heading_at_the_first_step():
+    """A body walking straight along a heading 10° left of the reset heading is on its start line
+    (0), though its sideways position in the reset axes grows; 1 cm beside that line reads 1 cm."""
+    heading = np.radians(10.0)
+    traj = _trajectory()
+    t = traj.time
+    along = 0.1 * np.maximum(t - STAND, 0.0)
+    base = traj.base_pos.copy()
+    base[:, 0], base[:, 1] = along * np.cos(heading), along * np.sin(heading)
+    rpy = np.zeros((len(t), 3))
+    rpy[:, 2] = 10.0
+    assert episode_metrics(_trajectory(base_pos=base, rpy=rpy))["start_line_offset_m"] == pytest.approx(0.0, abs=1e-9)
+    side = np.where(t >= 3.0, 0.01, 0.0)
+    base[:, 0] -= side * np.sin(heading)
+    base[:, 1] += side * np.cos(heading)
+    assert episode_metrics(_trajectory(base_pos=base, rpy=rpy))["start_line_offset_m"] == pytest.approx(0.01)

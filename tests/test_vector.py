@@ -201,11 +201,13 @@ def test_pi_reference_runs_on_the_batch():
 
 
 def test_per_robot_yaw_rate_commands():
-    """set_yaw_rates gives each robot its own turn: robot i is the single env made with its yaw rate."""
+    """set_yaw_rates gives each robot its own turn: robot i is the single env made with its yaw rate
+    in the batch's gait."""
     rates = [0.0, 0.3, -0.25]
     envs = gym.make_vec("QuadTrot-v0", num_envs=3, **SHORT)
     envs.set_yaw_rates(rates)
-    singles = [gym.make("QuadTrot-v0", yaw_rate=r, **SHORT) for r in rates]
+    batch_gait = {"gait_period": 2.0, "step_length": 0.1}  # a yaw rate alone would pick its own cadence
+    singles = [gym.make("QuadTrot-v0", yaw_rate=r, **batch_gait, **SHORT) for r in rates]
     obs, _ = envs.reset(seed=2)
     np.testing.assert_array_equal(envs.commands[:, 2], rates)
     for i, env in enumerate(singles):
