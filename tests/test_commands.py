@@ -407,3 +407,19 @@ def test_stance_feet_roll_partly_and_slip_partly():
         fractions.append(np.mean(moved) / np.mean(rolled))
     assert all(0.25 < f < 1.0 for f in fractions), fractions
     assert min(fractions) <= ROLLING_FRACTION + 0.2 and max(fractions) >= ROLLING_FRACTION - 0.2
+
+
+def test_the_ladder_floor_on_a_command_includes_the_trot_floors():
+    """A command run that tracks and stays level but whose diagonal pairs drift apart (49 % together,
+    FootPlacementPI at 1 m/s before) misses the ladder's floor; the slip floor is the paper's 2 cm/s
+    at its 2 s period and 5 cm/s on faster trots."""
+    from benchmarks.bench_ladder import FAST_SLIP, meets
+
+    trot = {"min_swing_lift_mm": 48.0, "min_duty": 0.45, "max_duty": 0.6, "diagonal_agreement": 0.9}
+    m = {"fell": 0.0, "physics_error": 0.0, "worst_error_over_tolerance": 0.5, "rms_roll_deg": 0.4}
+    m |= {"rms_pitch_deg": 0.9, "stance_slip_median_mps": 0.04, "max_slip_mps": FAST_SLIP, **trot}
+    assert meets("commands", m)
+    assert not meets("commands", {**m, "diagonal_agreement": 0.49})
+    assert not meets("commands", {**m, "min_duty": 0.39})
+    assert not meets("commands", {**m, "stance_slip_median_mps": 0.06})
+    assert meets("push", {**m, "diagonal_agreement": 0.49})  # the push and slope floors are unchanged
