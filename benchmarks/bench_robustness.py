@@ -29,10 +29,12 @@ from controllers import FootPlacementConfig, FootPlacementPI, OpenLoopTrot, PIAt
 from quadtrot_env.config import SCENARIOS
 from quadtrot_env.evaluation import score_episode
 
+PAPER_GAIT = {"gait_period": 2.0, "step_length": 0.1}
+"""The paper's trot, given explicitly where a command would otherwise pick its own cadence."""
 SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
     **{name: {"scenario": name} for name in SCENARIOS},
     "fast_0.5": {"forward_speed": 0.5},
-    "turn_0.3": {"yaw_rate": 0.3},
+    "turn_0.3": {"yaw_rate": 0.3, **PAPER_GAIT},  # at the paper's gait (the command alone would pick its cadence)
     "domain_randomization": {"domain_randomization": True},
 }
 """Benchmark cases: every preset, the fastest command, a turn, and domain randomisation."""

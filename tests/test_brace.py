@@ -15,6 +15,7 @@ import pytest
 
 import quadtrot_env  # noqa: F401
 from benchmarks import push_falls, tune_push
+from benchmarks.bench_robustness import SCENARIO_KWARGS
 from benchmarks.variants import variant_changes, variant_config
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig, PushRecoveryConfig
 from controllers.pi_attitude import PI_STATE
@@ -468,7 +469,7 @@ def test_quick_steps_stay_off_under_a_turning_command():
     """The robustness table's 0.3 rad/s turn at the paper's gait: the env times the commanded turn
     to the plan's stride, so a tilt past ``push_tilt`` does not start the quick steps (nor the softer
     integral that goes with them)."""
-    env = gym.make("QuadTrot-v0", yaw_rate=0.3)
+    env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS["turn_0.3"])
     cfg = FootPlacementConfig()
     policy = FootPlacementPI(env, cfg)
     assert policy.recovery.quick_on
