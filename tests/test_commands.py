@@ -92,12 +92,54 @@ def test_the_pi_walks_sideways_backwards_and_turns_on_command(command, axis):
     )  # the PI lags sideways
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "command"),
+    [
+        ({"lateral_speed": 0.3}, (0.1, 0.3, 0.0)),
+        ({"yaw_rate": 1.0}, (0.1, 0.0, 1.0)),
+        ({"yaw_rate": -1.0}, (0.1, 0.0, -1.0)),
+        ({"forward_speed": 0.4, "yaw_rate": 0.2}, (0.4, 0.0, 0.2)),
+    ],
+)
+def test_any_command_alone_picks_the_cadence_of_the_whole_command(kwargs, command):
+    """A lateral or yaw command without ``forward_speed`` walks the paper's 0.1 m/s forward at the
+    cadence of the whole command, as ``forward_speed`` does; ±1 rad/s alone is within reach."""
+    env = gym.make("QuadTrot-v0", **kwargs)
+    core = env.unwrapped
+    period, step = gait_for_command(*command)
+    assert period < 1.0  # the paper's 2 s would stride 0.3 m sideways, or out of reach for 1 rad/s
+    assert core.gait.period == pytest.approx(period) and core.gait.step_length == pytest.approx(step)
+    np.testing.assert_allclose(core.setup.command, command)
+    assert core.config.stance_depth == pytest.approx(quadtrot_env.gait.stance_depth_for_period(period))
+
+
+def test_a_gait_given_with_a_lateral_or_yaw_command_is_kept():
+    env = gym.make("QuadTrot-v0", yaw_rate=0.2, gait_period=2.0, step_length=0.1)
+    assert env.unwrapped.gait.period == 2.0 and env.unwrapped.gait.step_length == 0.1
+    assert gym.make("QuadTrot-v0", lateral_speed=0.0).unwrapped.gait == gym.make("QuadTrot-v0").unwrapped.gait
+    with pytest.raises(ValueError, match=r"forward_speed derives \['gait_period'\]; give one or the other"):
+        gym.make("QuadTrot-v0", forward_speed=0.2, gait_period=1.0)
+
+
+@pytest.mark.parametrize("seed", [310, 311])
+def test_a_sideways_command_alone_is_walked(seed):
+    """``lateral_speed=0.3`` alone: the PI stays up and FootPlacementPI walks it, without turning."""
+    env = gym.make("QuadTrot-v0", lateral_speed=0.3, episode_duration=5.0)
+    v, fell, _ = _run(env, PIAttitudeController(env), seed=seed)
+    assert not fell and v[1] > 0.1
+    v, fell, _ = _run(env, FootPlacementPI(env), seed=seed)
+    assert not fell and abs(v[1] - 0.3) <= 0.05 and abs(v[2]) <= 0.05, v
+
+
 def test_vector_robots_take_their_own_commands():
-    """A robot given a lateral command by set_commands walks the single env made with it."""
+    """A robot given a lateral command by set_commands walks the single env made with it in the
+    batch's gait (set_commands strides within the batch's gait; a single env made with the command
+    alone would take the command's cadence)."""
     envs = gym.make_vec("QuadTrot-v0", num_envs=2, vectorization_mode="vector_entry_point", episode_duration=1.5)
     envs.unwrapped.set_commands(np.array([[0.1, 0.0, 0.0], [0.1, 0.05, 0.2]]))
     obs, _ = envs.reset(seed=40)
-    single = gym.make("QuadTrot-v0", lateral_speed=0.05, yaw_rate=0.2, episode_duration=1.5)
+    batch_gait = {"gait_period": 2.0, "step_length": 0.1}
+    single = gym.make("QuadTrot-v0", lateral_speed=0.05, yaw_rate=0.2, episode_duration=1.5, **batch_gait)
     s_obs, _ = single.reset(seed=41)
     np.testing.assert_array_equal(obs[1], s_obs)
     rng = np.random.default_rng(0)
@@ -365,3 +407,19 @@ def test_stance_feet_roll_partly_and_slip_partly():
         fractions.append(np.mean(moved) / np.mean(rolled))
     assert all(0.25 < f < 1.0 for f in fractions), fractions
     assert min(fractions) <= ROLLING_FRACTION + 0.2 and max(fractions) >= ROLLING_FRACTION - 0.2
+
+
+def test_the_ladder_floor_on_a_command_includes_the_trot_floors():
+    """A command run that tracks and stays level but whose diagonal pairs drift apart (49 % together,
+    FootPlacementPI at 1 m/s before) misses the ladder's floor; the slip floor is the paper's 2 cm/s
+    at its 2 s period and 5 cm/s on faster trots."""
+    from benchmarks.bench_ladder import FAST_SLIP, meets
+
+    trot = {"min_swing_lift_mm": 48.0, "min_duty": 0.45, "max_duty": 0.6, "diagonal_agreement": 0.9}
+    m = {"fell": 0.0, "physics_error": 0.0, "worst_error_over_tolerance": 0.5, "rms_roll_deg": 0.4}
+    m |= {"rms_pitch_deg": 0.9, "stance_slip_median_mps": 0.04, "max_slip_mps": FAST_SLIP, **trot}
+    assert meets("commands", m)
+    assert not meets("commands", {**m, "diagonal_agreement": 0.49})
+    assert not meets("commands", {**m, "min_duty": 0.39})
+    assert not meets("commands", {**m, "stance_slip_median_mps": 0.06})
+    assert meets("push", {**m, "diagonal_agreement": 0.49})  # the push and slope floors are unchanged
