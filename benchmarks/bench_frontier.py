@@ -77,21 +77,34 @@ from tqdm import tqdm
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from benchmarks.common import RESULTS, machine, write_results
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
-from quadtrot_env.config import FIELD_BOUNDS, SCENARIO_KNOBS
+from quadtrot_env.benchmark.frontier import (  # noqa: F401  (defined in the package, re-exported here)
+    BASE_SPEED,
+    MAX_IMU_LATENCY,
+    MAX_PAYLOAD,
+    MAX_PUSH_IMPULSE,
+    MAX_SLOPE,
+    MAX_TERRAIN,
+    MIN_FRICTION,
+    NOMINAL_FRICTION,
+    PASS_FRACTION,
+    PAYLOAD_OFFSET,
+    PUSH_DURATION,
+    PUSH_INTERVAL,
+    SPEED_FLOOR,
+    TRACKING_TOLERANCE,
+    YAW_RATE_FLOOR,
+    Axis,
+    Bisection,
+    along_slope,
+    axes,
+    bisect_frontier,
+    mean_yaw_rate,
+    tracks,
+    within,
+)
+from quadtrot_env.config import FIELD_BOUNDS, SCENARIO_KNOBS  # noqa: F401  (FIELD_BOUNDS: tests read it here)
 from quadtrot_env.evaluation import Policy, vector_episode
 from quadtrot_env.vector import QuadTrotVectorEnv
-
-# --- what passes -------------------------------------------------------------------------------
-
-TRACKING_TOLERANCE = 0.20
-"""Relative tracking error allowed (speed along the command, and yaw rate on the yaw axis)."""
-SPEED_FLOOR = 0.02
-"""Absolute speed error (m/s) allowed when the commanded speed is (near) zero."""
-YAW_RATE_FLOOR = 0.02
-"""Absolute yaw-rate error (rad/s) allowed when the commanded yaw rate is (near) zero (about 9° of
-heading over the 8 s of trot)."""
-PASS_FRACTION = 0.90
-"""Fraction of seeds that must survive and track for a level to pass."""
 
 # --- how it is run -----------------------------------------------------------------------------
 
@@ -100,8 +113,6 @@ FIRST_SEED = 3000
 """Test seeds from here: never used for tuning, training or the other benchmarks."""
 DEFAULT_TOL = 1.0 / 16.0
 """Bisection stops when [last pass, first fail] is narrower than this fraction of the axis."""
-BASE_SPEED = 0.3
-"""Forward speed (m/s) commanded on every axis but the speed axis (see the module doc)."""
 QUICK_SEEDS = 2
 QUICK_TOL = 0.5
 QUICK_EPISODE = 3.0
@@ -112,180 +123,6 @@ RUN_CHECKPOINT = Path(__file__).resolve().parents[1] / "runs" / "frontier" / "ch
 CHECKPOINT_NAME = "checkpoint.jsonl"
 """The checkpoint's name inside any other ``--out`` folder."""
 NAME = "frontier"
-
-# --- the axes (hardest levels; the config bounds may cut them) ---------------------------------
-
-PUSH_DURATION = 0.1
-"""Each push lasts 0.1 s, so the impulse (N·s) is 0.1 × the force (N)."""
-PUSH_INTERVAL = 2.0
-"""One push, at a random time and horizontal direction, in every 2 s of trot."""
-MAX_PUSH_IMPULSE = 60.0
-"""Hardest push (N·s): 600 N for 0.1 s, a 1.2 m/s kick to the ~50 kg robot."""
-MAX_SLOPE = 15.0
-"""Steepest slope tried (deg), up or down."""
-MAX_TERRAIN = 0.1
-"""Roughest terrain tried (m, peak to peak)."""
-NOMINAL_FRICTION = 0.8
-"""The foot-ground sliding friction of the shipped model (``assets/anymal_c.xml``)."""
-MIN_FRICTION = 0.05
-"""Slipperiest ground tried (the friction bound is open at 0)."""
-MAX_IMU_LATENCY = 0.05
-"""Longest IMU delay tried (s)."""
-MAX_PAYLOAD = 50.0
-"""Heaviest payload tried (kg; about the robot's own mass)."""
-PAYLOAD_OFFSET = 0.1
-"""Payload CoM offset drawn in ±0.1 m along the trunk's x and y (as the ``payload`` preset)."""
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One stress axis: its levels run from ``nominal`` (fraction 0) to ``hardest`` (fraction 1).
-
-    ``knob`` is the config field a level sets, ``scale`` turns a level into the knob's value
-    (the push axis counts N·s and sets N), and ``extra`` are fixed kwargs of every level of the axis.
-    """
-
-    name: str
-    label: str
-    unit: str
-    knob: str
-    nominal: float
-    hardest: float
-    scale: float = 1.0
-    extra: Mapping[str, Any] = field(default_factory=dict)
-
-    def level(self, fraction: float) -> float:
-        """The axis level (in ``unit``) at ``fraction`` of the way from nominal to hardest."""
-        return (1.0 - fraction) * self.nominal + fraction * self.hardest  # exact at both ends
-
-    def env_kwargs(self, fraction: float) -> dict[str, Any]:
-        """The env kwargs of the level at ``fraction`` (on top of the base command); none at
-        fraction 0, the nominal world, which is thus the same run for every axis."""
-        if fraction == 0.0:
-            return {}
-        value = self.level(fraction) * self.scale
-        if self.knob == "friction":
-            return {**self.extra, "friction": (value, value)}
-        return {**self.extra, self.knob: value}
-
-    def definition(self) -> dict[str, Any]:
-        """What identifies the axis in the results and the checkpoint."""
-        return {k: v for k, v in asdict(self).items() if k != "label"} | {"extra": dict(self.extra)}
-
-
-def _capped(knob: str, value: float, scale: float = 1.0) -> float:
-    """``value`` (in axis units, knob = ``value × scale``) within the knob's config bound."""
-    bound = FIELD_BOUNDS[knob]
-    return float(np.clip(value * scale, bound.low, bound.high) / scale)
-
-
-def axes(base_speed: float = BASE_SPEED) -> dict[str, Axis]:
-    """The stress axes, their hardest levels cut by ``FIELD_BOUNDS`` as it is now (read at run time,
-    so a wider speed or yaw-rate bound widens those axes); the speed axis starts at ``base_speed``."""
-    speed, yaw = FIELD_BOUNDS["forward_speed"], FIELD_BOUNDS["yaw_rate"]
-    push = {"push_duration": PUSH_DURATION, "push_interval": PUSH_INTERVAL}
-    force_per_impulse = 1.0 / PUSH_DURATION
-    out = [
-        Axis(
-            "push",
-            "push",
-            "N·s",
-            "push_force",
-            0.0,
-            _capped("push_force", MAX_PUSH_IMPULSE, force_per_impulse),
-            force_per_impulse,
-            push,
-        ),
-        Axis("slope_up", "slope up", "°", "slope_deg", 0.0, _capped("slope_deg", MAX_SLOPE)),
-        Axis("slope_down", "slope down", "°", "slope_deg", 0.0, _capped("slope_deg", MAX_SLOPE, -1.0), -1.0),
-        Axis("terrain", "terrain", "m", "terrain_amplitude", 0.0, _capped("terrain_amplitude", MAX_TERRAIN)),
-        Axis("friction", "low friction", "μ", "friction", NOMINAL_FRICTION, MIN_FRICTION),
-        Axis("speed", "speed", "m/s", "forward_speed", base_speed, float(speed.high)),
-        Axis("yaw_rate", "yaw rate", "rad/s", "yaw_rate", 0.0, float(yaw.high)),
-        Axis("imu_latency", "IMU latency", "s", "imu_latency", 0.0, _capped("imu_latency", MAX_IMU_LATENCY)),
-        Axis(
-            "payload",
-            "payload",
-            "kg",
-            "payload_mass",
-            0.0,
-            _capped("payload_mass", MAX_PAYLOAD),
-            extra={"payload_offset": PAYLOAD_OFFSET},
-        ),
-    ]
-    return {a.name: a for a in out}
-
-
-# --- tracking ----------------------------------------------------------------------------------
-
-
-def within(measured: float, command: float, floor: float) -> bool:
-    """``measured`` is within :data:`TRACKING_TOLERANCE` of ``command`` (at least ± ``floor``)."""
-    return bool(abs(measured - command) <= max(TRACKING_TOLERANCE * abs(command), floor))
-
-
-def tracks(speed: float, yaw_rate: float, command_speed: float, command_yaw_rate: float, check_yaw: bool) -> bool:
-    """The tracking test of one episode (module doc): mean speed along the command (m/s, along the
-    slope's surface) within 20 % of the commanded speed and, with ``check_yaw``, the mean yaw rate
-    (rad/s) within 20 % of the commanded yaw rate."""
-    if not math.isfinite(speed) or not within(speed, command_speed, SPEED_FLOOR):
-        return False
-    return not check_yaw or (math.isfinite(yaw_rate) and within(yaw_rate, command_yaw_rate, YAW_RATE_FLOOR))
-
-
-def mean_yaw_rate(time_s: np.ndarray, heading_error_deg: np.ndarray, command_yaw_rate: float) -> float:
-    """Mean yaw rate (rad/s) over ``time_s``: the commanded rate (the heading reference turns at it)
-    plus the net change of the unwrapped heading error over the window."""
-    if time_s.size < 2 or time_s[-1] <= time_s[0]:
-        return float("nan")
-    error = np.unwrap(np.radians(heading_error_deg))
-    return float(command_yaw_rate + (error[-1] - error[0]) / (time_s[-1] - time_s[0]))
-
-
-def along_slope(horizontal_speed: float, slope_deg: float) -> float:
-    """Progress along the ground's surface (m/s) from the horizontal speed along the heading."""
-    return horizontal_speed / math.cos(math.radians(slope_deg))
-
-
-# --- bisection ---------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Bisection:
-    """Result of :func:`bisect_frontier`: the frontier (fraction of the axis), how it ended
-    (``"nominal_fails"``, ``"all_pass"`` or ``"bracketed"``) and every fraction tried, in order."""
-
-    frontier: float
-    status: str
-    tried: tuple[float, ...]
-
-
-def bisect_frontier(passes: Callable[[float], bool], tol: float) -> Bisection:
-    """The largest fraction in [0, 1] for which ``passes`` holds, assuming it is monotone (passes up
-    to a point, fails beyond): 0 must pass (else frontier 0, ``"nominal_fails"``); if 1 passes,
-    frontier 1 (``"all_pass"``); otherwise the bracket [last pass, first fail] is halved until it
-    is at most ``tol`` wide and its lower end is returned (``"bracketed"``)."""
-    if not 0.0 < tol <= 1.0:
-        raise ValueError(f"tol must be in (0, 1]; got {tol!r}")
-    tried: list[float] = []
-
-    def test(fraction: float) -> bool:
-        tried.append(fraction)
-        return passes(fraction)
-
-    if not test(0.0):
-        return Bisection(0.0, "nominal_fails", tuple(tried))
-    if test(1.0):
-        return Bisection(1.0, "all_pass", tuple(tried))
-    lo, hi = 0.0, 1.0
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if test(mid):
-            lo = mid
-        else:
-            hi = mid
-    return Bisection(lo, "bracketed", tuple(tried))
-
 
 # --- policies ----------------------------------------------------------------------------------
 

@@ -16,6 +16,8 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from quadtrot_env.evaluation import meets_trot_floors  # noqa: F401  (the scripts import it from here)
+
 if TYPE_CHECKING:  # the episode helpers import the env only when called: mutation.py needs none of it
     import gymnasium as gym
 
@@ -44,21 +46,6 @@ def mean_std(runs: list[dict[str, float]], keys: tuple[str, ...]) -> dict[str, f
         values = np.array([r[k] for r in runs])
         out[f"{k}_mean"], out[f"{k}_std"] = float(values.mean()), float(values.std())
     return out
-
-
-def meets_trot_floors(m: dict[str, float], max_slip: float) -> bool:
-    """The trot floors of one episode's metrics (issue "The trot must be a trot"): no fall or
-    divergence, every swing clears 30 mm above stance, contact duty per foot in [0.40, 0.65],
-    diagonal pairs in the same contact state ≥ 75 % of the time, median stance slip ≤ ``max_slip``
-    (m/s; 0.02 at the paper's gait, 0.05 at 0.5 m/s)."""
-    return bool(
-        not (m["fell"] or m["physics_error"])
-        and m["min_swing_lift_mm"] >= 30.0
-        and m["min_duty"] >= 0.40
-        and m["max_duty"] <= 0.65
-        and m["diagonal_agreement"] >= 0.75
-        and m["stance_slip_median_mps"] <= max_slip
-    )
 
 
 def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:

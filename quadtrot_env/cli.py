@@ -1,6 +1,6 @@
-"""The ``quadtrot`` command: ``paper``, ``evaluate``, ``train``, ``video``, ``figures``, ``render``.
+"""The ``quadtrot`` command: ``paper``, ``evaluate``, ``benchmark``, ``train``, ``video``, ``figures``, ``render``.
 
-Outputs go to ``quadtrot_out/`` (``paper``, ``figures``, ``video``, ``render``) and ``runs/``
+Outputs go to ``quadtrot_out/`` (``paper``, ``benchmark``, ``figures``, ``video``, ``render``) and ``runs/``
 (``train``) under the current folder unless ``--out`` says otherwise. A bad argument or input file
 ends the command with one sentence naming it (exit status 2), not a traceback."""
 
@@ -195,6 +195,37 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    from quadtrot_env.benchmark.run import SCORES_FILE, run_benchmark
+    from quadtrot_env.benchmark.suites import suite
+
+    out = args.out if args.resume is None else args.resume
+    if args.resume is not None and args.out is not None and args.out.resolve() != args.resume.resolve():
+        raise SystemExit(f"--resume {args.resume} continues the run in that folder; drop --out {args.out}")
+    out = out or DEFAULT_OUT / "benchmark"
+    chosen = suite(args.suite, episode_duration=args.episode_duration)
+    _say_if_compiling()
+    scores = run_benchmark(
+        args.policies,
+        chosen,
+        out,
+        workers=args.workers,
+        resume=args.resume is not None,
+        use_ray=args.ray is not None,
+        ray_address=args.ray or None,
+        rerun_references=args.rerun_references,
+    )
+    print(f"{'policy':<24}{'source':>10}{'episodes':>10}{'pass rate':>11}{'fall rate':>11}{'trot rate':>11}")
+    for name, p in scores["policies"].items():
+        s = p["summary"]
+        print(
+            f"{name:<24}{p['source']:>10}{s['episodes']:>10}"
+            f"{s['pass_rate']:>11.2f}{s['fall_rate']:>11.2f}{s['trot_rate']:>11.2f}"
+        )
+    print(f"wrote {out / SCORES_FILE}, {out / 'report.md'} and {out / 'report.html'} ({scores['wall_s']:.0f} s)")
+    return 0
+
+
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
 
@@ -249,6 +280,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", type=Path, default=None, help="also write the result here")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("benchmark", help="score policies against the classical ladder on a suite; scores and a report")
+    p.add_argument(
+        "policies",
+        nargs="+",
+        metavar="POLICY",
+        help="open-loop | pi | foot-placement | agent folder or .zip (trusted files only) | package.module:factory",
+    )
+    p.add_argument("--suite", choices=("quick", "standard", "full"), default="quick")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default quadtrot_out/benchmark)")
+    p.add_argument("--workers", type=_positive_int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="continue the killed run in DIR")
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes as Ray tasks: a local Ray, or the cluster at ADDRESS (host:port or auto)",
+    )
+    p.add_argument(
+        "--rerun-references", action="store_true", help="recompute the ladder instead of reading the shipped scores"
+    )
+    p.add_argument(
+        "--episode-duration",
+        type=float,
+        default=None,
+        help="cut every episode to this many seconds (a smoke test: not comparable, no references)",
+    )
+    p.set_defaults(func=_cmd_benchmark)
 
     sub.add_parser("train", help="train PPO/SAC with stable-baselines3 (see quadtrot train --help)")
 

@@ -50,13 +50,15 @@ class Trajectory:
     stand_duration: float
     gait_period: float
     weight: float  # robot weight (N), for load fractions
+    velocity: np.ndarray | None = None  # (T, 3) forward, lateral velocity (m/s, heading frame), yaw rate (rad/s)
+    command: np.ndarray | None = None  # (T, 3) the command tracked (vx, vy m/s, ωz rad/s); 0 while standing
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray] | None = None) -> Trajectory:
     """Run one episode from ``env.reset(seed=seed)`` to its end; optionally collect rendered frames."""
     obs, _ = env.reset(seed=seed)
     state, start = None, np.ones(1, dtype=bool)
-    rows, rewards, foot_rows, errors, clamped = [], [], [], [], 0
+    rows, rewards, foot_rows, errors, motion, clamped = [], [], [], [], [], 0
     info: dict[str, Any] = {}
     while True:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
@@ -80,6 +82,7 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
             )
         )
         foot_rows.append((info["foot_pos"], info["foot_contact"], info["foot_force"], info["planned_swing"]))
+        motion.append((info["forward_velocity"], info["lateral_velocity"], info["yaw_rate"], *command))
         rewards.append(reward)
         clamped += int(info["ik_clamped"])
         if frames is not None:
@@ -106,7 +109,101 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         stand_duration=float(core.config.stand_duration),
         gait_period=float(core.gait.period),
         weight=float(np.sum(core.model.body_mass) * -core.model.opt.gravity[2]),
+        velocity=np.asarray(motion, dtype=np.float64)[:, :3],
+        command=np.asarray(motion, dtype=np.float64)[:, 3:],
     )
+
+
+def vector_trajectories(env: Any, policy: Policy, seed: int) -> list[Trajectory]:
+    """One episode per robot of a native vector env (``QuadTrotVectorEnv`` or the joystick's) from
+    ``env.reset(seed=seed)``, as :func:`run_episode` records it: robot ``i``'s trajectory is the
+    single env's with seed ``seed + i`` (the vector env's robots are the single env's, bit for bit).
+    A robot's samples end with its episode; the batch runs until every episode has ended."""
+    obs, _ = env.reset(seed=seed)
+    n = env.num_envs
+    gravity = -env.model.opt.gravity[2]
+    weights = [float(np.sum(env.physics.fields_of(i).body_mass) * gravity) for i in range(n)]  # set at reset
+    axes = [env.pipeline.heading_axes(i).copy() for i in range(n)]
+    steps: list[tuple[np.ndarray, np.ndarray, dict[str, Any]]] = []
+    for alive, reward, info, _, _ in _vector_steps(env, policy, obs):
+        steps.append((alive, reward, {k: np.asarray(info[k]) for k in _TRAJECTORY_INFO}))
+    alive = np.array([s[0] for s in steps])  # (T, n)
+    reward = np.array([s[1] for s in steps])
+    info = {k: np.array([s[2][k] for s in steps]) for k in _TRAJECTORY_INFO}  # each (T, n, ...)
+    out = []
+    for i in range(n):
+        keep = alive[:, i]
+        last = int(np.flatnonzero(keep)[-1])
+        row = {k: v[keep, i] for k, v in info.items()}
+        command = row["command"]
+        out.append(
+            Trajectory(
+                time=row["time"],
+                rpy=np.stack([row["roll_deg"], row["pitch_deg"], row["heading_error_deg"]], axis=1),
+                base_pos=row["base_pos"],
+                forward_velocity=row["forward_velocity"],
+                velocity_error=np.stack(
+                    [
+                        np.hypot(row["forward_velocity"] - command[:, 0], row["lateral_velocity"] - command[:, 1]),
+                        np.abs(row["yaw_rate"] - command[:, 2]),
+                    ],
+                    axis=1,
+                ),
+                reward=reward[keep, i],
+                foot_pos=row["foot_pos"],
+                foot_contact=row["foot_contact"].astype(bool),
+                foot_force=row["foot_force"],
+                planned_swing=row["planned_swing"].astype(bool),
+                fell=bool(info["fell"][last, i]),
+                physics_error=bool(info["physics_error"][last, i]),
+                ik_clamped_steps=int(row["ik_clamped"].sum()),
+                heading_axes=axes[i],
+                stand_duration=float(env.config.stand_duration),
+                gait_period=float(env.gait.period),
+                weight=weights[i],
+                velocity=np.stack([row["forward_velocity"], row["lateral_velocity"], row["yaw_rate"]], axis=1),
+                command=command.astype(np.float64),
+            )
+        )
+    return out
+
+
+_TRAJECTORY_INFO = (
+    "time",
+    "roll_deg",
+    "pitch_deg",
+    "heading_error_deg",
+    "base_pos",
+    "forward_velocity",
+    "lateral_velocity",
+    "yaw_rate",
+    "command",
+    "foot_pos",
+    "foot_contact",
+    "foot_force",
+    "planned_swing",
+    "ik_clamped",
+    "fell",
+    "physics_error",
+)
+"""The step info :func:`vector_trajectories` keeps (what :func:`run_episode` reads)."""
+
+
+def _vector_steps(
+    env: Any, policy: Policy, obs: np.ndarray
+) -> Iterator[tuple[np.ndarray, np.ndarray, dict[str, Any], np.ndarray, np.ndarray]]:
+    """:func:`vector_episode` with each step's rewards: ``(alive, reward, info, terminated, truncated)``."""
+    n = len(obs)
+    state, start = None, np.ones(n, dtype=bool)
+    alive = np.ones(n, dtype=bool)
+    for _ in range(env.max_episode_steps):
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(n, dtype=bool)
+        obs, reward, terminated, truncated, info = env.step(action)
+        yield alive.copy(), reward, info, terminated, truncated
+        alive &= ~(terminated | truncated)
+        if not alive.any():
+            return
 
 
 def vector_episode(
@@ -116,17 +213,8 @@ def vector_episode(
     control step at a time: yields ``(alive, info, terminated, truncated)``, ``alive (n,)`` being
     the robots whose episode was still on before the step. Ends once every robot's episode has
     ended (a robot's episode after its auto-reset is not followed) or after ``max_episode_steps``."""
-    n = len(obs)
-    state, start = None, np.ones(n, dtype=bool)
-    alive = np.ones(n, dtype=bool)
-    for _ in range(env.max_episode_steps):
-        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-        start = np.zeros(n, dtype=bool)
-        obs, _, terminated, truncated, info = env.step(action)
-        yield alive.copy(), info, terminated, truncated
-        alive &= ~(terminated | truncated)
-        if not alive.any():
-            return
+    for alive, _, info, terminated, truncated in _vector_steps(env, policy, obs):
+        yield alive, info, terminated, truncated
 
 
 def fall_times(env: Any, policy: Policy, obs: np.ndarray) -> np.ndarray:
@@ -280,3 +368,36 @@ def episode_metrics(traj: Trajectory) -> dict[str, float]:
     }
     out.update(gait_metrics(traj))
     return out
+
+
+TROT_MIN_SWING_LIFT_MM = 30.0
+"""Every planned swing lifts its foot at least this far above its stance height (mm)."""
+TROT_DUTY_RANGE = (0.40, 0.65)
+"""Contact duty allowed for every foot."""
+TROT_MIN_DIAGONAL_AGREEMENT = 0.75
+"""Least fraction of the time each diagonal pair is in one contact state."""
+TROT_MAX_SLIP_SLOW, TROT_MAX_SLIP_FAST = 0.02, 0.05
+"""Median stance slip allowed (m/s): at the paper's gait (0.1 m/s and slower), and faster."""
+TROT_SLOW_SPEED = 0.1
+"""Commanded speeds (m/s) up to this are held to :data:`TROT_MAX_SLIP_SLOW`."""
+
+
+def max_stance_slip(speed: float) -> float:
+    """The trot floors' median stance slip allowed (m/s) at a commanded forward ``speed`` (m/s)."""
+    return TROT_MAX_SLIP_SLOW if speed <= TROT_SLOW_SPEED else TROT_MAX_SLIP_FAST
+
+
+def meets_trot_floors(m: dict[str, float], max_slip: float) -> bool:
+    """The trot floors of one episode's metrics (issue "The trot must be a trot"): no fall or
+    divergence, every swing clears 30 mm above stance, contact duty per foot in [0.40, 0.65],
+    diagonal pairs in the same contact state ≥ 75 % of the time, median stance slip ≤ ``max_slip``
+    (m/s; 0.02 at the paper's gait, 0.05 at 0.5 m/s: :func:`max_stance_slip`)."""
+    low, high = TROT_DUTY_RANGE
+    return bool(
+        not (m["fell"] or m["physics_error"])
+        and m["min_swing_lift_mm"] >= TROT_MIN_SWING_LIFT_MM
+        and m["min_duty"] >= low
+        and m["max_duty"] <= high
+        and m["diagonal_agreement"] >= TROT_MIN_DIAGONAL_AGREEMENT
+        and m["stance_slip_median_mps"] <= max_slip
+    )

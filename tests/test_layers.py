@@ -2,7 +2,8 @@
 
 Each module of ``quadtrot_env`` and ``controllers`` has a layer below; a module may import only from
 its own layer or the ones under it (read from the source with ``ast``, lazy imports inside
-functions included). A new module must be given a layer here.
+functions included). A subpackage (``quadtrot_env.benchmark``) has one layer for all its modules.
+A new module must be given a layer here.
 """
 
 from __future__ import annotations
@@ -57,7 +58,8 @@ MODULE_LAYER: dict[str, str] = {
     ),
     # application: what a user runs (CLI, the paper's experiment, training and its agents)
     **dict.fromkeys(
-        ("agents", "cli", "experiment", "figures", "run_plan", "train", "train_eval", "zoo"), "application"
+        ("agents", "benchmark", "cli", "experiment", "figures", "run_plan", "train", "train_eval", "zoo"),
+        "application",
     ),
 }
 
@@ -99,10 +101,14 @@ def _imports(path: Path) -> set[str]:
 
 def _modules() -> list[tuple[str, Path]]:
     out = []
-    for package in ("quadtrot_env", "controllers"):
-        for path in sorted((ROOT / package).glob("*.py")):
+    for package in ("quadtrot_env", "controllers", *_subpackages()):
+        for path in sorted((ROOT / package.replace(".", "/")).glob("*.py")):
             out.append((package if path.stem == "__init__" else f"{package}.{path.stem}", path))
     return out
+
+
+def _subpackages() -> list[str]:
+    return [f"quadtrot_env.{p.parent.name}" for p in sorted((ROOT / "quadtrot_env").glob("*/__init__.py"))]
 
 
 @pytest.mark.parametrize(("module", "path"), _modules(), ids=[m for m, _ in _modules()])
@@ -113,7 +119,7 @@ def test_a_module_imports_only_its_own_layer_or_lower(module: str, path: Path) -
 
 
 def test_every_module_has_a_layer() -> None:
-    stems = {p.stem for p in (ROOT / "quadtrot_env").glob("*.py")}
+    stems = {p.stem for p in (ROOT / "quadtrot_env").glob("*.py")} | {p.split(".")[1] for p in _subpackages()}
     assert stems == set(MODULE_LAYER), (sorted(stems - set(MODULE_LAYER)), sorted(set(MODULE_LAYER) - stems))
 
 

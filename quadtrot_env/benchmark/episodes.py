@@ -1,0 +1,131 @@
+"""One benchmark episode: a fresh env, the policy built for it, the metrics and the cell's floor.
+
+An :class:`Episode` is plain data (the key, the env, its kwargs, the seed, the floor), so the same
+function runs it in this process, a worker process or a Ray task, with the same result bit for
+bit: every episode makes its own env and policy and resets with its own seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.frontier import along_slope, mean_yaw_rate, tracks
+
+SETTLE = 2.0
+"""Seconds of trot left out of the command floor's means (the body speeds up from standing)."""
+TRACK_FRACTION, TRACK_FLOOR = 0.10, 0.05
+"""The command floor's tolerance per component: ``max(10 % of the command, 0.05)`` (m/s, rad/s)."""
+MAX_RMS_TILT_DEG = 2.0
+"""The command floor's RMS roll and RMS pitch bound (deg)."""
+SLOPE_PROGRESS = 0.80
+"""The slope floor: progress along the slope at least this fraction of the command."""
+TRACE_SECONDS = 6.0
+"""How much of a trace episode the report keeps (the last seconds)."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode of one policy: ``key`` names it in the results (``policy|cell|seed``)."""
+
+    key: str
+    policy: policies.PolicySpec
+    cell: str
+    env_id: str
+    kwargs: dict[str, Any]
+    seed: int
+    floor: str
+    check_yaw: bool = False
+    trace: bool = False
+
+
+def run(episode: Episode) -> dict[str, Any]:
+    """Run ``episode``: ``{"key", "metrics", "trace"}`` (``trace`` ``None`` unless asked for)."""
+    import gymnasium as gym
+
+    import controllers  # noqa: F401  (registers base_policy="pi" for residual agents)
+    import quadtrot_env  # noqa: F401  (registers the envs)
+    from quadtrot_env.evaluation import episode_metrics, run_episode
+
+    env = gym.make(episode.env_id, **policies.env_kwargs(episode.policy, episode.kwargs))
+    try:
+        policy = policies.build(episode.policy, env)
+        traj = run_episode(env, policy, episode.seed)
+        cfg = env.unwrapped.config
+        metrics = {k: float(v) for k, v in episode_metrics(traj).items()}
+        metrics.update(_floor_metrics(traj, cfg, float(env.unwrapped.gait.speed), metrics))
+    finally:
+        env.close()
+    metrics["passes"] = float(passes(episode.floor, metrics, episode.check_yaw))
+    return {"key": episode.key, "metrics": metrics, "trace": _trace(traj) if episode.trace else None}
+
+
+def _floor_metrics(traj: Any, cfg: Any, gait_speed: float, metrics: dict[str, float]) -> dict[str, float]:
+    """What the floors read on top of ``metrics`` (:func:`~quadtrot_env.evaluation.episode_metrics`)."""
+    from quadtrot_env.evaluation import max_stance_slip, meets_trot_floors
+
+    t, command = traj.time, traj.command
+    settled = t >= cfg.stand_duration + SETTLE
+    trot = t >= cfg.stand_duration - 1e-9
+    out: dict[str, float] = {}
+    target = command[-1]  # the command in force at the end (fixed on QuadTrot-v0)
+    if settled.any():
+        velocity = traj.velocity[settled].mean(axis=0)
+        tolerance = np.maximum(TRACK_FRACTION * np.abs(target), TRACK_FLOOR)
+        out["worst_error_over_tolerance"] = float(np.max(np.abs(velocity - target) / tolerance))
+        out["settled_rms_roll_deg"] = float(np.sqrt(np.mean(traj.rpy[settled, 0] ** 2)))
+        out["settled_rms_pitch_deg"] = float(np.sqrt(np.mean(traj.rpy[settled, 1] ** 2)))
+        progress = velocity[0] / math.cos(math.radians(cfg.slope_deg))
+        out["slope_progress"] = float(progress / target[0]) if target[0] else math.nan
+    else:
+        out |= dict.fromkeys(
+            ("worst_error_over_tolerance", "settled_rms_roll_deg", "settled_rms_pitch_deg", "slope_progress"), math.nan
+        )
+    if trot.any():
+        out["speed_along_slope_mps"] = along_slope(float(traj.velocity[trot, 0].mean()), cfg.slope_deg)
+        out["mean_yaw_rate_radps"] = mean_yaw_rate(t[trot], traj.rpy[trot, 2], float(cfg.yaw_rate))
+    else:
+        out["speed_along_slope_mps"] = out["mean_yaw_rate_radps"] = math.nan
+    out["command_speed_mps"], out["command_yaw_rate_radps"] = gait_speed, float(cfg.yaw_rate)
+    out["trots"] = float(meets_trot_floors(metrics, max_stance_slip(gait_speed)))
+    return out
+
+
+def passes(floor: str, m: dict[str, float], check_yaw: bool = False) -> bool:
+    """Whether one episode's metrics meet ``floor`` (:data:`~quadtrot_env.benchmark.suites.FLOORS`)."""
+    survived = not (m["fell"] or m["physics_error"])
+    if floor == "survive":
+        return survived
+    if floor == "trot":
+        return bool(m["trots"])
+    if floor == "command":
+        tilt = max(m["settled_rms_roll_deg"], m["settled_rms_pitch_deg"])
+        return survived and m["worst_error_over_tolerance"] <= 1.0 and tilt <= MAX_RMS_TILT_DEG
+    if floor == "slope":
+        return survived and m["slope_progress"] >= SLOPE_PROGRESS
+    if floor == "frontier":
+        return survived and tracks(
+            m["speed_along_slope_mps"],
+            m["mean_yaw_rate_radps"],
+            m["command_speed_mps"],
+            m["command_yaw_rate_radps"],
+            check_yaw,
+        )
+    raise ValueError(f"unknown floor {floor!r}")
+
+
+def _trace(traj: Any) -> dict[str, Any]:
+    """The last :data:`TRACE_SECONDS` of the episode: time, command, velocity and foot contacts
+    (one ``"0"``/``"1"`` string per leg), for the tracking trace and the gait diagram."""
+    keep = traj.time >= traj.time[-1] - TRACE_SECONDS
+    return {
+        "time": [float(x) for x in traj.time[keep]],
+        "command": traj.command[keep].tolist(),
+        "velocity": traj.velocity[keep].tolist(),
+        "contact": ["".join("1" if c else "0" for c in traj.foot_contact[keep, leg]) for leg in range(4)],
+        "gait_period": float(traj.gait_period),
+    }

@@ -1,0 +1,184 @@
+"""What ``quadtrot benchmark POLICY`` accepts, resolved (and checked) before any episode runs.
+
+A POLICY is one of:
+
+* a classical name: ``open-loop``, ``pi``, ``foot-placement`` (the ladder);
+* a ``quadtrot train`` / rl-zoo3 agent folder or ``.zip`` (:mod:`quadtrot_env.agents`): it runs on
+  its training env's own settings (base policy, control rate, action scale) under each cell's world
+  and command;
+* ``package.module:factory``: a callable returning an object with SB3's ``predict``; it is called
+  with the cell's env (a ``gymnasium`` env) if it takes an argument, else with none. The current
+  folder is on the import path.
+
+ONNX files need an exporter (``quadtrot_env.export``) that this version does not have.
+A resolved :class:`PolicySpec` is plain data, so it travels to worker processes and Ray tasks,
+which build the policy there (:func:`build`).
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import inspect
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+LADDER = ("open-loop", "pi", "foot-placement")
+"""The classical ladder, easiest first, by CLI name."""
+AGENT_OWN_KNOBS = ("base_policy", "reward_scales", "frame_skip", "max_foot_offset")
+"""The agent's training settings kept under every cell (what it acts through); the cell sets the rest."""
+KINDS = ("classical", "agent", "factory")
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A policy by ``kind`` and ``target`` (name, agent path or ``module:factory``), shown as
+    ``name``; ``path`` is the import path a worker needs for a factory."""
+
+    name: str
+    kind: str
+    target: str
+    path: tuple[str, ...] = ()
+
+
+def _classical() -> dict[str, Any]:
+    from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
+
+    return dict(zip(LADDER, (OpenLoopTrot, PIAttitudeController, FootPlacementPI), strict=True))
+
+
+def resolve(text: str) -> PolicySpec:
+    """The :class:`PolicySpec` of a POLICY argument, checked: a ValueError names what is wrong."""
+    if not isinstance(text, str) or not text:
+        raise ValueError(f"a policy must be a non-empty string; got {text!r}")
+    if text in LADDER:
+        return PolicySpec(text, "classical", text)
+    path = Path(text)
+    if path.suffix == ".onnx":
+        raise ValueError(f"policy {text!r}: ONNX policies need an exporter (quadtrot_env.export) this version lacks")
+    if path.is_dir() or (path.suffix == ".zip" and path.is_file()):
+        spec = PolicySpec(path.resolve().name if path.is_dir() else path.stem, "agent", str(path.resolve()))
+        _check_agent(spec)
+        return spec
+    if ":" in text and not path.exists():
+        spec = PolicySpec(text, "factory", text, (os.getcwd(),))
+        _check_factory(spec)
+        return spec
+    raise ValueError(
+        f"unknown policy {text!r}: give one of {list(LADDER)}, an agent folder or .zip, or package.module:factory"
+    )
+
+
+def resolve_all(texts: list[str]) -> list[PolicySpec]:
+    """:func:`resolve` of each, with unique names."""
+    specs = [resolve(t) for t in texts]
+    names = [s.name for s in specs]
+    doubled = sorted({n for n in names if names.count(n) > 1})
+    if doubled:
+        raise ValueError(f"policies named twice: {doubled}")
+    return specs
+
+
+@functools.lru_cache(maxsize=8)
+def _agent(target: str) -> Any:
+    from quadtrot_env.agents import load_agent
+
+    try:
+        import torch
+
+        torch.set_num_threads(1)  # a small MLP: the physics has the cores
+    except ImportError:
+        pass
+    return load_agent(target)
+
+
+def _check_agent(spec: PolicySpec) -> None:
+    from quadtrot_env.agents import AGENT_ENV_IDS, missing_rl_extra
+    from quadtrot_env.observation import OBS_SIZE
+
+    missing = missing_rl_extra()
+    if missing:
+        raise ValueError(f"policy {spec.target!r}: an agent needs the 'rl' extra (missing: {', '.join(missing)})")
+    agent = _agent(spec.target)
+    if agent.env_id not in AGENT_ENV_IDS:
+        raise ValueError(f"policy {spec.target!r}: an agent for {agent.env_id!r}; the benchmark runs {AGENT_ENV_IDS}")
+    obs = getattr(agent.model, "observation_space", None)
+    act = getattr(agent.model, "action_space", None)
+    if getattr(obs, "shape", None) != (OBS_SIZE,) or getattr(act, "shape", None) != (12,):
+        raise ValueError(
+            f"policy {spec.target!r}: an agent for another env (observations {getattr(obs, 'shape', None)}, "
+            f"actions {getattr(act, 'shape', None)}; QuadTrot-v0 has ({OBS_SIZE},) and (12,))"
+        )
+
+
+def _factory(spec: PolicySpec) -> Any:
+    for entry in spec.path:
+        if entry not in sys.path:
+            sys.path.insert(0, entry)
+    module_name, _, attr = spec.target.partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ValueError(f"policy {spec.target!r}: cannot import {module_name!r} ({exc})") from None
+    factory = getattr(module, attr, None)
+    if not callable(factory):
+        raise ValueError(f"policy {spec.target!r}: {module_name} has no callable {attr!r}")
+    return factory
+
+
+def _call_factory(factory: Any, env: Any) -> Any:
+    try:
+        takes_env = bool(inspect.signature(factory).parameters)
+    except (TypeError, ValueError):
+        takes_env = True
+    return factory(env) if takes_env else factory()
+
+
+def _check_factory(spec: PolicySpec) -> None:
+    """Build the policy once on a short flat episode and take one action: a factory that does not
+    return a policy fails here, not in a worker an hour in."""
+    import gymnasium as gym
+
+    import quadtrot_env  # noqa: F401  (registers the envs)
+
+    env = gym.make("QuadTrot-v0", episode_duration=0.1)
+    try:
+        policy = _call_factory(_factory(spec), env)
+        if not callable(getattr(policy, "predict", None)):
+            raise ValueError(
+                f"policy {spec.target!r}: the factory returned {type(policy).__name__}, not an object with SB3's predict"
+            )
+        obs, _ = env.reset(seed=0)
+        out = policy.predict(obs, state=None, episode_start=np.ones(1, dtype=bool), deterministic=True)
+        action = np.asarray(out[0] if isinstance(out, tuple) else out)
+        if action.shape != env.action_space.shape:
+            raise ValueError(
+                f"policy {spec.target!r}: predict returned an action of shape {action.shape}; "
+                f"expected {env.action_space.shape}"
+            )
+    finally:
+        env.close()
+
+
+def env_kwargs(spec: PolicySpec, cell_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env kwargs of ``spec`` on a cell: the cell's, under an agent's own settings."""
+    if spec.kind != "agent":
+        return dict(cell_kwargs)
+    own = {k: v for k, v in _agent(spec.target).env_kwargs.items() if k in AGENT_OWN_KNOBS}
+    return {**own, **cell_kwargs}
+
+
+def build(spec: PolicySpec, env: Any) -> Any:
+    """The policy of ``spec`` for ``env`` (in whatever process runs the episode)."""
+    if spec.kind == "classical":
+        return _classical()[spec.target](env)
+    if spec.kind == "agent":
+        return _agent(spec.target)
+    if spec.kind == "factory":
+        return _call_factory(_factory(spec), env)
+    raise ValueError(f"policy kind must be one of {KINDS}; got {spec.kind!r}")

@@ -1,0 +1,75 @@
+"""The ladder's reference scores shipped with the package, so a user's run computes only their policy.
+
+``references/quick-v1.json`` holds the ``policies`` part of ``scores.json`` (schema
+:mod:`quadtrot_env.benchmark.scores`) for ``open-loop``, ``pi`` and ``foot-placement`` on the
+``quick`` suite, with the suite's fingerprint: references for another definition are not used.
+Written by ``python -m quadtrot_env.benchmark.references [--workers N]``, which runs the ladder on
+the suite; ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from quadtrot_env.benchmark import scores as sc
+from quadtrot_env.benchmark.policies import LADDER, resolve
+from quadtrot_env.benchmark.runner import machine, run_suite
+from quadtrot_env.benchmark.suites import Suite, suite
+
+FOLDER = Path(__file__).resolve().parent / "references"
+SHIPPED = ("quick",)
+"""The suites with shipped references."""
+
+
+def path(s: Suite) -> Path:
+    return FOLDER / f"{s.name}-{s.version}.json"
+
+
+def load(s: Suite) -> dict[str, dict[str, Any]] | None:
+    """The shipped ladder scores for ``s`` (``source`` ``"reference"``), or ``None`` where none
+    ship for it or they were made for another definition (fingerprint) of it."""
+    file = path(s)
+    if s.episode_duration is not None or not file.exists():
+        return None
+    data = json.loads(file.read_text())
+    if data["schema_version"] != sc.SCHEMA_VERSION or data["fingerprint"] != s.fingerprint():
+        return None
+    return {name: {**row, "source": "reference"} for name, row in data["policies"].items()}
+
+
+def generate(s: Suite, workers: int = 1) -> Path:
+    """Run the ladder on ``s`` and write its reference file."""
+    began = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        found = run_suite(s, [resolve(name) for name in LADDER], Path(tmp), workers=workers)
+    data = {
+        "schema": sc.SCHEMA,
+        "schema_version": sc.SCHEMA_VERSION,
+        "suite": s.name,
+        "version": s.version,
+        "fingerprint": s.fingerprint(),
+        "policies": found,
+        "machine": machine(),
+        "wall_s": time.perf_counter() - began,
+    }
+    file = path(s)
+    file.parent.mkdir(parents=True, exist_ok=True)
+    file.write_text(json.dumps(data, indent=1) + "\n")
+    return file
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--suite", choices=SHIPPED, default="quick")
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args(argv)
+    print(f"wrote {generate(suite(args.suite), args.workers)}")
+
+
+if __name__ == "__main__":
+    main()
