@@ -5,6 +5,8 @@
 ``quick`` suite, with the suite's fingerprint: references for another definition are not used.
 Written by ``python -m quadtrot_env.benchmark.references [--workers N]``, which runs the ladder on
 the suite; ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
+``--readme README.md`` (alone: no run) renders the README's scorecard from the shipped file
+between the :data:`MARKERS`.
 """
 
 from __future__ import annotations
@@ -18,12 +20,15 @@ from typing import Any
 
 from quadtrot_env.benchmark import scores as sc
 from quadtrot_env.benchmark.policies import LADDER, resolve
+from quadtrot_env.benchmark.report import scorecard
 from quadtrot_env.benchmark.runner import machine, run_suite
 from quadtrot_env.benchmark.suites import Suite, suite
 
 FOLDER = Path(__file__).resolve().parent / "references"
 SHIPPED = ("quick",)
 """The suites with shipped references."""
+MARKERS = ("<!-- scorecard -->", "<!-- /scorecard -->")
+"""The README's scorecard lies between these lines."""
 
 
 def path(s: Suite) -> Path:
@@ -63,11 +68,34 @@ def generate(s: Suite, workers: int = 1) -> Path:
     return file
 
 
+def readme_scorecard() -> list[str]:
+    """The README's scorecard: the shipped ``quick`` references as :func:`~quadtrot_env.benchmark.report.scorecard`."""
+    quick = suite("quick")
+    found = load(quick)
+    if found is None:
+        raise ValueError(f"{path(quick)} is missing or made for another definition of the quick suite")
+    return scorecard(found, quick.definition())
+
+
+def render_readme(text: str) -> str:
+    """``text`` with the lines between :data:`MARKERS` replaced by :func:`readme_scorecard`."""
+    lines = text.splitlines()
+    if MARKERS[0] not in lines or MARKERS[1] not in lines:
+        raise ValueError(f"the README needs the lines {MARKERS[0]} and {MARKERS[1]}")
+    a, b = lines.index(MARKERS[0]), lines.index(MARKERS[1])
+    return "\n".join([*lines[: a + 1], *readme_scorecard(), *lines[b:]]) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", choices=SHIPPED, default="quick")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--readme", type=Path, default=None, help="only render this README's scorecard")
     args = parser.parse_args(argv)
+    if args.readme is not None:
+        args.readme.write_text(render_readme(args.readme.read_text()))
+        print(f"wrote the scorecard in {args.readme}")
+        return
     print(f"wrote {generate(suite(args.suite), args.workers)}")
 
 

@@ -213,6 +213,7 @@ def write(out: Path, scores: dict[str, Any], traces: dict[str, dict[str, Any]]) 
         files.append(out / "plots" / f"{stem}.png")
     title = f"quadtrot benchmark: {scores['suite']['name']} {scores['suite']['version']}"
     md = [f"# {title}", "", *(f"{line}  " for line in _intro(scores)), ""]
+    md += ["## Scorecard", "", *scorecard(scores["policies"], scores["suite"]), ""]
     for heading, header, rows in tables:
         md += [f"## {heading}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         md += ["| " + " | ".join(r) + " |" for r in rows] + [""]
@@ -234,3 +235,25 @@ def write(out: Path, scores: dict[str, Any], traces: dict[str, dict[str, Any]]) 
     page = f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title><style>{style}</style></head><body>{''.join(body)}</body></html>\n"
     (out / "report.html").write_text(page)
     return [out / "report.md", out / "report.html", *files]
+
+
+SCORECARD_GROUPS = (
+    ("paper", "trots", "paper protocol: trots"),
+    ("commands", "passes", "six commands: floor met"),
+    ("joystick", "falls", "joystick: falls"),
+)
+"""The scorecard's columns: (cell group, count, heading), the count summed over the group's cells."""
+
+
+def scorecard(policies: dict[str, Any], suite: dict[str, Any]) -> list[str]:
+    """A compact markdown table of ``policies`` on ``suite`` (a definition): the README's scorecard."""
+    groups = {g: [c["name"] for c in suite["cells"] if c["group"] == g] for g, _, _ in SCORECARD_GROUPS}
+    header = ["policy", *(h for _, _, h in SCORECARD_GROUPS), "RMS tilt, paper (deg)"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, p in policies.items():
+        cells = []
+        for group, count, _ in SCORECARD_GROUPS:
+            rows = [p["cells"][c] for c in groups[group]]
+            cells.append(f"{sum(r[count] for r in rows)}/{sum(r['episodes'] for r in rows)}")
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {p['cells']['paper']['rms_attitude_deg']:.2f} |")
+    return lines
