@@ -203,6 +203,8 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     if args.resume is not None and args.out is not None and args.out.resolve() != args.resume.resolve():
         raise SystemExit(f"--resume {args.resume} continues the run in that folder; drop --out {args.out}")
     out = out or DEFAULT_OUT / "benchmark"
+    if args.ray is not None and args.workers > 1:
+        raise SystemExit("--workers and --ray: choose one (Ray places the episodes on its own workers)")
     chosen = suite(args.suite, episode_duration=args.episode_duration)
     _say_if_compiling()
     scores = run_benchmark(

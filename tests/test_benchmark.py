@@ -246,3 +246,12 @@ def test_the_cli_says_what_is_wrong_in_one_sentence(tmp_path: Path, capsys: pyte
     err = capsys.readouterr().err
     assert "quadtrot benchmark: error: unknown policy 'pid'" in err and "Traceback" not in err
     assert not (tmp_path / "x").exists()
+
+
+def test_the_readme_scorecard_is_rendered_from_the_shipped_references() -> None:
+    text = (ROOT / "README.md").read_text()
+    assert references.render_readme(text) == text, (
+        "render it: python -m quadtrot_env.benchmark.references --readme README.md"
+    )
+    with pytest.raises(ValueError, match="needs the lines"):
+        references.render_readme("no markers")

@@ -138,7 +138,7 @@ def test_paper_prints_a_short_summary_and_where_the_report_is(tmp_path, capsys, 
 
 def test_help_lists_every_command_and_train_help_reads_whole():
     top = build_parser().format_help()
-    for command in ("paper", "evaluate", "train", "video", "figures", "render"):
+    for command in ("paper", "evaluate", "benchmark", "train", "video", "figures", "render"):
         assert command in top
     from quadtrot_env.run_plan import build_parser as train_parser
 

@@ -28,7 +28,7 @@ HTML_LINK = re.compile(r"""<(?:img|a)\b[^>]*?\b(?:src|href)\s*=\s*["']([^"']+)["
 INLINE_CODE = re.compile(r"`([^`\n]+)`")
 BENCHMARK_MODULE = re.compile(r"python\s+-m\s+benchmarks\.([a-z_][a-z0-9_]*)")
 BENCHMARK_SCRIPT = re.compile(r"python\s+benchmarks/([a-z_][a-z0-9_]*)\.py")
-CLI_COMMAND = re.compile(r"(?:^|[\s;&|(])quadtrot[ \t]+([a-z][a-z0-9-]*)")
+CLI_COMMAND = re.compile(r"(?:^|[\s;&|(`])quadtrot[ \t]+([a-z][a-z0-9-]*)")
 
 
 def _rel(path: Path) -> str:
