@@ -3,8 +3,9 @@
 ``references/quick-v1.json`` holds the ``policies`` part of ``scores.json`` (schema
 :mod:`quadtrot_env.benchmark.scores`) for ``open-loop``, ``pi`` and ``foot-placement`` on the
 ``quick`` suite, with the suite's fingerprint: references for another definition are not used.
-Written by ``python -m quadtrot_env.benchmark.references [--workers N]``, which runs the ladder on
-the suite; ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
+Written by ``python -m quadtrot_env.benchmark.references [--suite NAME] [--workers N]``, which runs
+the ladder on the suite (``references/NAME-VERSION.json``; a suite without one runs the ladder in
+every benchmark run); ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
 ``--readme README.md`` (alone: no run) renders the README's scorecard from the shipped file
 between the :data:`MARKERS`.
 """
@@ -22,11 +23,9 @@ from quadtrot_env.benchmark import scores as sc
 from quadtrot_env.benchmark.policies import LADDER, resolve
 from quadtrot_env.benchmark.report import scorecard
 from quadtrot_env.benchmark.runner import machine, run_suite
-from quadtrot_env.benchmark.suites import Suite, suite
+from quadtrot_env.benchmark.suites import SUITE_NAMES, Suite, suite
 
 FOLDER = Path(__file__).resolve().parent / "references"
-SHIPPED = ("quick",)
-"""The suites with shipped references."""
 MARKERS = ("<!-- scorecard -->", "<!-- /scorecard -->")
 """The README's scorecard lies between these lines."""
 
@@ -88,7 +87,7 @@ def render_readme(text: str) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--suite", choices=SHIPPED, default="quick")
+    parser.add_argument("--suite", choices=SUITE_NAMES, default="quick")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--readme", type=Path, default=None, help="only render this README's scorecard")
     args = parser.parse_args(argv)
