@@ -207,16 +207,20 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
         raise SystemExit("--workers and --ray: choose one (Ray places the episodes on its own workers)")
     chosen = suite(args.suite, episode_duration=args.episode_duration)
     _say_if_compiling()
-    scores = run_benchmark(
-        args.policies,
-        chosen,
-        out,
-        workers=args.workers,
-        resume=args.resume is not None,
-        use_ray=args.ray is not None,
-        ray_address=args.ray or None,
-        rerun_references=args.rerun_references,
-    )
+    try:
+        scores = run_benchmark(
+            args.policies,
+            chosen,
+            out,
+            workers=args.workers,
+            resume=args.resume is not None,
+            use_ray=args.ray is not None,
+            ray_address=args.ray or None,
+            rerun_references=args.rerun_references,
+        )
+    except KeyboardInterrupt:
+        print(f"\nstopped; the finished episodes are kept: add --resume {out} to the same command to go on")
+        return 130
     print(f"{'policy':<24}{'source':>10}{'episodes':>10}{'pass rate':>11}{'fall rate':>11}{'trot rate':>11}")
     for name, p in scores["policies"].items():
         s = p["summary"]

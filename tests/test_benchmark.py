@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from quadtrot_env.benchmark import episodes, policies, references, runner, suites
+from quadtrot_env.benchmark import episodes, policies, references, report, runner, suites
 from quadtrot_env.benchmark import scores as sc
 from quadtrot_env.benchmark.run import SCORES_FILE, run_benchmark
 from quadtrot_env.cli import main
@@ -182,8 +182,13 @@ def test_a_factory_from_a_temp_folder_scores_like_the_policy_it_builds(user_modu
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") >= 3 and 'src="http' not in page
     md = (out / "report.md").read_text()
-    assert "seeds 8000-8000" in md and "my_policy:make" in md
+    assert "held-out seeds 8000 (never" in md and "my_policy:make" in md
     assert {p.stem.split("_")[0] for p in (out / "plots").glob("*.png")} == {"bars", "tracking", "gait"}
+
+
+def test_seed_ranges_are_written_compactly() -> None:
+    assert report.seed_ranges([8000, 8001, 8002, 8100, 8102, 8103]) == "8000-8002, 8100, 8102-8103"
+    assert report.seed_ranges(suites.suite("full").seeds()) == "8000-8009, 8100-8109"
 
 
 def test_the_schema_check_names_what_is_wrong() -> None:

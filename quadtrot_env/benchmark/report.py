@@ -182,12 +182,25 @@ def _plots(scores: dict[str, Any], traces: dict[str, dict[str, Any]]) -> list[tu
     return out
 
 
+def seed_ranges(seeds: list[int]) -> str:
+    """``[8000, 8001, 8002, 8100]`` as ``"8000-8002, 8100"``."""
+    out: list[str] = []
+    start = prev = seeds[0]
+    for seed in [*seeds[1:], None]:
+        if seed is not None and seed == prev + 1:
+            prev = seed
+            continue
+        out.append(f"{start}-{prev}" if prev > start else f"{start}")
+        if seed is not None:
+            start = prev = seed
+    return ", ".join(out)
+
+
 def _intro(scores: dict[str, Any]) -> list[str]:
     s = scores["suite"]
-    seeds = scores["seeds"]
     lines = [
         f"Suite `{s['name']}` {s['version']} (fingerprint `{s['fingerprint'][:12]}`), held-out seeds "
-        f"{seeds[0]}-{seeds[-1]} (never used for tuning or training); {len(s['cells'])} cells.",
+        f"{seed_ranges(scores['seeds'])} (never used for tuning or training); {len(s['cells'])} cells.",
         "Pass = the cell's floor met (trot: the trot floors; command: every velocity component within "
         "max(10 %, 0.05) of the command after 2 s of trot and RMS roll and pitch ≤ 2°; survive: no fall; "
         "slope: progress along the slope ≥ 80 % of the command). Trots = the trot floors met. Means over seeds. "
