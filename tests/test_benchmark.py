@@ -260,3 +260,19 @@ def test_the_readme_scorecard_is_rendered_from_the_shipped_references() -> None:
     )
     with pytest.raises(ValueError, match="needs the lines"):
         references.render_readme("no markers")
+
+
+def test_a_shipped_agent_runs_on_its_own_settings_under_each_cell() -> None:
+    pytest.importorskip("stable_baselines3")
+    spec = policies.resolve(str(ROOT / "benchmarks" / "agents" / "ppo_residual_push" / "seed_1"))
+    assert (spec.name, spec.kind) == ("seed_1", "agent")
+    kwargs = policies.env_kwargs(spec, {"forward_speed": 1.0})
+    assert kwargs["base_policy"] == "pi" and kwargs["forward_speed"] == 1.0
+    assert "payload_mass" not in kwargs and "scenario" not in kwargs  # its training world stays behind
+
+
+def test_the_cli_refuses_conflicting_flags(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit, match="choose one"):
+        main(["benchmark", "pi", "--ray", "--workers", "2", "--out", str(tmp_path / "a")])
+    with pytest.raises(SystemExit, match="drop --out"):
+        main(["benchmark", "pi", "--resume", str(tmp_path / "a"), "--out", str(tmp_path / "b")])
