@@ -149,6 +149,26 @@ def test_resume_runs_only_the_missing_episodes(
         runner.run_suite(tiny(), [policies.resolve("pi")], tmp_path, resume=True, progress=False)
 
 
+def test_the_report_shows_the_frontiers(serial: tuple[Path, dict], tmp_path: Path) -> None:
+    _, found = serial
+    suite = tiny(frontier=True)
+    scores = {
+        "schema": sc.SCHEMA,
+        "schema_version": sc.SCHEMA_VERSION,
+        "quadtrot_version": "test",
+        "suite": {**suite.definition(), "fingerprint": suite.fingerprint()},
+        "policies": found,
+        "seeds": suite.seeds(),
+        "machine": runner.machine(),
+        "wall_s": 1.0,
+    }
+    sc.validate(scores)
+    report.write(tmp_path, scores, {})
+    md = (tmp_path / "report.md").read_text()
+    assert "## Frontiers (seeds 8100-8100)" in md and "(plots/frontiers.png)" in md
+    assert (tmp_path / "plots" / "frontiers.png").stat().st_size > 1000
+
+
 FACTORY = """
 from controllers import PIAttitudeController
 
