@@ -151,7 +151,7 @@ def check_ray(address: str | None) -> None:
 
     if importlib.util.find_spec("ray") is None:
         raise ValueError("--ray needs the 'cluster' extra: pip install 'quadtrot[cluster]'")
-    if address in (None, "auto", "local"):
+    if address in (None, "auto"):
         return
     host, sep, port = address.removeprefix("ray://").rpartition(":")
     if not sep or not host or not port.isdigit():
