@@ -82,10 +82,13 @@ def test_bad_suite_arguments_are_refused() -> None:
         suites.Cell("x", "x", "g", suites.ENV, {}, (8000,), "fast")
 
 
-def test_the_shipped_references_are_for_the_quick_suite_as_defined() -> None:
-    quick = suites.suite("quick")
+@pytest.mark.parametrize("name", ["quick", "standard"])
+def test_the_shipped_references_are_for_the_suite_as_defined(name: str) -> None:
+    quick = suites.suite(name)
     data = json.loads(references.path(quick).read_text())
-    assert data["fingerprint"] == quick.fingerprint(), "regenerate: python -m quadtrot_env.benchmark.references"
+    assert data["fingerprint"] == quick.fingerprint(), (
+        f"regenerate: python -m quadtrot_env.benchmark.references --suite {name}"
+    )
     loaded = references.load(quick)
     assert loaded is not None and list(loaded) == list(policies.LADDER)
     assert references.load(quick.shortened(1.0)) is None

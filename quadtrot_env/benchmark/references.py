@@ -1,8 +1,8 @@
 """The ladder's reference scores shipped with the package, so a user's run computes only their policy.
 
-``references/quick-v1.json`` holds the ``policies`` part of ``scores.json`` (schema
-:mod:`quadtrot_env.benchmark.scores`) for ``open-loop``, ``pi`` and ``foot-placement`` on the
-``quick`` suite, with the suite's fingerprint: references for another definition are not used.
+``references/quick-v1.json`` and ``standard-v1.json`` hold the ``policies`` part of ``scores.json``
+(schema :mod:`quadtrot_env.benchmark.scores`) for ``open-loop``, ``pi`` and ``foot-placement`` on
+that suite, with the suite's fingerprint: references for another definition are not used.
 Written by ``python -m quadtrot_env.benchmark.references [--suite NAME] [--workers N]``, which runs
 the ladder on the suite (``references/NAME-VERSION.json``; a suite without one runs the ladder in
 every benchmark run); ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
