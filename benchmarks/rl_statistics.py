@@ -24,7 +24,8 @@ Statistics (all from rliable):
 * the probability of improvement ``P(method > controller)`` (Mann-Whitney over training seeds,
   averaged over tasks) with its interval, and performance profiles (fraction of runs above τ).
 
-Writes ``benchmarks/results/rl_statistics.{json,md}`` and ``rl_statistics_{iqm,profile}.png``.
+Writes ``benchmarks/results/rl_statistics.{json,md}`` and ``rl_statistics_{iqm,profile}.png``;
+``--readme README.md`` renders README's table from that JSON.
 Loading an SB3 agent unpickles Python objects: only load trusted files.
 """
 
@@ -386,6 +387,35 @@ def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Seq
     return lines
 
 
+LABELS = {"open-loop": "open loop", "pi": "PI", "foot-placement": "FootPlacementPI"}
+README_BLOCK = "rl-statistics"
+"""The README's block (:mod:`quadtrot_env.markdown`) that :func:`readme_table` fills."""
+
+
+def readme_table(result: dict[str, Any]) -> list[str]:
+    """The README's table of a result: IQM, raw score per task, trotting episodes, falls, and each
+    method's probability of improvement over the reference."""
+    tasks = result["tasks"]
+    head = f"| policy | IQM [95 % CI] | {' / '.join(tasks)} | episodes that trot | falls | P(> {LABELS[REFERENCE]}) |"
+    lines = [head, "|---|---|---|---|---|---|"]
+    for name, row in result["methods"].items():
+        label = LABELS.get(name, f"{name}, {row['training_seeds']} seeds")
+        raw = " / ".join(f"{row['raw_per_task'][t]:.2f}" for t in tasks)
+        p = row.get("probability_of_improvement", {}).get(REFERENCE)
+        better = f"{p['p']:.2f} [{p['ci95'][0]:.2f}, {p['ci95'][1]:.2f}]" if p else "-"
+        lines.append(
+            f"| {label} | {row['iqm']:.3f} [{row['ci95'][0]:.3f}, {row['ci95'][1]:.3f}] | {raw} | "
+            f"{100 * row['trot_fraction']:.0f} % | {row['falls']}/{row['episodes']} | {better} |"
+        )
+    return lines
+
+
+def render_readme(text: str, result: dict[str, Any]) -> str:
+    from quadtrot_env.markdown import replace_block
+
+    return replace_block(text, README_BLOCK, readme_table(result))
+
+
 def plot_iqm(result: dict[str, Any], path: Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -447,7 +477,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--episodes-file", type=Path, default=EPISODES_FILE, help="where the episodes' scores are kept")
     parser.add_argument("--reuse", action="store_true", help="recompute the statistics from --episodes-file")
+    parser.add_argument("--readme", type=Path, help="only render this README's table from --out's JSON (no run)")
     args = parser.parse_args(argv)
+    if args.readme is not None:
+        result = json.loads((args.out / "rl_statistics.json").read_text())
+        args.readme.write_text(render_readme(args.readme.read_text(), result))
+        print(f"wrote the {README_BLOCK} table in {args.readme}")
+        return
     if args.episodes < 2:
         parser.error(f"--episodes must be >= 2 (a bootstrap needs two); got {args.episodes}")
     paths = parse_methods(args.methods)

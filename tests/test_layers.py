@@ -58,7 +58,19 @@ MODULE_LAYER: dict[str, str] = {
     ),
     # application: what a user runs (CLI, the paper's experiment, training and its agents)
     **dict.fromkeys(
-        ("agents", "benchmark", "cli", "experiment", "export", "figures", "run_plan", "train", "train_eval", "zoo"),
+        (
+            "agents",
+            "benchmark",
+            "cli",
+            "experiment",
+            "export",
+            "figures",
+            "markdown",
+            "run_plan",
+            "train",
+            "train_eval",
+            "zoo",
+        ),
         "application",
     ),
 }

@@ -148,3 +148,13 @@ def test_episodes_are_kept_and_reused(tmp_path):
         rs.load_episodes(path, ["pi", "open-loop"])
     with pytest.raises(SystemExit, match="run once without --reuse"):
         rs.load_episodes(tmp_path / "missing.json", ["pi"])
+
+
+def test_the_readme_table_is_rendered_from_the_committed_result():
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    result = json.loads((root / "benchmarks" / "results" / "rl_statistics.json").read_text())
+    text = (root / "README.md").read_text()
+    assert rs.render_readme(text, result) == text, "render it: python -m benchmarks.rl_statistics --readme README.md"

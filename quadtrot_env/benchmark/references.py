@@ -7,7 +7,7 @@ Written by ``python -m quadtrot_env.benchmark.references [--suite NAME] [--worke
 the ladder on the suite (``references/NAME-VERSION.json``; a suite without one runs the ladder in
 every benchmark run); ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
 ``--readme README.md`` (alone: no run) renders the README's scorecard from the shipped file
-between the :data:`MARKERS`.
+in its ``scorecard`` block (:mod:`quadtrot_env.markdown`).
 """
 
 from __future__ import annotations
@@ -24,10 +24,11 @@ from quadtrot_env.benchmark.policies import LADDER, resolve
 from quadtrot_env.benchmark.report import scorecard
 from quadtrot_env.benchmark.runner import machine, run_suite
 from quadtrot_env.benchmark.suites import SUITE_NAMES, Suite, suite
+from quadtrot_env.markdown import replace_block
 
 FOLDER = Path(__file__).resolve().parent / "references"
-MARKERS = ("<!-- scorecard -->", "<!-- /scorecard -->")
-"""The README's scorecard lies between these lines."""
+BLOCK = "scorecard"
+"""The README's block (:mod:`quadtrot_env.markdown`) that holds the scorecard."""
 
 
 def path(s: Suite) -> Path:
@@ -77,12 +78,9 @@ def readme_scorecard() -> list[str]:
 
 
 def render_readme(text: str) -> str:
-    """``text`` with the lines between :data:`MARKERS` replaced by :func:`readme_scorecard`."""
-    lines = text.splitlines()
-    if MARKERS[0] not in lines or MARKERS[1] not in lines:
-        raise ValueError(f"the README needs the lines {MARKERS[0]} and {MARKERS[1]}")
-    a, b = lines.index(MARKERS[0]), lines.index(MARKERS[1])
-    return "\n".join([*lines[: a + 1], *readme_scorecard(), *lines[b:]]) + "\n"
+    """``text`` with its ``scorecard`` block (:func:`quadtrot_env.markdown.replace_block`)
+    replaced by :func:`readme_scorecard`."""
+    return replace_block(text, BLOCK, readme_scorecard())
 
 
 def main(argv: list[str] | None = None) -> None:
