@@ -35,7 +35,7 @@ import numpy as np
 import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
 from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
-from quadtrot_env.evaluation import gait_metrics, run_episode
+from quadtrot_env.evaluation import gait_metrics, max_stance_slip, run_episode
 
 POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
 COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.3, 0.0), (0.0, 0.0, 1.0), (-0.3, 0.0, 0.0), (0.6, 0.0, 0.6), (0.1, 0.0, 0.0))
@@ -47,7 +47,6 @@ SETTLE = 2.0
 TRACK_FRACTION, TRACK_FLOOR = 0.10, 0.05
 """Tracking tolerance per component: ``max(10 % of the command, 0.05)`` (m/s or rad/s)."""
 MAX_RMS_TILT_DEG = 2.0
-PAPER_PERIOD, PAPER_SLIP, FAST_SLIP = 2.0, 0.02, 0.05
 """The trot floors' median stance slip (m/s): 2 cm/s at the paper's 2 s period, 5 cm/s on faster
 trots (as ``benchmarks/bench_gait.py``)."""
 TROT_KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
@@ -93,7 +92,7 @@ def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
         "slope_progress": float(velocity[0] / math.cos(math.radians(cfg.slope_deg)) / command[0])
         if command[0]
         else 0.0,
-        "max_slip_mps": PAPER_SLIP if env.unwrapped.gait.period == PAPER_PERIOD else FAST_SLIP,
+        "max_slip_mps": max_stance_slip(env.unwrapped.gait.period),
         "physics_error": float(traj.physics_error),
         **{k: gait[k] for k in TROT_KEYS},
     }

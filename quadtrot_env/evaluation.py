@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from quadtrot_env import constants as C
+from quadtrot_env.gait import PERIOD_RANGE
 
 
 class Policy(Protocol):
@@ -404,21 +405,20 @@ TROT_DUTY_RANGE = (0.40, 0.65)
 TROT_MIN_DIAGONAL_AGREEMENT = 0.75
 """Least fraction of the time each diagonal pair is in one contact state."""
 TROT_MAX_SLIP_SLOW, TROT_MAX_SLIP_FAST = 0.02, 0.05
-"""Median stance slip allowed (m/s): at the paper's gait (0.1 m/s and slower), and faster."""
-TROT_SLOW_SPEED = 0.1
-"""Commanded speeds (m/s) up to this are held to :data:`TROT_MAX_SLIP_SLOW`."""
+"""Median stance slip allowed (m/s): on the paper's 2 s trot, and on faster trots."""
 
 
-def max_stance_slip(speed: float) -> float:
-    """The trot floors' median stance slip allowed (m/s) at a commanded forward ``speed`` (m/s)."""
-    return TROT_MAX_SLIP_SLOW if speed <= TROT_SLOW_SPEED else TROT_MAX_SLIP_FAST
+def max_stance_slip(gait_period: float) -> float:
+    """The trot floors' median stance slip allowed (m/s) on a trot of ``gait_period`` (s): the
+    cadence, not the forward speed, sets it (a turn or a sideways walk in place trots fast)."""
+    return TROT_MAX_SLIP_SLOW if gait_period >= PERIOD_RANGE[1] - 1e-9 else TROT_MAX_SLIP_FAST
 
 
 def meets_trot_floors(m: dict[str, float], max_slip: float) -> bool:
     """The trot floors of one episode's metrics (issue "The trot must be a trot"): no fall or
     divergence, every swing clears 30 mm above stance, contact duty per foot in [0.40, 0.65],
     diagonal pairs in the same contact state ≥ 75 % of the time, median stance slip ≤ ``max_slip``
-    (m/s; 0.02 at the paper's gait, 0.05 at 0.5 m/s: :func:`max_stance_slip`)."""
+    (m/s; 0.02 on the paper's 2 s trot, 0.05 on faster ones: :func:`max_stance_slip`)."""
     low, high = TROT_DUTY_RANGE
     return bool(
         not (m["fell"] or m["physics_error"])

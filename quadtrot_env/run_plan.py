@@ -85,6 +85,20 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--env-id", choices=ENV_IDS, default=d(ENV_ID), help="the task (default %(default)s)")
     p.add_argument("--seed", type=int, default=d(0))
     p.add_argument(
+        "--seeds",
+        default=d(None),
+        help="a training-seed sweep, e.g. 1-5 or 1,3,7: one run per seed, each in its own process and folder",
+    )
+    p.add_argument("--workers", type=int, default=d(1), help="with --seeds: runs at a time on this machine")
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="",
+        default=d(None),
+        metavar="ADDRESS",
+        help="with --seeds: the runs as Ray tasks (a local Ray, or the cluster at ADDRESS; the cluster extra)",
+    )
+    p.add_argument(
         "--n-envs", type=int, default=d(None), help="parallel envs (robots of one batch, or worker processes)"
     )
     p.add_argument(
@@ -232,6 +246,23 @@ def check_args(args: argparse.Namespace) -> None:
             raise SystemExit(f"--{name.replace('_', '-')} must be a whole number >= {low}; got {value:g}")
     if not 1 <= args.eval_episodes <= MAX_EVAL_EPISODES:
         raise SystemExit(f"--eval-episodes must be in [1, {MAX_EVAL_EPISODES}]; got {args.eval_episodes}")
+
+
+def check_sweep_args(args: argparse.Namespace, given: dict[str, Any] | None) -> None:
+    """A sweep's options make sense together: ``--workers`` and ``--ray`` only with ``--seeds``, not
+    both; ``--seeds`` neither with ``--resume`` (resume each run on its own) nor with ``--seed``
+    (``given``: the options given, when known)."""
+    sweep = args.seeds is not None
+    if not sweep and (args.ray is not None or args.workers != 1):
+        raise SystemExit("--workers and --ray are for a seed sweep: add --seeds, e.g. --seeds 1-5")
+    if args.workers < 1:
+        raise SystemExit(f"--workers must be a whole number >= 1; got {args.workers}")
+    if sweep and args.ray is not None and args.workers != 1:
+        raise SystemExit("--workers and --ray: choose one (Ray places the runs on its own workers)")
+    if sweep and args.resume is not None:
+        raise SystemExit("--seeds and --resume: resume each seed's run on its own (quadtrot train --resume RUN_DIR)")
+    if sweep and given is not None and "seed" in given:
+        raise SystemExit("--seeds and --seed: give one (--seeds runs each of its seeds)")
 
 
 def _freqs(args: argparse.Namespace) -> tuple[int, int, int]:

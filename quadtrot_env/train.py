@@ -16,6 +16,9 @@ Runs are named ``{env}__{algo}__{seed}__{time}``; the run folder holds, as the r
   ``best/`` (the best agent on the held-out seeds);
 * at the end: ``model.zip``, ``vecnormalize.pkl``, ``training_stats.json``, ``training_curve.png``.
 
+``--seeds 1-5`` runs one such run per seed (``--workers N`` at a time, or ``--ray [ADDRESS]`` as
+Ray tasks; :mod:`quadtrot_env.sweep`), each in its own process and folder.
+
 ``--resume RUN_DIR`` continues a run that stopped (even killed with SIGKILL) from its newest
 complete checkpoint (model, VecNormalize, SAC replay buffer), with the run's own env kwargs and
 hyperparameters, counting on (``reset_num_timesteps=False``: the step counter and the checkpoint
@@ -32,6 +35,7 @@ Example (a residual on the PI under pushes; the shipped agents' exact commands a
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import shlex
@@ -50,7 +54,8 @@ from quadtrot_env.agents import (
     require_rl_extra,
     save_agent,
 )
-from quadtrot_env.run_plan import RunPlan, check_args, parse_args, resume_conflicts
+from quadtrot_env.run_plan import RunPlan, build_parser, check_args, check_sweep_args, parse_args, resume_conflicts
+from quadtrot_env.sweep import RUN_DIR_PREFIX, parse_seeds, run_sweep
 from quadtrot_env.train_eval import (
     eval_seeds,
     make_eval_callback,
@@ -129,6 +134,9 @@ def main(argv: list[str] | None = None) -> Path:
     import quadtrot_env  # noqa: F401  (registers QuadTrot-v0 in this process)
 
     check_args(args)
+    check_sweep_args(args, vars(build_parser(defaults=False).parse_args(argv)))
+    if args.seeds is not None:
+        return _sweep(args, argv)
     torch.set_num_threads(args.torch_threads)
     if args.resume is not None:
         run_dir = args.resume
@@ -178,7 +186,20 @@ def main(argv: list[str] | None = None) -> Path:
     plot_training_curve(progress_files(run_dir), run_dir / "training_curve.png")
     venv.close()
     print(json.dumps({"run": run_dir.name, "dir": str(run_dir), **stats}, indent=2))
+    print(f"{RUN_DIR_PREFIX}{run_dir}")
     return run_dir
+
+
+def _sweep(args: argparse.Namespace, argv: list[str]) -> Path:
+    """``--seeds``: every seed's run (:mod:`quadtrot_env.sweep`); returns the runs' parent folder."""
+    try:
+        seeds = parse_seeds(args.seeds)
+        runs = run_sweep(argv, seeds, args.workers, args.ray or None, use_ray=args.ray is not None)
+    except (ValueError, RuntimeError) as error:
+        raise SystemExit(str(error)) from None
+    for seed, run in zip(seeds, runs, strict=True):
+        print(f"seed {seed}: {run}")
+    return args.out
 
 
 def _new_run_dir(out: Path, name: str) -> Path:

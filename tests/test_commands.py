@@ -413,11 +413,12 @@ def test_the_ladder_floor_on_a_command_includes_the_trot_floors():
     """A command run that tracks and stays level but whose diagonal pairs drift apart (49 % together,
     FootPlacementPI at 1 m/s before) misses the ladder's floor; the slip floor is the paper's 2 cm/s
     at its 2 s period and 5 cm/s on faster trots."""
-    from benchmarks.bench_ladder import FAST_SLIP, meets
+    from benchmarks.bench_ladder import meets
+    from quadtrot_env.evaluation import TROT_MAX_SLIP_FAST
 
     trot = {"min_swing_lift_mm": 48.0, "min_duty": 0.45, "max_duty": 0.6, "diagonal_agreement": 0.9}
     m = {"fell": 0.0, "physics_error": 0.0, "worst_error_over_tolerance": 0.5, "rms_roll_deg": 0.4}
-    m |= {"rms_pitch_deg": 0.9, "stance_slip_median_mps": 0.04, "max_slip_mps": FAST_SLIP, **trot}
+    m |= {"rms_pitch_deg": 0.9, "stance_slip_median_mps": 0.04, "max_slip_mps": TROT_MAX_SLIP_FAST, **trot}
     assert meets("commands", m)
     assert not meets("commands", {**m, "diagonal_agreement": 0.49})
     assert not meets("commands", {**m, "min_duty": 0.39})

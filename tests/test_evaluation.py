@@ -184,3 +184,14 @@ def test_start_line_offset_follows_the_heading_at_the_first_step():
     base[:, 0] -= side * np.sin(heading)
     base[:, 1] += side * np.cos(heading)
     assert episode_metrics(_trajectory(base_pos=base, rpy=rpy))["start_line_offset_m"] == pytest.approx(0.01)
+
+
+def test_the_trot_slip_limit_follows_the_cadence_not_the_forward_speed():
+    """A turn in place trots as fast as a brisk walk: it gets the fast trot's slip limit."""
+    import gymnasium as gym
+
+    from quadtrot_env.evaluation import TROT_MAX_SLIP_FAST, TROT_MAX_SLIP_SLOW, max_stance_slip
+
+    assert max_stance_slip(gym.make("QuadTrot-v0").unwrapped.gait.period) == TROT_MAX_SLIP_SLOW
+    turn = gym.make("QuadTrot-v0", forward_speed=0.0, yaw_rate=1.0).unwrapped.gait
+    assert turn.speed == 0.0 and max_stance_slip(turn.period) == TROT_MAX_SLIP_FAST

@@ -67,6 +67,7 @@ MODULE_LAYER: dict[str, str] = {
             "figures",
             "markdown",
             "run_plan",
+            "sweep",
             "train",
             "train_eval",
             "zoo",

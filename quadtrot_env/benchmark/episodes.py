@@ -57,14 +57,17 @@ def run(episode: Episode) -> dict[str, Any]:
         traj = run_episode(env, policy, episode.seed)
         cfg = env.unwrapped.config
         metrics = {k: float(v) for k, v in episode_metrics(traj).items()}
-        metrics.update(_floor_metrics(traj, cfg, float(env.unwrapped.gait.speed), metrics))
+        gait = env.unwrapped.gait
+        metrics.update(_floor_metrics(traj, cfg, float(gait.speed), float(gait.period), metrics))
     finally:
         env.close()
     metrics["passes"] = float(passes(episode.floor, metrics, episode.check_yaw))
     return {"key": episode.key, "metrics": metrics, "trace": _trace(traj) if episode.trace else None}
 
 
-def _floor_metrics(traj: Any, cfg: Any, gait_speed: float, metrics: dict[str, float]) -> dict[str, float]:
+def _floor_metrics(
+    traj: Any, cfg: Any, gait_speed: float, gait_period: float, metrics: dict[str, float]
+) -> dict[str, float]:
     """What the floors read on top of ``metrics`` (:func:`~quadtrot_env.evaluation.episode_metrics`)."""
     from quadtrot_env.evaluation import max_stance_slip, meets_trot_floors
 
@@ -91,7 +94,7 @@ def _floor_metrics(traj: Any, cfg: Any, gait_speed: float, metrics: dict[str, fl
     else:
         out["speed_along_slope_mps"] = out["mean_yaw_rate_radps"] = math.nan
     out["command_speed_mps"], out["command_yaw_rate_radps"] = gait_speed, float(cfg.yaw_rate)
-    out["trots"] = float(meets_trot_floors(metrics, max_stance_slip(gait_speed)))
+    out["trots"] = float(meets_trot_floors(metrics, max_stance_slip(gait_period)))
     return out
 
 
