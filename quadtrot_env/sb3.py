@@ -9,16 +9,26 @@ and ``infos[i]["TimeLimit.truncated"]`` set; rewards are float32. So a run on th
 same observations and rewards as one on ``DummyVecEnv``/``SubprocVecEnv`` with the same seed
 (tested). Per-step ``infos`` are empty dicts except at episode ends (the single env's info keys
 are in :attr:`BatchVecEnv.last_infos`, batched); wrap it in ``VecMonitor`` for episode statistics.
+
+:class:`StepTimer` wraps any ``VecEnv`` and adds up the wall time of its steps, so that a training
+run can say how much of it the env took (``benchmarks/bench_training.py``).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import (
+    VecEnv,
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+    VecEnvWrapper,
+)
 
 from quadtrot_env import ENV_ID, JOYSTICK_ENV_ID
 from quadtrot_env.joystick import QuadTrotJoystickVectorEnv
@@ -99,3 +109,31 @@ class BatchVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None for _ in range(self.num_envs)]
+
+
+class StepTimer(VecEnvWrapper):
+    """The wrapped ``VecEnv`` unchanged, with the wall seconds of its steps added up.
+
+    ``step_s`` is the time from each ``step_async`` to the end of its ``step_wait`` (so wrapped
+    around ``VecNormalize`` it includes the wrappers under it); ``steps`` counts the steps. Resets
+    are not timed: outside of an episode end (which is part of a step) SB3 resets only at the start.
+    """
+
+    def __init__(self, venv: VecEnv):
+        super().__init__(venv)
+        self.step_s = 0.0
+        self.steps = 0
+        self._start = 0.0
+
+    def reset(self) -> VecEnvObs:
+        return self.venv.reset()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._start = time.perf_counter()
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        out = self.venv.step_wait()
+        self.step_s += time.perf_counter() - self._start
+        self.steps += 1
+        return out

@@ -489,3 +489,15 @@ def test_ctrl_c_says_how_to_resume(tmp_path, monkeypatch):
     hp.write_text(TINY_PPO)
     with pytest.raises(SystemExit, match=r"interrupted at 0 env steps.*quadtrot train --resume .*QuadTrot-v0__ppo__0"):
         train_main(["--hyperparams", str(hp), "--out", str(tmp_path / "runs"), "--no-progress", "--eval-freq", "0"])
+
+
+def test_the_fast_batch_hyperparams_change_only_the_batch_shape():
+    """``hyperparams/ppo_batch_fast.yml`` is ``ppo.yml`` in rsl_rl's shape (its comment): 256 robots x
+    32 steps, 5 epochs of 4 minibatches, on both tasks."""
+    fast_file = ROOT / "hyperparams" / "ppo_batch_fast.yml"
+    for env_id in ("QuadTrot-v0", "QuadTrotJoystick-v0"):
+        default, fast = load_hyperparams("ppo", env_id), load_hyperparams("ppo", env_id, path=fast_file)
+        assert (fast["n_envs"], fast["n_steps"], fast["n_epochs"]) == (256, 32, 5)
+        assert fast["n_envs"] * fast["n_steps"] == 4 * fast["batch_size"]
+        shape = ("n_envs", "n_steps", "batch_size", "n_epochs")
+        assert {k: v for k, v in fast.items() if k not in shape} == {k: v for k, v in default.items() if k not in shape}

@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import json
+import time
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -117,3 +119,40 @@ def test_train_vec_subproc_still_runs_worker_envs(tmp_path):
     args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0", "--vec", "subproc"]
     run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 0.3})])
     assert json.loads((run / "training_stats.json").read_text())["env_steps"] >= 64
+
+
+class _SlowEnv(gym.Env):
+    """A one-number env whose step takes at least ``SLEEP_S``."""
+
+    SLEEP_S = 0.005
+    observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(1, np.float32), {}
+
+    def step(self, action):
+        time.sleep(self.SLEEP_S)
+        return np.asarray(action, np.float32), 1.0, False, False, {}
+
+
+def test_step_timer_adds_up_the_wrapped_steps_and_changes_nothing():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from quadtrot_env.sb3 import StepTimer
+
+    timed = StepTimer(DummyVecEnv([_SlowEnv, _SlowEnv]))  # two envs stepped in turn: 2 sleeps a step
+    assert timed.reset().shape == (2, 1) and timed.steps == 0 and timed.step_s == 0.0
+    for i in range(5):
+        obs = timed.step(np.full((2, 1), 0.1 * i, np.float32))[0]
+        np.testing.assert_array_equal(obs, np.full((2, 1), 0.1 * i, np.float32))
+    assert timed.steps == 5
+    assert 5 * 2 * _SlowEnv.SLEEP_S <= timed.step_s < 5 * 2 * _SlowEnv.SLEEP_S + 1.0
+    batch = BatchVecEnv(2, KWARGS)
+    batch.seed(3)
+    outer = StepTimer(VecNormalize(StepTimer(batch)))
+    outer.reset()
+    outer.step(np.zeros((2, 12), np.float32))
+    assert outer.steps == outer.venv.venv.steps == 1 and outer.step_s >= outer.venv.venv.step_s > 0
+    outer.close()
