@@ -253,7 +253,9 @@ def markdown(result: dict[str, Any]) -> list[str]:
         f"Machine: {result['machine']['cpus']} CPUs, **shared with other agents' jobs** (load average "
         f"{load[0][0]:.1f} before, {load[1][0]:.1f} after); torch on {result['torch_threads']} thread(s); "
         f"`QuadTrot-v0`, env kwargs {json.dumps(result['env_kwargs'])}. The load moves the absolute rates "
-        "between runs; the ratio to the env alone, measured right around each PPO run, much less.",
+        "between runs; the ratio to the env alone, measured around each round of each PPO run, less. It still "
+        "reads high under load: other jobs slow the env's two simulation threads more than torch's one. "
+        "Compare recipes within one run.",
         "",
         "| recipe | | env alone, zero action, env steps/s | PPO, env steps/s | **PPO / env alone** | "
         "env alone, the first policy's noise | PPO / that |",
@@ -277,6 +279,22 @@ def markdown(result: dict[str, Any]) -> list[str]:
         p = r["ppo"]
         cells = [f"{p['seconds'][k]:.1f} s ({100 * p['share'][k]:.0f} %)" for k in PARTS]
         md.append(f"| `{name}` | " + " | ".join(cells) + f" | {p['env_step_inside_env_steps_per_s']:,.0f} |")
+    md += [
+        "",
+        "PPO's wall time beyond the env alone's time for the same env steps (zero action), and what it is:",
+        "",
+        "| recipe | wall | env alone, same steps | **beyond** | env step above the env alone | gradient updates | rest |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in result["recipes"].items():
+        p = r["ppo"]
+        alone = p["env_steps"] / r["env_alone"]["env_steps_per_s"]["zero"]
+        env, update = p["seconds"]["env_step"] - alone, p["seconds"]["update"]
+        beyond = p["wall_s"] - alone
+        md.append(
+            f"| `{name}` | {p['wall_s']:.1f} s | {alone:.1f} s | **{beyond:.1f} s** | {env:.1f} s | {update:.1f} s | "
+            f"{beyond - env - update:.1f} s |"
+        )
     if "subproc" in result:
         s = result["subproc"]
         md += [

@@ -1,8 +1,8 @@
 # PPO at the machine's speed on one native batch (`--vec batch`), in rsl_rl's (legged_gym's) shape:
 # 256 robots x 32 steps = 8,192 samples an update, 5 epochs of 4 minibatches of 2,048 (legged_gym:
 # 4,096 envs x 24 steps, 5 epochs, 4 minibatches). Against ppo_batch.yml (64 x 64, 10 epochs of
-# 8 x 512) it does a quarter of the gradient work per env step (5 passes over each sample instead of
-# 10, in 4x larger minibatches: 1 gradient step per 410 env steps instead of per 51) and amortises
+# 8 x 512) it makes half the gradient passes over each sample (5 instead of 10), in 4x larger
+# minibatches (1 gradient step per 410 env steps instead of per 51), and amortises
 # SB3's per-step collection loop over 4x more robots, so PPO runs closer to the env's own rate
 # (benchmarks/results/training_throughput.md). The trade: fewer gradient steps per sample may need
 # more env steps to learn the same; 32-step rollouts (0.32 s) lean on the critic's bootstrap (GAE) as

@@ -58,3 +58,29 @@ def test_a_tiny_timed_ppo_run_splits_its_time_and_runs_the_env_alone_around_it()
     assert alone["noise_std"] == pytest.approx(np.exp(-2.0))
     assert alone["env_steps"] == {"zero": 32, "noise": 32}  # 64 / 2 rounds / 4 per side, both sides
     assert all(rate > 0 for rate in alone["env_steps_per_s"].values())
+
+
+def test_markdown_says_what_ppo_spends_beyond_the_env_alone():
+    seconds = {"env_step": 12.0, "vec_wrappers": 0.5, "inference": 1.0, "buffer_and_loop": 0.5, "update": 6.0}
+    run = {"env_steps": 10_000, "env_steps_per_s": 500.0, "wall_s": 20.0, "seconds": seconds,
+           "share": {k: v / 20.0 for k, v in seconds.items()}, "env_step_inside_env_steps_per_s": 10_000 / 12.0}  # fmt: skip
+    result = {
+        "steps": 10_000,
+        "machine": {"cpus": 2},
+        "load_average_before_after": [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]],
+        "torch_threads": 1,
+        "env_kwargs": {},
+        "command": "python -m benchmarks.bench_training",
+        "recipes": {
+            "r.yml": {
+                "recipe": "2 robots",
+                "env_alone": {"noise_std": 0.03, "env_steps_per_s": {"zero": 1000.0, "noise": 800.0}},
+                "ppo": run,
+                "ratio": {"zero": 0.5, "noise": 0.625},
+            }
+        },
+    }
+    md = "\n".join(bench_training.markdown(result))
+    assert "| **50 %** | 800 (σ 0.030) | 62 % |" in md
+    # 10 s alone: 10 s beyond, of it 2 s env step above the env alone, 6 s updates, 2 s the rest
+    assert "| `r.yml` | 20.0 s | 10.0 s | **10.0 s** | 2.0 s | 6.0 s | 2.0 s |" in md
