@@ -8,10 +8,11 @@ For each recipe (an rl-zoo3 file of ``hyperparams/``, its ``QuadTrot-v0`` entry)
 * **PPO**: SB3 PPO with the recipe (VecNormalize included) on the batch for ``--steps`` env steps,
   in ``--rounds`` calls of ``learn``; env steps/s of its wall time;
 * **the env alone**: a second :class:`quadtrot_env.sb3.BatchVecEnv` of the recipe's ``n_envs``
-  robots stepping the zero action (the trot PPO's first policy stays close to: its action means
-  start at ~0, its noise at e^-3.5 ≈ 0.03), no learning, for ``--steps / rounds / 2`` env steps right
-  before and right after each round, so that a change of the machine's load moves both sides;
-* their ratio.
+  robots, no learning, stepping the zero action (the issue's reference) and Gaussian actions of the
+  recipe's first policy's spread (its action means start at ~0, its noise at ``exp(log_std_init)``,
+  e^-3.5 ≈ 0.03), ``--steps / rounds / 4`` env steps of each right before and right after each round,
+  so that a change of the machine's load moves both sides;
+* their ratios, and PPO's wall time beyond the env alone's for the same env steps.
 
 PPO's wall time is split into the env step (a :class:`~quadtrot_env.sb3.StepTimer` around the
 batch), VecMonitor + VecNormalize (a second StepTimer around VecNormalize, less the first), the
@@ -20,7 +21,8 @@ updates call ``evaluate_actions``, not ``forward``), the rest of the collection 
 tensors, action clipping, the rollout buffer, time-limit bootstrap values, GAE; the rollout's time
 from callbacks at its start and end, less the three above) and the gradient updates (the rest of
 ``learn``). torch runs on one thread (``--torch-threads``): on a 2-core machine shared with other
-jobs, torch's default of one thread per core spends most of an update spinning.
+jobs, torch's default of one thread per core spends most of an update spinning
+(``benchmarks/results/archive/torch_threads/``).
 
 ``--subproc`` adds ``hyperparams/ppo.yml`` on 2 ``SubprocVecEnv`` workers (``quadtrot train --vec
 subproc``), the batch's earlier comparison (floor: the batch ≥ 1.5× its env steps/s).
