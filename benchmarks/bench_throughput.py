@@ -200,6 +200,7 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             p.air_time.copy(),
             p.feet.copy(),
         ),
+        "planned swing": lambda: step_math.planned_swing(setup.plan_swing, p.counters, p.swing, p.swing_f),
         "rewards": lambda: rewards.reward_terms(
             p.motion,
             p.v_command,
@@ -208,7 +209,7 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             ph.actuator_force,
             p.actuators,
             p.contact,
-            p.swing.astype(np.float64),
+            p.swing_f,
             p.feet,
             setup.params,
             setup.reward_scales,

@@ -83,7 +83,7 @@ class TrotSetup:
         t = np.arange(steps) * self.dt
         plan = self.planner.plan(t)
         self.plan_feet = np.ascontiguousarray(plan.position)  # (steps, 4, 3), the trot without a turn
-        self.plan_swing = plan.swing  # (steps, 4)
+        self.plan_swing = np.ascontiguousarray(plan.swing, dtype=bool)  # (steps, 4)
         sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
         self.turn_sigma = np.ascontiguousarray(np.where((t >= cfg.stand_duration)[:, None], sigma, 0.0))  # (steps, 4)
         self.observation_space = self._observation_space()
@@ -238,6 +238,7 @@ class StepPipeline:
         self.contact = np.zeros((n, C.N_LEGS))
         self.foot_force = np.zeros((n, C.N_LEGS))
         self.swing = np.zeros((n, C.N_LEGS), dtype=bool)  # the plan has the foot in the air (this step)
+        self.swing_f = np.zeros((n, C.N_LEGS))  # the same as 1.0/0.0, for the gait reward
         self.v_command = np.zeros((n, 3))  # the command being tracked (0 while standing)
         self.feet = np.zeros((n, C.N_LEGS, FOOT.size))
         self.air_time = np.zeros((n, C.N_LEGS))  # each foot's time aloft so far (s), 0 on the ground
@@ -435,7 +436,10 @@ class StepPipeline:
             self.v_command,
             self.outcome,
         )
-        self.swing = self.planned_swing()  # once a step: the gait reward and info read it
+        # once a step, every robot: the gait reward and info read it
+        if not step_math.planned_swing(setup.plan_swing, self.counters, self.swing, self.swing_f):
+            self.swing[:] = self.planned_swing()
+            self.swing_f[:] = self.swing
         step_math.feet(
             ph.geom_xpos, self.foot_geoms, self.foot_radius, self.contact, setup.params, r, self.last_feet,
             self.air_time, self.feet,
@@ -448,7 +452,7 @@ class StepPipeline:
             ph.actuator_force,
             self.actuators,
             self.contact,
-            self.swing.astype(np.float64),
+            self.swing_f,
             self.feet,
             setup.params,
             setup.reward_scales,

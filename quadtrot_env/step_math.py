@@ -105,6 +105,23 @@ def clip_actions(actions: np.ndarray, out: np.ndarray, rows: np.ndarray) -> int:
 
 
 @njit(cache=True)
+def planned_swing(table: np.ndarray, counters: np.ndarray, swing: np.ndarray, swing_f: np.ndarray) -> bool:
+    """Every robot's planned swing at its step counter, from the plan ``table (steps, 4)`` (bool),
+    into ``swing (n, 4)`` (bool) and ``swing_f`` (the same as 1.0/0.0, for the gait reward);
+    False, and nothing written, when a counter is past the table (the caller plans those steps)."""
+    steps = table.shape[0]
+    for r in range(counters.shape[0]):
+        if counters[r, _C_STEP] >= steps:
+            return False
+    for r in range(counters.shape[0]):
+        k = counters[r, _C_STEP]
+        for leg in range(table.shape[1]):
+            swing[r, leg] = table[k, leg]
+            swing_f[r, leg] = 1.0 if table[k, leg] else 0.0
+    return True
+
+
+@njit(cache=True)
 def foot_targets(
     plan: np.ndarray,
     turn_sigma: np.ndarray,

@@ -323,3 +323,19 @@ def test_layout_names_every_field_once():
         Layout({"x": 0})
     assert OBSERVATION.size == OBS_SIZE and list(OBSERVATION) == list(OBS_SLICES)
     assert MOTION.names[:2] == ("roll", "pitch") and "terminated" in OUTCOME
+
+
+def test_planned_swing_reads_the_plan_table_at_each_counter():
+    from quadtrot_env.tables import COUNTERS
+
+    table = np.array([[True, False, False, True], [False, True, True, False], [True, True, False, False]])
+    counters = np.zeros((2, COUNTERS.size), dtype=np.int64)
+    counters[:, COUNTERS.index("step")] = [2, 0]
+    swing, swing_f = np.zeros((2, 4), dtype=bool), np.zeros((2, 4))
+    assert step_math.planned_swing(table, counters, swing, swing_f)
+    np.testing.assert_array_equal(swing, table[[2, 0]])
+    np.testing.assert_array_equal(swing_f, table[[2, 0]].astype(np.float64))
+    counters[1, COUNTERS.index("step")] = 3  # past the table: nothing written
+    before = swing.copy()
+    assert not step_math.planned_swing(table, counters, swing, swing_f)
+    np.testing.assert_array_equal(swing, before)
