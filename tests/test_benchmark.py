@@ -233,8 +233,8 @@ def test_policy_errors(user_module: Path, tmp_path: Path) -> None:
         policies.resolve("my_policy:missing")
     with pytest.raises(ValueError, match="returned int, not an object with SB3's predict"):
         policies.resolve("my_policy:not_a_policy")
-    with pytest.raises(ValueError, match="ONNX"):
-        policies.resolve(str(tmp_path / "policy.onnx"))
+    with pytest.raises(ValueError, match=r"policy\.onnx"):
+        policies.resolve(str(tmp_path / "policy.onnx"))  # no such file: refused before any work
     with pytest.raises(ValueError, match="named twice"):
         policies.resolve_all(["pi", "pi"])
 

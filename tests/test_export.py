@@ -180,3 +180,21 @@ def test_load_onnx_policy_refuses_missing_unreadable_and_foreign_files(shipped_e
         load_onnx_policy(tmp_path / "foreign.onnx")
     with pytest.raises(ValueError, match="deterministically"):
         load_onnx_policy(out).predict(np.zeros(53), deterministic=False)
+
+
+def test_quadtrot_benchmark_scores_an_exported_agent_on_its_own_settings(shipped_export, tmp_path):
+    from quadtrot_env.benchmark import policies
+
+    path, _ = shipped_export
+    spec = policies.resolve(str(path))
+    assert (spec.name, spec.kind) == ("ppo", "onnx")
+    kwargs = policies.env_kwargs(spec, {"forward_speed": 1.0})
+    assert kwargs["base_policy"] == "pi" and kwargs["forward_speed"] == 1.0 and "scenario" not in kwargs
+    env = gym.make("QuadTrot-v0", **kwargs)
+    obs, _ = env.reset(seed=0)
+    action, _ = policies.build(spec, env).predict(obs)
+    assert action.shape == (12,) and np.all(np.isfinite(action))
+    env.close()
+    (tmp_path / "junk.onnx").write_bytes(b"not onnx")
+    with pytest.raises(ValueError, match=r"junk\.onnx.*not a readable ONNX model"):
+        policies.resolve(str(tmp_path / "junk.onnx"))

@@ -10,7 +10,9 @@ A POLICY is one of:
   with the cell's env (a ``gymnasium`` env) if it takes an argument, else with none. The current
   folder is on the import path.
 
-ONNX files need an exporter (``quadtrot_env.export``) that this version does not have.
+* an ONNX file written by ``quadtrot export`` (:mod:`quadtrot_env.export`; the ``export``
+  extra): like an agent, on its training env's own settings.
+
 A resolved :class:`PolicySpec` is plain data, so it travels to worker processes and Ray tasks,
 which build the policy there (:func:`build`).
 """
@@ -32,7 +34,7 @@ LADDER = ("open-loop", "pi", "foot-placement")
 """The classical ladder, easiest first, by CLI name."""
 AGENT_OWN_KNOBS = ("base_policy", "reward_scales", "frame_skip", "max_foot_offset")
 """The agent's training settings kept under every cell (what it acts through); the cell sets the rest."""
-KINDS = ("classical", "agent", "factory")
+KINDS = ("classical", "agent", "onnx", "factory")
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,9 @@ def resolve(text: str) -> PolicySpec:
         return PolicySpec(text, "classical", text)
     path = Path(text)
     if path.suffix == ".onnx":
-        raise ValueError(f"policy {text!r}: ONNX policies need an exporter (quadtrot_env.export) this version lacks")
+        spec = PolicySpec(path.stem, "onnx", str(path.resolve()))
+        _check_onnx(spec)
+        return spec
     if path.is_dir() or (path.suffix == ".zip" and path.is_file()):
         spec = PolicySpec(path.resolve().name if path.is_dir() else path.stem, "agent", str(path.resolve()))
         _check_agent(spec)
@@ -116,6 +120,34 @@ def _check_agent(spec: PolicySpec) -> None:
         )
 
 
+@functools.lru_cache(maxsize=8)
+def _onnx(target: str) -> Any:
+    from quadtrot_env.export import load_onnx_policy
+
+    return load_onnx_policy(target)
+
+
+def _check_onnx(spec: PolicySpec) -> None:
+    from quadtrot_env.agents import AGENT_ENV_IDS
+    from quadtrot_env.observation import OBS_SIZE
+
+    try:
+        policy = _onnx(spec.target)
+    except (ImportError, OSError, ValueError) as exc:
+        raise ValueError(f"policy {spec.target!r}: {exc}") from None
+    if policy.env_id not in AGENT_ENV_IDS:
+        raise ValueError(f"policy {spec.target!r}: exported for {policy.env_id!r}; the benchmark runs {AGENT_ENV_IDS}")
+    shape = policy.session.get_inputs()[0].shape
+    if shape[-1] != OBS_SIZE:
+        raise ValueError(f"policy {spec.target!r}: observations of {shape[-1]}; QuadTrot-v0 has {OBS_SIZE}")
+
+
+def _own_settings(spec: PolicySpec) -> dict[str, Any]:
+    """An agent's or an exported agent's training settings kept under every cell."""
+    source = _agent(spec.target) if spec.kind == "agent" else _onnx(spec.target)
+    return {k: v for k, v in source.env_kwargs.items() if k in AGENT_OWN_KNOBS}
+
+
 def _factory(spec: PolicySpec) -> Any:
     for entry in spec.path:
         if entry not in sys.path:
@@ -167,10 +199,9 @@ def _check_factory(spec: PolicySpec) -> None:
 
 def env_kwargs(spec: PolicySpec, cell_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The env kwargs of ``spec`` on a cell: the cell's, under an agent's own settings."""
-    if spec.kind != "agent":
+    if spec.kind not in ("agent", "onnx"):
         return dict(cell_kwargs)
-    own = {k: v for k, v in _agent(spec.target).env_kwargs.items() if k in AGENT_OWN_KNOBS}
-    return {**own, **cell_kwargs}
+    return {**_own_settings(spec), **cell_kwargs}
 
 
 def build(spec: PolicySpec, env: Any) -> Any:
@@ -179,6 +210,8 @@ def build(spec: PolicySpec, env: Any) -> Any:
         return _classical()[spec.target](env)
     if spec.kind == "agent":
         return _agent(spec.target)
+    if spec.kind == "onnx":
+        return _onnx(spec.target)
     if spec.kind == "factory":
         return _call_factory(_factory(spec), env)
     raise ValueError(f"policy kind must be one of {KINDS}; got {spec.kind!r}")
