@@ -32,7 +32,6 @@ Loading an SB3 agent unpickles Python objects: only load trusted files.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -41,7 +40,8 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.common import RESULTS, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
+from benchmarks.common import RESULTS, machine, meets_trot_floors, parallel_map, write_results
+from quadtrot_env.benchmark.policies import LADDER
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 EPISODES_FILE = Path("runs") / "rl_statistics" / "episodes.json"
@@ -54,12 +54,11 @@ REPS = 5000
 CI_SIZE = 0.95
 BOOTSTRAP_SEED = 0
 REFERENCE = "pi"
-CLASSICAL = ("open-loop", "pi", "foot-placement")
+CLASSICAL = LADDER
+"""The classical rows: the ladder, by CLI name."""
 YAW_WEIGHT = 0.3
 """Weight of the yaw-rate error (rad/s) in the joystick's tracking score (1 rad/s ≈ 0.3 m/s)."""
 PROFILE_TAUS = np.linspace(0.0, 2.0, 81)
-MAX_SLIP = {"QuadTrot-v0": 0.02, "QuadTrotJoystick-v0": 0.05}
-"""Trot floors' stance slip limit (m/s) per env (see :func:`benchmarks.common.meets_trot_floors`)."""
 
 
 def rms_tilt(m: dict[str, float]) -> float:
@@ -176,36 +175,25 @@ def env_id_of(agents: Sequence[Path]) -> str:
     return env_id
 
 
-@functools.lru_cache(maxsize=2)
-def _agent(agent_dir: str) -> Any:
-    """One load per worker process (loading imports torch and unpickles the model)."""
-    import torch
-
-    from quadtrot_env.agents import load_agent
-
-    torch.set_num_threads(1)  # one core per worker: a tiny MLP, and the workers fill the cores
-    return load_agent(agent_dir)
-
-
-def _classical(name: str) -> Callable[[Any], Any]:
-    from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
-
-    return {"open-loop": OpenLoopTrot, "pi": PIAttitudeController, "foot-placement": FootPlacementPI}[name]
-
-
 def run_episode(env_id: str, task_index: int, policy: str, seed: int) -> dict[str, float]:
-    """One held-out episode of ``policy`` (a classical name or an agent folder) on a task."""
-    from quadtrot_env.config import SCENARIO_KNOBS
+    """One held-out episode of ``policy`` (a classical name or an agent folder) on a task, as
+    ``quadtrot benchmark`` builds it (:mod:`quadtrot_env.benchmark.policies`: an agent keeps its
+    own settings under the task's world)."""
+    import gymnasium as gym
+
+    import quadtrot_env  # noqa: F401  (registers the envs)
+    from quadtrot_env.benchmark import policies
+    from quadtrot_env.evaluation import max_stance_slip, score_episode
 
     task = TASKS[env_id][task_index]
-    if policy in CLASSICAL:
-        kwargs, build = dict(task.env_kwargs), _classical(policy)
-    else:
-        agent = _agent(policy)
-        own = {k: v for k, v in agent.env_kwargs.items() if k not in SCENARIO_KNOBS}
-        kwargs, build = {**own, **task.env_kwargs}, (lambda env: agent)
-    (m,) = scored_episodes(kwargs, build, [seed], env_id=env_id)
-    return m | {"score": task.score(m), "trots": float(meets_trot_floors(m, MAX_SLIP[env_id]))}
+    spec = policies.resolve(policy)
+    env = gym.make(env_id, **policies.env_kwargs(spec, task.env_kwargs))
+    try:
+        m = score_episode(env, policies.build(spec, env), seed)
+        slip = max_stance_slip(env.unwrapped.gait.period)
+    finally:
+        env.close()
+    return m | {"score": task.score(m), "trots": float(meets_trot_floors(m, slip))}
 
 
 def collect(env_id: str, policies: list[str], episodes: int, workers: int) -> dict[str, np.ndarray]:
@@ -267,12 +255,14 @@ def eval_references(env_id: str, agent: str) -> dict[str, float]:
     import gymnasium as gym
 
     from quadtrot_env.agents import load_agent
+    from quadtrot_env.benchmark import policies
     from quadtrot_env.train_eval import DEFAULT_EVAL_EPISODES, EVAL_TASKS, eval_seeds
 
     task = EVAL_TASKS[env_id]
     env = gym.make(env_id, **{**load_agent(agent).env_kwargs, "base_policy": "trot"})
+    seeds = eval_seeds(DEFAULT_EVAL_EPISODES)
     try:
-        return {c: task.score(env, _classical(c)(env), eval_seeds(DEFAULT_EVAL_EPISODES))[task.key] for c in CLASSICAL}
+        return {c: task.score(env, policies.build(policies.resolve(c), env), seeds)[task.key] for c in CLASSICAL}
     finally:
         env.close()
 

@@ -114,7 +114,7 @@ class TrotSetup:
 
     def planned_swing(self, steps: np.ndarray) -> np.ndarray:
         """Which feet the plan has in the air at control steps ``steps (n,)``, ``(n, 4)`` bool."""
-        if (steps < len(self.plan_swing)).all():  # the method: np.all's dispatch costs ~10 µs a step
+        if (steps < len(self.plan_swing)).all():
             return self.plan_swing[steps]
         return self.planner.plan(steps * self.dt).swing
 

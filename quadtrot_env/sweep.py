@@ -69,8 +69,9 @@ def train_one(argv: list[str]) -> Path:
     return Path(lines[-1].removeprefix(RUN_DIR_PREFIX))
 
 
-def run_sweep(argv: Sequence[str], seeds: list[int], workers: int = 1, ray_address: str | None = None, *,
-              use_ray: bool = False) -> list[Path]:  # fmt: skip
+def run_sweep(
+    argv: Sequence[str], seeds: list[int], workers: int = 1, ray_address: str | None = None, *, use_ray: bool = False
+) -> list[Path]:
     """Every seed's run (see the module docstring); their run folders, in seed order."""
     jobs = [seed_argv(argv, s) for s in seeds]
     if use_ray:
