@@ -1,9 +1,10 @@
 """RL agents against the classical controllers, with the statistics of Agarwal et al. (2021, rliable).
 
-Usage: python -m benchmarks.rl_statistics [--methods NAME=DIR ...] [--episodes 10] [--workers 2]
+Usage: python -m benchmarks.rl_statistics [--env-id ID] [--methods NAME=DIR ...] [--episodes 10] [--workers 2]
 
 A *method* is a folder of agents, one ``seed_*`` folder per training seed (default: every such
-folder under ``benchmarks/agents``). All agents of a run must be for one env id; the *tasks* are
+folder under ``benchmarks/agents`` whose agents are for ``--env-id``, ``QuadTrot-v0`` unless told).
+All agents of a run must be for one env id; the *tasks* are
 that env's cases (:data:`TASKS`), each with a raw score where lower is better (RMS tilt in deg on
 ``QuadTrot-v0``; tracking error ``e_v + 0.3·e_ω`` on the joystick, with ``e_v`` the mean planar
 velocity error in m/s and ``e_ω`` the mean yaw-rate error in rad/s over the trot). The classical
@@ -24,8 +25,10 @@ Statistics (all from rliable):
 * the probability of improvement ``P(method > controller)`` (Mann-Whitney over training seeds,
   averaged over tasks) with its interval, and performance profiles (fraction of runs above τ).
 
-Writes ``benchmarks/results/rl_statistics.{json,md}`` and ``rl_statistics_{iqm,profile}.png``;
-``--readme README.md`` renders README's table from that JSON.
+Writes ``benchmarks/results/{stem}.{json,md}`` and ``{stem}_{iqm,profile,curves}.png``, with the stem
+of the env id (:data:`STEMS`); the curves are the in-training evaluations with the classical
+controllers' scores on the same seeds as lines. ``--readme README.md`` renders README's table of
+every result it has a block for (``<!-- rl-statistics -->``, ``<!-- rl-statistics-joystick -->``).
 Loading an SB3 agent unpickles Python objects: only load trusted files.
 """
 
@@ -41,11 +44,14 @@ from typing import Any
 import numpy as np
 
 from benchmarks.common import RESULTS, machine, meets_trot_floors, parallel_map, write_results
+from quadtrot_env import ENV_ID, JOYSTICK_ENV_ID
 from quadtrot_env.benchmark.policies import LADDER
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
-EPISODES_FILE = Path("runs") / "rl_statistics" / "episodes.json"
-"""Where the episodes' scores are kept (a run artifact), for ``--reuse``."""
+STEMS = {ENV_ID: "rl_statistics", JOYSTICK_ENV_ID: "rl_statistics_joystick"}
+"""Per env id, the stem of its result files, its README block (``_`` as ``-``) and its episodes file."""
+EPISODE_METRICS = ("score", "fell", "trots", "rms_attitude_deg")
+"""What :func:`collect` keeps of every episode."""
 HELD_OUT_SEEDS = 9000
 """First held-out seed (used by no tuning, training or other benchmark)."""
 EPISODES = 10
@@ -205,8 +211,13 @@ def collect(env_id: str, policies: list[str], episodes: int, workers: int) -> di
     out = {}
     for p in policies:
         grid = [[next(rows) for _ in seeds] for _ in range(n_tasks)]
-        out[p] = {k: np.array([[m[k] for m in task] for task in grid]) for k in ("score", "fell", "trots")}
+        out[p] = {k: np.array([[m[k] for m in task] for task in grid]) for k in EPISODE_METRICS}
     return out
+
+
+def episodes_file(env_id: str) -> Path:
+    """Where the episodes' scores of an env id are kept (a run artifact), for ``--reuse``."""
+    return Path("runs") / STEMS[env_id] / "episodes.json"
 
 
 # --- learning curves ---------------------------------------------------------------------------------
@@ -334,11 +345,17 @@ def statistics(
 
 
 def _outcomes(env_id: str, runs: list[dict[str, np.ndarray]]) -> dict[str, Any]:
-    """Raw score per task (mean over runs and episodes), falls and the share of trotting episodes."""
+    """Raw score and RMS tilt per task (means over runs and episodes), falls and the share of
+    trotting episodes."""
+    names = [t.name for t in TASKS[env_id]]
     fell = np.concatenate([r["fell"].ravel() for r in runs])
-    raw = np.mean([r["score"].mean(axis=1) for r in runs], axis=0)
+
+    def per_task(key: str) -> dict[str, float]:
+        return dict(zip(names, np.mean([r[key].mean(axis=1) for r in runs], axis=0).tolist(), strict=True))
+
     return {
-        "raw_per_task": dict(zip((t.name for t in TASKS[env_id]), raw.tolist(), strict=True)),
+        "raw_per_task": per_task("score"),
+        "rms_tilt_deg_per_task": per_task("rms_attitude_deg"),
         "falls": int(fell.sum()),
         "episodes": int(fell.size),
         "trot_fraction": float(np.mean([r["trots"].mean() for r in runs])),
@@ -358,28 +375,46 @@ def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Seq
         "",
         "| policy | training seeds | IQM [95 % CI] | per-seed scores | falls | trots | "
         + " | ".join(f"raw {t}" for t in tasks)
+        + " | "
+        + " | ".join(f"RMS tilt {t} (deg)" for t in tasks)
         + " |",
-        "|---" * (6 + len(tasks)) + "|",
+        "|---" * (6 + 2 * len(tasks)) + "|",
     ]
     for name, row in rows.items():
         lo_ci, hi_ci = row["ci95"]
         seeds = ", ".join(f"{s:.3f}" for s in row["scores"])
         raw = " | ".join(f"{row['raw_per_task'][t]:.3f}" for t in tasks)
+        tilt = " | ".join(f"{row['rms_tilt_deg_per_task'][t]:.2f}" for t in tasks)
         lines.append(
             f"| {name} | {row['training_seeds'] or '-'} | {row['iqm']:.3f} [{lo_ci:.3f}, {hi_ci:.3f}] | {seeds} | "
-            f"{row['falls']}/{row['episodes']} | {100 * row['trot_fraction']:.0f} % | {raw} |"
+            f"{row['falls']}/{row['episodes']} | {100 * row['trot_fraction']:.0f} % | {raw} | {tilt} |"
         )
     lines += ["", "| method | P(method > controller) [95 % CI] |", "|---|---|"]
     for name, row in rows.items():
         for c, p in row.get("probability_of_improvement", {}).items():
             lines.append(f"| {name} vs {c} | {p['p']:.2f} [{p['ci95'][0]:.2f}, {p['ci95'][1]:.2f}] |")
-    lines += ["", *(f"![{f}]({f})" for f in figures), "", "Produced by `python -m benchmarks.rl_statistics`."]
+    for name, t in result.get("time_to_beat", {}).items():
+        if t is not None:
+            lines.append(
+                f"| {name}: first beats | " + "; ".join(_beat_text(c, v) for c, v in t.items() if c != "key") + " |"
+            )
+    command = "python -m benchmarks.rl_statistics" + ("" if result["task"] == ENV_ID else f" --env-id {result['task']}")
+    lines += ["", *(f"![{f}]({f})" for f in figures), "", f"Produced by `{command}`."]
     return lines
 
 
+def _beat_text(controller: str, when: dict[str, float] | None) -> str:
+    if when is None:
+        return f"{controller} never (in-training evaluation IQM)"
+    return f"{controller} at {when['env_steps']:,.0f} env steps ({when['wall_s'] / 60:.0f} min)"
+
+
 LABELS = {"open-loop": "open loop", "pi": "PI", "foot-placement": "FootPlacementPI"}
-README_BLOCK = "rl-statistics"
-"""The README's block (:mod:`quadtrot_env.markdown`) that :func:`readme_table` fills."""
+
+
+def readme_block(env_id: str) -> str:
+    """The README's block (:mod:`quadtrot_env.markdown`) that :func:`readme_table` fills for an env id."""
+    return STEMS[env_id].replace("_", "-")
 
 
 def readme_table(result: dict[str, Any]) -> list[str]:
@@ -388,9 +423,10 @@ def readme_table(result: dict[str, Any]) -> list[str]:
     tasks = result["tasks"]
     head = f"| policy | IQM [95 % CI] | {' / '.join(tasks)} | episodes that trot | falls | P(> {LABELS[REFERENCE]}) |"
     lines = [head, "|---|---|---|---|---|---|"]
+    digits = 3 if result["task"] == JOYSTICK_ENV_ID else 2  # tracking errors of 0.1 m/s, tilts of 1 deg
     for name, row in result["methods"].items():
         label = LABELS.get(name, f"{name}, {row['training_seeds']} seeds")
-        raw = " / ".join(f"{row['raw_per_task'][t]:.2f}" for t in tasks)
+        raw = " / ".join(f"{row['raw_per_task'][t]:.{digits}f}" for t in tasks)
         p = row.get("probability_of_improvement", {}).get(REFERENCE)
         better = f"{p['p']:.2f} [{p['ci95'][0]:.2f}, {p['ci95'][1]:.2f}]" if p else "-"
         lines.append(
@@ -403,7 +439,7 @@ def readme_table(result: dict[str, Any]) -> list[str]:
 def render_readme(text: str, result: dict[str, Any]) -> str:
     from quadtrot_env.markdown import replace_block
 
-    return replace_block(text, README_BLOCK, readme_table(result))
+    return replace_block(text, readme_block(result["task"]), readme_table(result))
 
 
 def plot_iqm(result: dict[str, Any], path: Path) -> None:
@@ -442,10 +478,50 @@ def plot_profiles(matrices: dict[str, np.ndarray], path: Path) -> None:
     plt.close(fig)
 
 
-def parse_methods(specs: Sequence[str] | None) -> dict[str, list[Path]]:
-    """``NAME=DIR`` pairs (DIR holds ``seed_*`` agents); every method under :data:`AGENT_ROOT` when none."""
+def plot_curves(env_id: str, methods: dict[str, list[str]], references: dict[str, float], path: Path) -> None:
+    """Each method's in-training evaluations against env steps (its seeds thin, their IQM thick) with
+    each classical controller's score on the same evaluation seeds as a horizontal line."""
+    import matplotlib.pyplot as plt
+
+    from quadtrot_env.train_eval import EVAL_TASKS
+
+    key = EVAL_TASKS[env_id].key
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for k, (name, agents) in enumerate(methods.items()):
+        color = f"C{k}"
+        curves = [learning_curve(Path(a), key) for a in agents]
+        for c in curves:
+            if len(c):
+                ax.plot(c[:, 0], c[:, 2], color=color, lw=0.6, alpha=0.4)
+        n = min(len(c) for c in curves)
+        if n:
+            steps = np.median([c[:n, 0] for c in curves], axis=0)
+            ax.plot(steps, [iqm(np.array([c[i, 2] for c in curves])) for i in range(n)], color=color, lw=2, label=name)
+    for k, (controller, score) in enumerate(references.items()):
+        ax.axhline(score, color="k", lw=1, ls=("--", ":", "-.")[k % 3], label=LABELS.get(controller, controller))
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(f"in-training evaluation: {key} (lower is better)")
+    ax.set_title(f"{env_id}: learning curves (IQM over training seeds)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def agents_for(env_id: str, root: Path = AGENT_ROOT) -> dict[str, list[Path]]:
+    """The methods under ``root`` whose agents are for ``env_id``."""
+    return {
+        name: agents
+        for name, agents in methods_under(root).items()
+        if {(a / "env_id.txt").read_text().strip() for a in agents} == {env_id}
+    }
+
+
+def parse_methods(specs: Sequence[str] | None, env_id: str = ENV_ID) -> dict[str, list[Path]]:
+    """``NAME=DIR`` pairs (DIR holds ``seed_*`` agents); every method under :data:`AGENT_ROOT` for
+    ``env_id`` when none."""
     if not specs:
-        return methods_under(AGENT_ROOT)
+        return agents_for(env_id)
     out = {}
     for spec in specs:
         name, sep, folder = spec.partition("=")
@@ -460,44 +536,55 @@ def parse_methods(specs: Sequence[str] | None) -> dict[str, list[Path]]:
 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--methods", nargs="*", help="NAME=DIR pairs (default: every method in benchmarks/agents)")
+    parser.add_argument("--env-id", choices=sorted(STEMS), default=ENV_ID, help="the task (default %(default)s)")
+    parser.add_argument(
+        "--methods", nargs="*", help="NAME=DIR pairs (default: every method in benchmarks/agents for --env-id)"
+    )
     parser.add_argument("--episodes", type=int, default=EPISODES, help="held-out episodes per task and policy")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--reps", type=int, default=REPS, help="bootstrap replications")
     parser.add_argument("--out", type=Path, default=RESULTS)
-    parser.add_argument("--episodes-file", type=Path, default=EPISODES_FILE, help="where the episodes' scores are kept")
+    parser.add_argument("--episodes-file", type=Path, help="where the episodes' scores are kept (runs/{stem}/)")
     parser.add_argument("--reuse", action="store_true", help="recompute the statistics from --episodes-file")
     parser.add_argument("--readme", type=Path, help="only render this README's table from --out's JSON (no run)")
     args = parser.parse_args(argv)
     if args.readme is not None:
-        result = json.loads((args.out / "rl_statistics.json").read_text())
-        args.readme.write_text(render_readme(args.readme.read_text(), result))
-        print(f"wrote the {README_BLOCK} table in {args.readme}")
+        text = args.readme.read_text()
+        for env_id, stem in STEMS.items():
+            if f"<!-- {readme_block(env_id)} -->" in text and (args.out / f"{stem}.json").is_file():
+                text = render_readme(text, json.loads((args.out / f"{stem}.json").read_text()))
+                print(f"wrote the {readme_block(env_id)} table in {args.readme}")
+        args.readme.write_text(text)
         return
     if args.episodes < 2:
         parser.error(f"--episodes must be >= 2 (a bootstrap needs two); got {args.episodes}")
-    paths = parse_methods(args.methods)
+    paths = parse_methods(args.methods, args.env_id)
     if not paths:
-        parser.error(f"no agents found under {AGENT_ROOT}; name them with --methods NAME=DIR")
+        parser.error(f"no agents for {args.env_id} under {AGENT_ROOT}; name them with --methods NAME=DIR")
     env_id = env_id_of([a for agents in paths.values() for a in agents])
+    stem, kept = STEMS[env_id], args.episodes_file or episodes_file(env_id)
     methods = {name: [str(a) for a in agents] for name, agents in paths.items()}
     policies = [*CLASSICAL, *(a for agents in methods.values() for a in agents)]
     if args.reuse:
-        episodes = load_episodes(args.episodes_file, policies)
+        episodes = load_episodes(kept, policies)
     else:
         episodes = collect(env_id, policies, args.episodes, args.workers)
-        save_episodes(args.episodes_file, episodes)
+        save_episodes(kept, episodes)
     result = statistics(env_id, methods, episodes, args.reps)
+    figures = [f"{stem}_iqm.png", f"{stem}_profile.png"]
+    args.out.mkdir(parents=True, exist_ok=True)
     if logged(methods):
         first = next(iter(methods.values()))[0]
-        result["time_to_beat"] = curve_statistics(env_id, methods, eval_references(env_id, first))
+        references = eval_references(env_id, first)
+        result["time_to_beat"] = curve_statistics(env_id, methods, references)
+        result["eval_references"] = references
+        figures.append(f"{stem}_curves.png")
+        plot_curves(env_id, methods, references, args.out / figures[2])
     result["machine"] = machine()
     result["methods_from"] = {name: [Path(a).name for a in agents] for name, agents in methods.items()}
-    args.out.mkdir(parents=True, exist_ok=True)
-    figures = ["rl_statistics_iqm.png", "rl_statistics_profile.png"]
     plot_iqm(result, args.out / figures[0])
     plot_profiles({k: np.array(v["score_matrix"]) for k, v in result["methods"].items()}, args.out / figures[1])
-    write_results("rl_statistics", result, markdown(result, methods, figures), args.out)
+    write_results(stem, result, markdown(result, methods, figures), args.out)
 
 
 if __name__ == "__main__":

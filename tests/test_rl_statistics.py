@@ -67,15 +67,24 @@ def test_profile_counts_scores_above_each_tau():
     assert ci.shape == (2, len(rs.PROFILE_TAUS)) and np.all(ci[0] <= point) and np.all(point <= ci[1])
 
 
-def _episodes(score: np.ndarray, fell: float = 0.0) -> dict[str, np.ndarray]:
-    return {"score": score, "fell": np.full_like(score, fell), "trots": np.ones_like(score)}
+def _episodes(score: np.ndarray, fell: float = 0.0, tilt: float = 1.0) -> dict[str, np.ndarray]:
+    return {
+        "score": score,
+        "fell": np.full_like(score, fell),
+        "trots": np.ones_like(score),
+        "rms_attitude_deg": np.full_like(score, tilt),
+    }
 
 
 def test_statistics_table_reproduces_from_its_own_scores():
     """Two tasks, 4 held-out episodes; the PI scores (1, 2) raw, a method of 5 seeds half of that."""
     tasks = len(rs.TASKS["QuadTrot-v0"])
     pi = np.tile(np.arange(1.0, tasks + 1)[:, None], (1, 4))
-    episodes = {"pi": _episodes(pi), "open-loop": _episodes(4 * pi), "foot-placement": _episodes(pi, fell=1.0)}
+    episodes = {
+        "pi": _episodes(pi),
+        "open-loop": _episodes(4 * pi),
+        "foot-placement": _episodes(pi, fell=1.0, tilt=2.5),
+    }
     agents = [f"seed_{k}" for k in range(5)]
     for k, a in enumerate(agents):
         episodes[a] = _episodes(pi / (2.0 + 0.1 * k))
@@ -84,6 +93,7 @@ def test_statistics_table_reproduces_from_its_own_scores():
     assert rows["pi"]["iqm"] == pytest.approx(1.0) and rows["pi"]["scores"] == [pytest.approx(1.0)]
     assert rows["open-loop"]["iqm"] == pytest.approx(0.25)
     assert rows["foot-placement"]["falls"] == rows["foot-placement"]["episodes"] == 4 * tasks
+    assert rows["foot-placement"]["rms_tilt_deg_per_task"] == dict.fromkeys(result["tasks"], 2.5)
     m = rows["m"]
     assert m["kind"] == "rl" and m["training_seeds"] == 5
     np.testing.assert_allclose(m["scores"], [2.0, 2.1, 2.2, 2.3, 2.4])
@@ -158,3 +168,35 @@ def test_the_readme_table_is_rendered_from_the_committed_result():
     result = json.loads((root / "benchmarks" / "results" / "rl_statistics.json").read_text())
     text = (root / "README.md").read_text()
     assert rs.render_readme(text, result) == text, "render it: python -m benchmarks.rl_statistics --readme README.md"
+
+
+def _agent(folder, env_id: str) -> None:
+    folder.mkdir(parents=True)
+    (folder / "model.zip").write_bytes(b"")
+    (folder / "env_id.txt").write_text(env_id + "\n")
+
+
+def test_methods_are_found_per_env_id(tmp_path):
+    _agent(tmp_path / "tilt" / "seed_1", "QuadTrot-v0")
+    _agent(tmp_path / "joy" / "seed_1", "QuadTrotJoystick-v0")
+    _agent(tmp_path / "joy" / "seed_2", "QuadTrotJoystick-v0")
+    assert rs.agents_for("QuadTrotJoystick-v0", tmp_path) == {"joy": [tmp_path / "joy" / f"seed_{k}" for k in (1, 2)]}
+    assert list(rs.agents_for("QuadTrot-v0", tmp_path)) == ["tilt"]
+    assert rs.readme_block("QuadTrotJoystick-v0") == "rl-statistics-joystick"
+    assert rs.episodes_file("QuadTrotJoystick-v0").parent.name == "rl_statistics_joystick"
+
+
+def test_learning_curves_are_drawn_with_the_controllers_as_lines(tmp_path):
+    pytest.importorskip("matplotlib")
+    for k in (1, 2):
+        run = tmp_path / f"seed_{k}"
+        run.mkdir()
+        (run / "progress.csv").write_text(
+            "time/total_timesteps,time/time_elapsed,eval/agent_tracking_error_mps\n"
+            f"1000,10,{0.3 / k}\n2000,20,{0.2 / k}\n"
+        )
+    out = tmp_path / "curves.png"
+    rs.plot_curves(
+        "QuadTrotJoystick-v0", {"m": [str(tmp_path / "seed_1"), str(tmp_path / "seed_2")]}, {"pi": 0.25}, out
+    )
+    assert out.stat().st_size > 1000
