@@ -30,7 +30,11 @@ TRACE_SECONDS = 6.0
 
 @dataclass(frozen=True)
 class Episode:
-    """One episode of one policy: ``key`` names it in the results (``policy|cell|seed``)."""
+    """One episode of one policy: ``key`` names it in the results (``policy|cell|seed``).
+
+    ``trace`` keeps the last :data:`TRACE_SECONDS` in the record; ``trajectory`` keeps the whole
+    :class:`~quadtrot_env.evaluation.Trajectory` (``record["trajectory"]``), for a study that
+    measures more than the metrics (such a record is not JSON)."""
 
     key: str
     policy: policies.PolicySpec
@@ -41,10 +45,12 @@ class Episode:
     floor: str
     check_yaw: bool = False
     trace: bool = False
+    trajectory: bool = False
 
 
 def run(episode: Episode) -> dict[str, Any]:
-    """Run ``episode``: ``{"key", "metrics", "trace"}`` (``trace`` ``None`` unless asked for)."""
+    """Run ``episode``: ``{"key", "metrics", "trace"}`` (``trace`` ``None`` unless asked for), and
+    ``"trajectory"`` where asked for."""
     import gymnasium as gym
 
     import controllers  # noqa: F401  (registers base_policy="pi" for residual agents)
@@ -62,7 +68,10 @@ def run(episode: Episode) -> dict[str, Any]:
     finally:
         env.close()
     metrics["passes"] = float(passes(episode.floor, metrics, episode.check_yaw))
-    return {"key": episode.key, "metrics": metrics, "trace": _trace(traj) if episode.trace else None}
+    record = {"key": episode.key, "metrics": metrics, "trace": _trace(traj) if episode.trace else None}
+    if episode.trajectory:
+        record["trajectory"] = traj
+    return record
 
 
 def _floor_metrics(

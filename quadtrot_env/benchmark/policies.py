@@ -13,6 +13,9 @@ A POLICY is one of:
 * an ONNX file written by ``quadtrot export`` (:mod:`quadtrot_env.export`; the ``export``
   extra): like an agent, on its training env's own settings.
 
+A study in ``benchmarks/`` also runs a classical controller with settings other than its defaults
+(:func:`classical`, a spec's ``config``).
+
 A resolved :class:`PolicySpec` is plain data, so it travels to worker processes and Ray tasks,
 which build the policy there (:func:`build`).
 """
@@ -24,7 +27,8 @@ import importlib
 import inspect
 import os
 import sys
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,18 +44,45 @@ KINDS = ("classical", "agent", "onnx", "factory")
 @dataclass(frozen=True)
 class PolicySpec:
     """A policy by ``kind`` and ``target`` (name, agent path or ``module:factory``), shown as
-    ``name``; ``path`` is the import path a worker needs for a factory."""
+    ``name``; ``path`` is the import path a worker needs for a factory; ``config`` a classical
+    controller's settings changed from its defaults (:func:`classical`)."""
 
     name: str
     kind: str
     target: str
     path: tuple[str, ...] = ()
+    config: Mapping[str, Any] = field(default_factory=dict)
 
 
 def _classical() -> dict[str, Any]:
     from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 
     return dict(zip(LADDER, (OpenLoopTrot, PIAttitudeController, FootPlacementPI), strict=True))
+
+
+def _classical_config(target: str, changes: Mapping[str, Any]) -> Any:
+    """The controller config of ``changes`` on ``target``'s defaults; ``None`` (the defaults) for none."""
+    from controllers import FootPlacementConfig, PIConfig
+
+    if not changes:
+        return None
+    if target not in ("pi", "foot-placement"):
+        raise ValueError(f"policy {target!r} has no settings to change; got {dict(changes)}")
+    try:
+        return PIConfig(**changes) if target == "pi" else FootPlacementConfig.from_dict(changes)
+    except TypeError as exc:  # a field the config does not have
+        raise ValueError(f"policy {target!r}: {exc}") from None
+
+
+def classical(target: str, config: Mapping[str, Any] | None = None, name: str | None = None) -> PolicySpec:
+    """A ladder controller (``target``, one of :data:`LADDER`) with ``config`` changed from its
+    defaults: ``PIConfig`` fields for ``pi``, :meth:`~controllers.FootPlacementConfig.from_dict`'s
+    nested changes for ``foot-placement``. Checked here: a bad field fails before any episode runs."""
+    if target not in LADDER:
+        raise ValueError(f"a classical policy is one of {list(LADDER)}; got {target!r}")
+    changes = dict(config or {})
+    _classical_config(target, changes)
+    return PolicySpec(name or target, "classical", target, config=changes)
 
 
 def resolve(text: str) -> PolicySpec:
@@ -207,7 +238,9 @@ def env_kwargs(spec: PolicySpec, cell_kwargs: dict[str, Any]) -> dict[str, Any]:
 def build(spec: PolicySpec, env: Any) -> Any:
     """The policy of ``spec`` for ``env`` (in whatever process runs the episode)."""
     if spec.kind == "classical":
-        return _classical()[spec.target](env)
+        config = _classical_config(spec.target, spec.config)
+        controller = _classical()[spec.target]
+        return controller(env) if config is None else controller(env, config)
     if spec.kind == "agent":
         return _agent(spec.target)
     if spec.kind == "onnx":

@@ -144,6 +144,29 @@ class Processes:
         self.pool.shutdown(cancel_futures=True)
 
 
+def run_episodes(
+    episodes: Sequence[ep.Episode], workers: int = 1, desc: str = "episodes", progress: bool = True
+) -> list[dict[str, Any]]:
+    """Each episode's record (:func:`~quadtrot_env.benchmark.episodes.run`), in the order of
+    ``episodes`` whatever order they finish in, on ``workers`` local processes (1: this one)."""
+    from tqdm.auto import tqdm
+
+    keys = [e.key for e in episodes]
+    if len(set(keys)) != len(keys):
+        raise ValueError(f"episode keys must be unique; {len(keys) - len(set(keys))} repeat")
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1; got {workers}")
+    engine = Processes(workers) if workers > 1 and len(episodes) > 1 else None
+    done: dict[str, dict[str, Any]] = {}
+    try:
+        for record in tqdm((engine or _serial)(episodes), total=len(keys), desc=desc, disable=not progress):
+            done[record["key"]] = record
+    finally:
+        if engine is not None:
+            engine.close()
+    return [done[k] for k in keys]
+
+
 def check_ray(address: str | None) -> None:
     """A ValueError, before any work, where Ray is missing or ``address`` (``host:port``, or
     ``ray://host:port``) does not answer; ``None`` (a local Ray) and ``"auto"`` are not probed."""
