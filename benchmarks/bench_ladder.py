@@ -29,15 +29,16 @@ import argparse
 import math
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
-import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import machine, meets_trot_floors, parallel_map, write_results
-from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
-from quadtrot_env.evaluation import gait_metrics, max_stance_slip, run_episode
+from benchmarks.common import machine, meets_trot_floors, write_results
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.runner import run_episodes
+from quadtrot_env.evaluation import Trajectory, max_stance_slip
 
-POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
+POLICIES = dict(zip(("open_loop", "pi", "foot_placement"), policies.LADDER, strict=True))
+"""The table's policy names and the ladder's (:mod:`quadtrot_env.benchmark.policies`)."""
 COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.3, 0.0), (0.0, 0.0, 1.0), (-0.3, 0.0, 0.0), (0.6, 0.0, 0.6), (0.1, 0.0, 0.0))
 """The issue's commands (vx m/s, vy m/s, ωz rad/s)."""
 COMMAND_DURATION = 10.0
@@ -63,14 +64,39 @@ PARTS = {
 }
 
 
-def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
-    """One episode's measures (see the module doc)."""
-    env = gym.make("QuadTrot-v0", **kwargs)
-    cfg = env.unwrapped.config
-    traj = run_episode(env, POLICIES[policy](env), seed)
-    command = np.array(env.unwrapped.setup.command)
-    env.close()
-    late = traj.time >= cfg.stand_duration + SETTLE
+def episodes(parts: list[str], names: list[str], seeds: list[int]) -> list[Episode]:
+    """Every (part, case, policy, seed) episode, keyed ``part|case|policy|seed``, keeping its trajectory."""
+    return [
+        Episode(
+            f"{part}|{i}|{p}|{s}",
+            policies.resolve(POLICIES[p]),
+            f"{part}_{i}",
+            "QuadTrot-v0",
+            kwargs,
+            s,
+            "survive",
+            trajectory=True,
+        )
+        for part in parts
+        for i, kwargs in enumerate(PARTS[part])
+        for p in names
+        for s in seeds
+    ]
+
+
+def command_of(kwargs: dict[str, Any], metrics: dict[str, float]) -> np.ndarray:
+    """The episode's command (vx, vy, ωz) as the env sets it: ``forward_speed`` or, without it, the
+    gait's own speed (the record's ``command_speed_mps``)."""
+    forward = kwargs.get("forward_speed", metrics["command_speed_mps"])
+    return np.array([forward, kwargs.get("lateral_speed", 0.0), metrics["command_yaw_rate_radps"]])
+
+
+def measures(kwargs: dict[str, Any], record: dict[str, Any]) -> dict[str, float]:
+    """One episode's measures (see the module doc) from its runner record."""
+    traj: Trajectory = record["trajectory"]
+    m = record["metrics"]
+    command = command_of(kwargs, m)
+    late = traj.time >= traj.stand_duration + SETTLE
     if not late.any():
         late = np.zeros_like(late)
         late[-1] = True
@@ -79,7 +105,6 @@ def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
     )
     roll, pitch = traj.rpy[late, 0], traj.rpy[late, 1]
     tolerance = np.maximum(TRACK_FRACTION * np.abs(command), TRACK_FLOOR)
-    gait = gait_metrics(traj)
     return {
         "fell": float(traj.fell or traj.physics_error),
         "duration_s": float(traj.time[-1]),
@@ -89,13 +114,22 @@ def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
         "worst_error_over_tolerance": float(np.max(np.abs(velocity - command) / tolerance)),
         "rms_roll_deg": float(np.sqrt(np.mean(roll**2))),
         "rms_pitch_deg": float(np.sqrt(np.mean(pitch**2))),
-        "slope_progress": float(velocity[0] / math.cos(math.radians(cfg.slope_deg)) / command[0])
+        "slope_progress": float(velocity[0] / math.cos(math.radians(kwargs.get("slope_deg", 0.0))) / command[0])
         if command[0]
         else 0.0,
-        "max_slip_mps": max_stance_slip(env.unwrapped.gait.period),
+        "max_slip_mps": max_stance_slip(traj.gait_period),
         "physics_error": float(traj.physics_error),
-        **{k: gait[k] for k in TROT_KEYS},
+        **{k: m[k] for k in TROT_KEYS},
     }
+
+
+def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
+    """One episode's measures, on its own (a check or a test)."""
+    (record,) = run_episodes(
+        [Episode("", policies.resolve(POLICIES[policy]), "", "QuadTrot-v0", kwargs, seed, "survive", trajectory=True)],
+        progress=False,
+    )
+    return measures(kwargs, record)
 
 
 def trots(m: dict[str, float]) -> bool:
@@ -134,13 +168,13 @@ def main() -> None:
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1; got {args.seeds}")
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    jobs = [
-        (part, i, p, s) for part in args.parts for i in range(len(PARTS[part])) for p in args.policies for s in seeds
-    ]
-    results = parallel_map(_run, jobs, args.workers, "ladder")
+    todo = episodes(args.parts, args.policies, seeds)
+    records = run_episodes(todo, args.workers, "ladder")
     table: dict[str, dict[str, Any]] = {}
-    for (part, i, p, s), m in zip(jobs, results, strict=True):
-        row = table.setdefault(case_name(PARTS[part][i]), {"part": part}).setdefault(p, {"episodes": []})
+    for e, record in zip(todo, records, strict=True):
+        part, _, p, _ = e.key.split("|")
+        s, m = e.seed, measures(e.kwargs, record)
+        row = table.setdefault(case_name(e.kwargs), {"part": part}).setdefault(p, {"episodes": []})
         row["episodes"].append({"seed": s, **m, "meets_floor": meets(part, m)})
     for row in table.values():
         for p in args.policies:
@@ -188,10 +222,6 @@ def main() -> None:
             cells.append(f"{r['meets_floor']} [{extra}]")
         md.append(f"| {name} | " + " | ".join(cells) + " |")
     write_results("ladder", result, md)
-
-
-def _run(part: str, i: int, policy: str, seed: int) -> dict[str, float]:
-    return episode(PARTS[part][i], policy, seed)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import quadtrot_env  # noqa: F401  (registers the envs)
+from benchmarks import bench_ladder
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig
 from quadtrot_env.benchmark import policies
 from quadtrot_env.benchmark.episodes import Episode
@@ -75,3 +76,13 @@ def test_bad_settings_are_refused_before_any_episode() -> None:
         policies.classical("agent.zip")
     with pytest.raises(ValueError, match="unique"):
         run_episodes([Episode("k", policies.classical("pi"), "c", "QuadTrot-v0", SHORT, s, "survive") for s in (1, 2)])
+
+
+@pytest.mark.parametrize("kwargs", [kw for part in bench_ladder.PARTS.values() for kw in part])
+def test_the_ladder_reads_the_command_and_slope_the_env_sets(kwargs: dict[str, Any]) -> None:
+    env = gym.make("QuadTrot-v0", **kwargs)
+    core = env.unwrapped
+    record = {"command_speed_mps": float(core.gait.speed), "command_yaw_rate_radps": float(core.config.yaw_rate)}
+    assert np.array_equal(bench_ladder.command_of(kwargs, record), core.setup.command)
+    assert kwargs.get("slope_deg", 0.0) == core.config.slope_deg
+    env.close()
