@@ -19,15 +19,15 @@ import json
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import matplotlib.pyplot as plt
 import numpy as np
 
-import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import ARCHIVE, RESULTS, machine, mean_std, meets_trot_floors, parallel_map, write_results
-from controllers import FootPlacementConfig, FootPlacementPI, OpenLoopTrot, PIAttitudeController
+from benchmarks.common import ARCHIVE, RESULTS, machine, mean_std, meets_trot_floors, write_results
+from controllers import FootPlacementConfig
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.runner import run_episodes
 from quadtrot_env.config import SCENARIOS
-from quadtrot_env.evaluation import score_episode
 
 PAPER_GAIT = {"gait_period": 2.0, "step_length": 0.1}
 """The paper's trot, given explicitly where a command would otherwise pick its own cadence."""
@@ -39,24 +39,33 @@ SCENARIO_KWARGS: dict[str, dict[str, Any]] = {
 }
 """Benchmark cases: every preset, the fastest command, a turn, and domain randomisation."""
 
-POLICIES = {"pi": PIAttitudeController, "open_loop": OpenLoopTrot, "foot_placement": FootPlacementPI}
+POLICIES = {"pi": "pi", "open_loop": "open-loop", "foot_placement": "foot-placement"}
+"""The table's policy names and the ladder's (:mod:`quadtrot_env.benchmark.policies`)."""
 METRICS = ("rms_roll_deg", "rms_pitch_deg", "max_abs_roll_deg", "max_abs_pitch_deg", "heading_drift_deg")
 GAIT = ("diagonal_agreement", "min_swing_lift_mm")
 
 
-def run_case(case: str, policy: str, seed: int, changes: dict[str, Any]) -> dict[str, float]:
-    """One episode; ``changes``: FootPlacementConfig fields changed for the foot-placement policy."""
-    env = gym.make("QuadTrot-v0", **SCENARIO_KWARGS[case])
-    if policy == "foot_placement":
-        controller = FootPlacementPI(env, FootPlacementConfig.from_dict(changes))
-    else:
-        controller = POLICIES[policy](env)
-    m = score_episode(env, controller, seed)
-    command = env.unwrapped.gait.speed
+def case_episode(case: str, policy: str, seed: int, changes: dict[str, Any]) -> Episode:
+    """One episode, keyed ``case|policy|seed``; ``changes``: FootPlacementConfig fields changed for
+    the foot-placement policy."""
+    config = changes if policy == "foot_placement" else None
+    spec = policies.classical(POLICIES[policy], config, name=policy)
+    return Episode(f"{case}|{policy}|{seed}", spec, case, "QuadTrot-v0", SCENARIO_KWARGS[case], seed, "survive")
+
+
+def measures(record: dict[str, Any]) -> dict[str, float]:
+    """An episode's metrics with its speed error and its trot floors (slip by the commanded speed)."""
+    m = dict(record["metrics"])
+    command = m["command_speed_mps"]
     m["speed_error_mps"] = abs(m["mean_speed_mps"] - command)
     m["trots"] = float(meets_trot_floors(m, max_slip=0.02 if command <= 0.1 else 0.05))
-    env.close()
     return m
+
+
+def run_case(case: str, policy: str, seed: int, changes: dict[str, Any]) -> dict[str, float]:
+    """One episode's measures, on its own (a check or a test)."""
+    (record,) = run_episodes([case_episode(case, policy, seed, changes)], progress=False)
+    return measures(record)
 
 
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
@@ -71,15 +80,9 @@ def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
 def evaluate(
     cases: list[str], seeds: int, workers: int, changes: dict[str, Any]
 ) -> dict[str, dict[str, dict[str, float]]]:
-    jobs = [(c, p, s, changes) for c in cases for p in POLICIES for s in range(seeds)]
-    results = parallel_map(run_case, jobs, workers, "robustness")
-    table: dict[str, dict[str, dict[str, float]]] = {}
-    for case in cases:
-        table[case] = {
-            p: summarise([r for (c, q, _, _), r in zip(jobs, results, strict=True) if c == case and q == p])
-            for p in POLICIES
-        }
-    return table
+    todo = [case_episode(c, p, s, changes) for c in cases for p in POLICIES for s in range(seeds)]
+    runs = {e.key: measures(r) for e, r in zip(todo, run_episodes(todo, workers, "robustness"), strict=True)}
+    return {c: {p: summarise([runs[f"{c}|{p}|{s}"] for s in range(seeds)]) for p in POLICIES} for c in cases}
 
 
 def at_least_as_good(row: dict[str, dict[str, float]]) -> bool:
