@@ -15,30 +15,39 @@ The Menagerie reference model is read from ``../shared/reference/`` beside the r
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import machine, meets_trot_floors, parallel_map, scored_episodes, write_results
-from controllers import OpenLoopTrot, PIAttitudeController, PIConfig
+from benchmarks.common import machine, meets_trot_floors, write_results
+from controllers import PIConfig
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.runner import run_episodes
 
 REFERENCE_XML = Path(__file__).resolve().parents[2] / "shared" / "reference" / "anymal_c_menagerie_collision.xml"
 MODELS = {"ours": {}, "menagerie": {"xml_file": str(REFERENCE_XML)}}
 GAITS = {"paper": {}, "0.5 m/s": {"forward_speed": 0.5}}
 POLICIES = {
-    "pi": PIAttitudeController,
-    "paper_pi": lambda env: PIAttitudeController(env, PIConfig.paper()),
-    "open_loop": OpenLoopTrot,
+    "pi": policies.classical("pi"),
+    "paper_pi": policies.classical("pi", asdict(PIConfig.paper()), name="paper_pi"),
+    "open_loop": policies.classical("open-loop", name="open_loop"),
 }
 KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
 KEYS += ("swing_load_fraction", "max_abs_roll_deg", "max_abs_pitch_deg", "forward_distance_m", "fell", "physics_error")
 
 
+def gait_episode(model: str, gait: str, policy: str, seed: int) -> Episode:
+    kwargs = {**MODELS[model], **GAITS[gait]}
+    return Episode(f"{model}|{gait}|{policy}|{seed}", POLICIES[policy], gait, "QuadTrot-v0", kwargs, seed, "survive")
+
+
 def run_one(model: str, gait: str, policy: str, seed: int) -> dict[str, float]:
-    (m,) = scored_episodes({**MODELS[model], **GAITS[gait]}, POLICIES[policy], [seed])
-    return {k: m[k] for k in KEYS}
+    """One episode's :data:`KEYS`, on its own (a check or a test)."""
+    (record,) = run_episodes([gait_episode(model, gait, policy, seed)], progress=False)
+    return {k: record["metrics"][k] for k in KEYS}
 
 
 def paper_ok(m: dict[str, float]) -> bool:
@@ -66,7 +75,8 @@ def main() -> None:
     models = [m for m in MODELS if m == "ours" or REFERENCE_XML.is_file()]
     seeds = list(range(args.seed0, args.seed0 + args.seeds))
     jobs = [(m, g, p, s) for m in models for g in GAITS for p in POLICIES for s in seeds]
-    runs = parallel_map(run_one, jobs, args.workers, "gait")
+    records = run_episodes([gait_episode(*job) for job in jobs], args.workers, "gait")
+    runs = [{k: r["metrics"][k] for k in KEYS} for r in records]
     table: dict[str, Any] = {}
     for m in models:
         for g in GAITS:
