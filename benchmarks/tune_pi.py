@@ -18,8 +18,11 @@ import argparse
 import itertools
 from pathlib import Path
 
-from benchmarks.common import ARCHIVE, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
-from controllers import PIAttitudeController, PIConfig
+from benchmarks.common import ARCHIVE, machine, meets_trot_floors, write_results
+from controllers import PIConfig
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.runner import run_episodes
 
 KP = (0.5, 1.0, 2.0, 3.0)
 KI = (20.0, 40.0, 60.0, 100.0)
@@ -27,9 +30,20 @@ PITCH_GAIN_SCALE = (1.0, 0.3)
 CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}, "fast_0.5": {"forward_speed": 0.5}}
 
 
+def cell_episodes(kp: float, ki: float, pitch: float, case: str, seeds: int) -> list[Episode]:
+    """The episodes of one cell: seeds ``0 .. seeds - 1`` of the PI with those gains on ``case``."""
+    spec = policies.classical("pi", {"kp": kp, "ki": ki, "pitch_gain_scale": pitch})
+    key = f"{kp}|{ki}|{pitch}|{case}"
+    return [Episode(f"{key}|{s}", spec, case, "QuadTrot-v0", CASES[case], s, "survive") for s in range(seeds)]
+
+
 def run(kp: float, ki: float, pitch: float, case: str, seeds: int) -> dict[str, float]:
-    config = PIConfig(kp=kp, ki=ki, pitch_gain_scale=pitch)
-    runs = scored_episodes(CASES[case], lambda env: PIAttitudeController(env, config), list(range(seeds)))
+    """One cell, on its own (a check or a test)."""
+    return cell([r["metrics"] for r in run_episodes(cell_episodes(kp, ki, pitch, case, seeds), progress=False)], case)
+
+
+def cell(runs: list[dict[str, float]], case: str) -> dict[str, float]:
+    """A cell's worst seed (the table's entry) from its episodes' metrics."""
     return {
         "max_abs_roll_deg": max(r["max_abs_roll_deg"] for r in runs),
         "max_abs_pitch_deg": max(r["max_abs_pitch_deg"] for r in runs),
@@ -47,7 +61,9 @@ def main() -> None:
     args = parser.parse_args()
     grid = list(itertools.product(KP, KI, PITCH_GAIN_SCALE))
     jobs = [(kp, ki, pitch, case, args.seeds) for kp, ki, pitch in grid for case in CASES]
-    results = parallel_map(run, jobs, args.workers, "PI gain sweep")
+    todo = [cell_episodes(*job) for job in jobs]
+    records = iter(run_episodes([e for c in todo for e in c], args.workers, "PI gain sweep"))
+    results = [cell([next(records)["metrics"] for _ in c], job[3]) for job, c in zip(jobs, todo, strict=True)]
     rows = []
     for i, (kp, ki, pitch) in enumerate(grid):
         cells = dict(zip(CASES, results[i * len(CASES) : (i + 1) * len(CASES)], strict=True))

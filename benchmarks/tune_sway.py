@@ -18,15 +18,29 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from benchmarks.common import ARCHIVE, machine, meets_trot_floors, parallel_map, scored_episodes, write_results
-from controllers import PIAttitudeController, PIConfig
+from benchmarks.common import ARCHIVE, machine, meets_trot_floors, write_results
+from controllers import PIConfig
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.runner import run_episodes
 
 GAINS = (0.85, 0.88, 0.9, 0.93, 0.95, 1.0)
 CASES = {"flat": {}, "imu_latency_4ms": {"imu_latency": 0.004}}
 
 
+def cell_episodes(gain: float, case: str, seeds: list[int]) -> list[Episode]:
+    """The episodes of one cell: the PI with sway gain ``gain`` on ``case``, one per seed."""
+    spec = policies.classical("pi", {"sway_gain": gain})
+    return [Episode(f"{gain}|{case}|{s}", spec, case, "QuadTrot-v0", CASES[case], s, "survive") for s in seeds]
+
+
 def run(gain: float, case: str, seeds: list[int]) -> dict[str, float]:
-    runs = scored_episodes(CASES[case], lambda env: PIAttitudeController(env, PIConfig(sway_gain=gain)), seeds)
+    """One cell, on its own (a check or a test)."""
+    return cell([r["metrics"] for r in run_episodes(cell_episodes(gain, case, seeds), progress=False)])
+
+
+def cell(runs: list[dict[str, float]]) -> dict[str, float]:
+    """A cell's worst seeds (the table's entry) from its episodes' metrics."""
     distance = [r["forward_distance_m"] for r in runs]
     return {
         "max_sideways_m": max(r["max_sideways_m"] for r in runs),
@@ -56,8 +70,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ARCHIVE, help="results folder (default benchmarks/results/archive)")
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    jobs = [(gain, case, seeds) for gain in GAINS for case in CASES]
-    results = parallel_map(run, jobs, args.workers, "sway gain sweep")
+    todo = [cell_episodes(gain, case, seeds) for gain in GAINS for case in CASES]
+    records = iter(run_episodes([e for c in todo for e in c], args.workers, "sway gain sweep"))
+    results = [cell([next(records)["metrics"] for _ in c]) for c in todo]
     rows = [
         {"sway_gain": gain, **dict(zip(CASES, results[i * len(CASES) : (i + 1) * len(CASES)], strict=True))}
         for i, gain in enumerate(GAINS)
