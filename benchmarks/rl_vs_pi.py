@@ -3,10 +3,11 @@
 Usage: python -m benchmarks.rl_vs_pi [--agents DIR [DIR ...]] [--seeds 20]
 
 Each agent (one per training seed; default: every ``seed_*`` folder of
-``benchmarks/agents/ppo_residual_push``) acts in its own env configuration (its
-``env_kwargs.json``: e.g. ``base_policy="pi"``, a residual on the PI), with the scenario knobs of
-each case; the PI and the open loop run the same case with ``base_policy="trot"``. Test seeds start
-at 2000 (training uses ``--seed`` and the in-training evaluation 1000-1004).
+``benchmarks/agents/ppo_residual_push``) keeps the settings it acts through (from its
+``env_kwargs.json``: e.g. ``base_policy="pi"``, a residual on the PI; what ``quadtrot benchmark``
+keeps) under each case's world; the PI and the open loop run the same case with
+``base_policy="trot"``. Test seeds start at 2000 (training uses ``--seed`` and the in-training
+evaluation 1000-1004).
 
 Statistics: per case, each agent's mean RMS tilt over the test seeds; the agents' figure is the
 mean over training seeds with a 95 % bootstrap interval over training seeds, and the IQM
@@ -20,26 +21,17 @@ Loading an SB3 agent unpickles Python objects: only load trusted files.
 from __future__ import annotations
 
 import argparse
-import functools
 from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-import quadtrot_env  # noqa: F401  (registers QuadTrot-v0)
-from benchmarks.common import (
-    RESULTS,
-    machine,
-    mean_std,
-    meets_trot_floors,
-    parallel_map,
-    scored_episodes,
-    write_results,
-)
-from controllers import OpenLoopTrot, PIAttitudeController
+from benchmarks.common import RESULTS, machine, mean_std, meets_trot_floors, write_results
 from quadtrot_env.agents import load_agent
-from quadtrot_env.config import SCENARIO_KNOBS
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.runner import run_episodes
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents" / "ppo_residual_push"
 BOOTSTRAP = 10_000
@@ -56,27 +48,21 @@ METRICS = ("rms_attitude_deg", "rms_roll_deg", "rms_pitch_deg", "max_abs_roll_de
 METRICS += ("heading_drift_deg", "mean_speed_mps", "diagonal_agreement", "min_swing_lift_mm")
 
 
-def env_kwargs(case: str, policy: str, agent_kwargs: dict[str, Any]) -> dict[str, Any]:
-    if policy != "agent":
-        return dict(CASES[case])
-    base = {k: v for k, v in agent_kwargs.items() if k not in SCENARIO_KNOBS}
-    return {**base, **CASES[case]}
+CLASSICAL = {"open_loop": "open-loop", "pi": "pi"}
+"""The table's classical rows by the ladder's names (:mod:`quadtrot_env.benchmark.policies`)."""
 
 
-@functools.lru_cache(maxsize=2)
-def cached_agent(agent_dir: str) -> Any:
-    """One load per worker process (loading imports torch and unpickles the model)."""
-    import torch
-
-    torch.set_num_threads(1)  # one core per worker: tiny MLP, and the workers already fill the cores
-    return load_agent(agent_dir)
+def case_episode(case: str, policy: str, seed: int, agent_dir: str) -> Episode:
+    """One episode, as ``quadtrot benchmark`` builds it: an agent (``policy`` ``"agent"``) keeps its
+    own settings (:data:`~quadtrot_env.benchmark.policies.AGENT_OWN_KNOBS`) under the case's world."""
+    spec = policies.resolve(agent_dir if policy == "agent" else CLASSICAL[policy])
+    return Episode(f"{case}|{policy}|{agent_dir}|{seed}", spec, case, "QuadTrot-v0", CASES[case], seed, "survive")
 
 
 def run_one(case: str, policy: str, seed: int, agent_dir: str) -> dict[str, float]:
-    agent = cached_agent(agent_dir) if policy == "agent" else None
-    build = {"agent": lambda env: agent, "pi": PIAttitudeController, "open_loop": OpenLoopTrot}[policy]
-    (m,) = scored_episodes(env_kwargs(case, policy, agent.env_kwargs if agent else {}), build, [seed])
-    return m
+    """One episode's metrics, on its own (a check or a test)."""
+    (record,) = run_episodes([case_episode(case, policy, seed, agent_dir)], progress=False)
+    return record["metrics"]
 
 
 def summarise(runs: list[dict[str, float]]) -> dict[str, float]:
@@ -169,7 +155,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     agents = [str(a) for a in args.agents]
     jobs = [(c, p, s, "") for c in args.cases for p in ("open_loop", "pi") for s in seeds]
     jobs += [(c, "agent", s, a) for c in args.cases for a in agents for s in seeds]
-    runs = parallel_map(run_one, jobs, args.workers, "rl_vs_pi")
+    runs = [r["metrics"] for r in run_episodes([case_episode(*job) for job in jobs], args.workers, "rl_vs_pi")]
 
     def select(case: str, policy: str, agent: str = "") -> list[dict[str, float]]:
         return [r for (jc, jp, _, ja), r in zip(jobs, runs, strict=True) if (jc, jp, ja) == (case, policy, agent)]
