@@ -40,8 +40,11 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.common import RESULTS, machine, meets_trot_floors, parallel_map, write_results
+from benchmarks.common import RESULTS, machine, write_results
+from quadtrot_env.benchmark import policies as specs
+from quadtrot_env.benchmark.episodes import Episode
 from quadtrot_env.benchmark.policies import LADDER
+from quadtrot_env.benchmark.runner import run_episodes
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 EPISODES_FILE = Path("runs") / "rl_statistics" / "episodes.json"
@@ -175,33 +178,34 @@ def env_id_of(agents: Sequence[Path]) -> str:
     return env_id
 
 
-def run_episode(env_id: str, task_index: int, policy: str, seed: int) -> dict[str, float]:
+def task_episode(env_id: str, task_index: int, policy: str, seed: int) -> Episode:
     """One held-out episode of ``policy`` (a classical name or an agent folder) on a task, as
     ``quadtrot benchmark`` builds it (:mod:`quadtrot_env.benchmark.policies`: an agent keeps its
     own settings under the task's world)."""
-    import gymnasium as gym
-
-    import quadtrot_env  # noqa: F401  (registers the envs)
-    from quadtrot_env.benchmark import policies
-    from quadtrot_env.evaluation import max_stance_slip, score_episode
-
     task = TASKS[env_id][task_index]
-    spec = policies.resolve(policy)
-    env = gym.make(env_id, **policies.env_kwargs(spec, task.env_kwargs))
-    try:
-        m = score_episode(env, policies.build(spec, env), seed)
-        slip = max_stance_slip(env.unwrapped.gait.period)
-    finally:
-        env.close()
-    return m | {"score": task.score(m), "trots": float(meets_trot_floors(m, slip))}
+    key = f"{policy}|{task.name}|{seed}"
+    return Episode(key, specs.resolve(policy), task.name, env_id, task.env_kwargs, seed, "survive")
+
+
+def task_metrics(env_id: str, task_index: int, record: dict[str, Any]) -> dict[str, float]:
+    """An episode's metrics with the task's raw ``score`` (``trots``: the runner's trot floors)."""
+    m = record["metrics"]
+    return m | {"score": TASKS[env_id][task_index].score(m)}
+
+
+def run_episode(env_id: str, task_index: int, policy: str, seed: int) -> dict[str, float]:
+    """:func:`task_metrics` of one :func:`task_episode`, on its own (a check or a test)."""
+    (record,) = run_episodes([task_episode(env_id, task_index, policy, seed)], progress=False)
+    return task_metrics(env_id, task_index, record)
 
 
 def collect(env_id: str, policies: list[str], episodes: int, workers: int) -> dict[str, np.ndarray]:
     """Per policy, the episodes' ``(tasks, episodes)`` metric rows, as a dict of arrays by metric."""
     seeds = range(HELD_OUT_SEEDS, HELD_OUT_SEEDS + episodes)
     n_tasks = len(TASKS[env_id])
-    jobs = [(env_id, t, p, s) for p in policies for t in range(n_tasks) for s in seeds]
-    rows = iter(parallel_map(run_episode, jobs, workers, desc="episodes"))
+    jobs = [(t, p, s) for p in policies for t in range(n_tasks) for s in seeds]
+    records = run_episodes([task_episode(env_id, *job) for job in jobs], workers, desc="episodes")
+    rows = iter(task_metrics(env_id, t, r) for (t, _, _), r in zip(jobs, records, strict=True))
     out = {}
     for p in policies:
         grid = [[next(rows) for _ in seeds] for _ in range(n_tasks)]
