@@ -64,19 +64,16 @@ PARTS = {
 }
 
 
+def ladder_episode(kwargs: dict[str, Any], policy: str, seed: int, key: str = "") -> Episode:
+    """One episode of ``policy`` (a key of :data:`POLICIES`) on a case, keeping its trajectory."""
+    spec = policies.resolve(POLICIES[policy])
+    return Episode(key, spec, case_name(kwargs), "QuadTrot-v0", kwargs, seed, "survive", trajectory=True)
+
+
 def episodes(parts: list[str], names: list[str], seeds: list[int]) -> list[Episode]:
-    """Every (part, case, policy, seed) episode, keyed ``part|case|policy|seed``, keeping its trajectory."""
+    """Every (part, case, policy, seed) episode, keyed ``part|case|policy|seed``."""
     return [
-        Episode(
-            f"{part}|{i}|{p}|{s}",
-            policies.resolve(POLICIES[p]),
-            f"{part}_{i}",
-            "QuadTrot-v0",
-            kwargs,
-            s,
-            "survive",
-            trajectory=True,
-        )
+        ladder_episode(kwargs, p, s, f"{part}|{i}|{p}|{s}")
         for part in parts
         for i, kwargs in enumerate(PARTS[part])
         for p in names
@@ -125,10 +122,7 @@ def measures(kwargs: dict[str, Any], record: dict[str, Any]) -> dict[str, float]
 
 def episode(kwargs: dict[str, Any], policy: str, seed: int) -> dict[str, float]:
     """One episode's measures, on its own (a check or a test)."""
-    (record,) = run_episodes(
-        [Episode("", policies.resolve(POLICIES[policy]), "", "QuadTrot-v0", kwargs, seed, "survive", trajectory=True)],
-        progress=False,
-    )
+    (record,) = run_episodes([ladder_episode(kwargs, policy, seed)], progress=False)
     return measures(kwargs, record)
 
 
