@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
@@ -23,7 +24,6 @@ from tqdm import tqdm
 
 import quadtrot_env  # noqa: F401  (registers the envs)
 from benchmarks.bench_ladder import PARTS, case_name
-from benchmarks.common import episode_steps
 from controllers import FootPlacementPI, OpenLoopTrot, PIAttitudeController
 
 POLICIES = {"open_loop": OpenLoopTrot, "pi": PIAttitudeController, "foot_placement": FootPlacementPI}
@@ -38,11 +38,25 @@ JOYSTICK = {
 VECTOR_ROBOTS, VECTOR_STEPS = 4, 600
 
 
+def episode_actions(env: gym.Env, policy: Any, seed: int) -> Iterator[np.ndarray]:
+    """Every action ``policy`` (SB3's ``predict``) emits over one episode from ``env.reset(seed=seed)``
+    (a runner record keeps no actions, so the hash steps the episode itself)."""
+    obs, _ = env.reset(seed=seed)
+    state, start = None, np.array([True])
+    while True:
+        action, state = policy.predict(obs, state, start)
+        start = np.array([False])
+        obs, _, terminated, truncated, _ = env.step(action)
+        yield action
+        if terminated or truncated:
+            return
+
+
 def episode_hash(env_id: str, kwargs: dict[str, Any], policy: str, seed: int) -> str:
     """SHA-256 of every action ``policy`` emits over one episode."""
     env = gym.make(env_id, **kwargs)
     digest = hashlib.sha256()
-    for action, *_ in episode_steps(env, POLICIES[policy](env), seed):
+    for action in episode_actions(env, POLICIES[policy](env), seed):
         digest.update(np.ascontiguousarray(action, dtype=np.float64).tobytes())
     env.close()
     return digest.hexdigest()

@@ -1,5 +1,6 @@
 """Plumbing shared by the benchmark scripts: machine info, writing JSON + markdown results, the
-trot floors, and the episode loops (one policy's steps, scored episodes over seeds)."""
+trot floors and small statistics. Their single-robot episodes run through the benchmark runner
+(:mod:`quadtrot_env.benchmark.runner`)."""
 
 from __future__ import annotations
 
@@ -7,21 +8,13 @@ import json
 import math
 import os
 import platform
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
 from quadtrot_env.evaluation import meets_trot_floors  # noqa: F401  (the scripts import it from here)
-
-if TYPE_CHECKING:  # the episode helpers import the env only when called: mutation.py needs none of it
-    import gymnasium as gym
-
-    from quadtrot_env.evaluation import Policy
 
 RESULTS = Path(__file__).resolve().parent / "results"
 """The headline results (indexed in ``results/README.md``)."""
@@ -59,15 +52,6 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def parallel_map(fn: Callable[..., Any], jobs: list[tuple], workers: int, desc: str) -> list[Any]:
-    """``[fn(*job) for job in jobs]`` with a progress bar, over ``workers`` processes (1 = in-process)."""
-    columns = list(zip(*jobs, strict=True))
-    if workers <= 1:
-        return list(tqdm(map(fn, *columns), total=len(jobs), desc=desc))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(tqdm(pool.map(fn, *columns), total=len(jobs), desc=desc))
-
-
 def write_results(name: str, result: dict[str, Any], markdown: list[str], out_dir: Path = RESULTS) -> Path:
     """Write ``{name}.json`` and ``{name}.md`` under ``out_dir``, print the JSON, return the md path."""
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -76,35 +60,3 @@ def write_results(name: str, result: dict[str, Any], markdown: list[str], out_di
     md.write_text("\n".join(markdown) + "\n")
     print(json.dumps(result, indent=2))
     return md
-
-
-def episode_steps(env: gym.Env, policy: Policy, seed: int) -> Iterator[tuple[np.ndarray, dict[str, Any], bool, bool]]:
-    """One episode of ``policy`` (SB3's ``predict``, deterministic) from ``env.reset(seed=seed)``:
-    yields ``(action, info, terminated, truncated)`` after each control step, until the episode ends."""
-    obs, _ = env.reset(seed=seed)
-    state, start = None, np.array([True])
-    while True:
-        action, state = policy.predict(obs, state, start)
-        start = np.array([False])
-        obs, _, terminated, truncated, info = env.step(action)
-        yield action, info, terminated, truncated
-        if terminated or truncated:
-            return
-
-
-def scored_episodes(
-    env_kwargs: dict[str, Any], make_policy: Callable[[gym.Env], Policy], seeds: list[int], env_id: str = "QuadTrot-v0"
-) -> list[dict[str, float]]:
-    """:func:`~quadtrot_env.evaluation.score_episode` of ``make_policy(env)`` on one
-    ``gym.make(env_id, **env_kwargs)`` for each of ``seeds`` in turn (the env closed after)."""
-    import gymnasium as gym
-
-    import quadtrot_env  # noqa: F401  (registers the envs)
-    from quadtrot_env.evaluation import score_episode
-
-    env = gym.make(env_id, **env_kwargs)
-    try:
-        policy = make_policy(env)
-        return [score_episode(env, policy, s) for s in seeds]
-    finally:
-        env.close()
