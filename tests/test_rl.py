@@ -501,3 +501,19 @@ def test_the_fast_batch_hyperparams_change_only_the_batch_shape():
         assert fast["n_envs"] * fast["n_steps"] == 4 * fast["batch_size"]
         shape = ("n_envs", "n_steps", "batch_size", "n_epochs")
         assert {k: v for k, v in fast.items() if k not in shape} == {k: v for k, v in default.items() if k not in shape}
+
+
+@pytest.mark.slow
+def test_ship_agents_copies_each_runs_best_agent_and_learning_curve(ppo_run, tmp_path):
+    from benchmarks import rl_statistics, ship_agents
+
+    ship_agents.main(["tiny", str(ppo_run), "--agents", str(tmp_path)])
+    seed = tmp_path / "tiny" / "seed_0"
+    assert load_agent(seed).env_kwargs == load_agent(ppo_run / "best").env_kwargs
+    assert (seed / "progress.csv").read_text() == (ppo_run / "progress.csv").read_text()
+    assert len(rl_statistics.learning_curve(seed, "rms_attitude_deg")) > 0
+    readme = (tmp_path / "tiny" / "README.md").read_text()
+    assert "| seed_0 | 256 |" in readme, readme
+    assert rl_statistics.agents_for("QuadTrot-v0", tmp_path) == {"tiny": [seed]}
+    with pytest.raises(SystemExit):
+        ship_agents.main(["twice", str(ppo_run), str(ppo_run), "--agents", str(tmp_path)])

@@ -1,0 +1,128 @@
+"""Ship training runs as a method's agents: ``benchmarks/agents/<name>/seed_<k>/``.
+
+Usage: python -m benchmarks.ship_agents NAME RUN_DIR [RUN_DIR ...] [--agents benchmarks/agents]
+
+Each run (a ``quadtrot train`` folder, stopped or finished) gives one ``seed_<k>`` folder, ``k`` its
+training seed: its ``best/`` agent (the in-training evaluation's best with no falls; the newest
+checkpoint where it has none) with the run's command, hyperparameters and progress logs, so that
+``benchmarks.rl_statistics`` reads the learning curve next to the agent. The method's
+``README.md`` lists every seed: env steps and wall time trained, the steps of the shipped agent and
+its in-training evaluation score. An earlier folder of the same name is replaced.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from quadtrot_env.agents import (
+    COMMAND_FILE,
+    ENV_ID_FILE,
+    ENV_KWARGS_FILE,
+    HYPERPARAMS_FILE,
+    MODEL_FILE,
+    VECNORMALIZE_FILE,
+)
+from quadtrot_env.run_plan import RunPlan
+from quadtrot_env.train import CHECKPOINT_PREFIX, CHECKPOINTS, checkpoint_steps, progress_files, read_progress
+
+AGENT_ROOT = Path(__file__).resolve().parent / "agents"
+BEST = "best"
+EVAL_FILE = "eval.json"
+
+
+def trained(run: Path) -> dict[str, float]:
+    """Env steps (the newest checkpoint's, or the last logged where the run finished past it) and
+    wall time (s, every part of the run added up) of a run."""
+    parts = progress_files(run)
+    rows = read_progress(parts)
+    wall = 0.0
+    for part in parts:
+        logged = read_progress(part)
+        wall += max((r.get("time/time_elapsed", 0.0) for r in logged), default=0.0)
+    stats = run / "training_stats.json"
+    steps = json.loads(stats.read_text())["env_steps"] if stats.is_file() else max(checkpoint_steps(run), default=0)
+    return {
+        "env_steps": float(steps),
+        "logged_env_steps": max((r["time/total_timesteps"] for r in rows), default=0.0),
+        "wall_s": wall,
+    }
+
+
+def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
+    """Copy one run's agent and logs into ``dest``; returns its README row."""
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    best = run / BEST
+    if (best / MODEL_FILE).is_file():
+        for name in (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE, ENV_ID_FILE, EVAL_FILE):
+            if (best / name).is_file():
+                shutil.copy2(best / name, dest / name)
+        chosen = json.loads((best / EVAL_FILE).read_text())
+    else:
+        steps = max(checkpoint_steps(run), default=None)
+        if steps is None:
+            raise SystemExit(f"{run}: no best/ agent and no checkpoint to ship")
+        prefix = run / CHECKPOINTS / CHECKPOINT_PREFIX
+        shutil.copy2(f"{prefix}_{steps}_steps.zip", dest / MODEL_FILE)
+        shutil.copy2(f"{prefix}_vecnormalize_{steps}_steps.pkl", dest / VECNORMALIZE_FILE)
+        shutil.copy2(run / ENV_KWARGS_FILE, dest / ENV_KWARGS_FILE)
+        (dest / ENV_ID_FILE).write_text(env_id + "\n")
+        chosen = {"env_steps": steps}
+    for name in (COMMAND_FILE, HYPERPARAMS_FILE):
+        shutil.copy2(run / name, dest / name)
+    for part in progress_files(run):
+        target = dest / part.relative_to(run)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(part, target)
+    return {"seed": dest.name, "run": run.name, **trained(run), "agent": chosen}
+
+
+def readme(name: str, rows: list[dict[str, Any]]) -> list[str]:
+    lines = [
+        f"# {name}",
+        "",
+        "Shipped by `python -m benchmarks.ship_agents`: each seed's `best/` agent (the in-training "
+        "evaluation's best with no falls, seeds 1000 on) with its run's `command.txt`, `hyperparams.yml` "
+        "and progress logs. Wall time is the sum of the run's parts on this project's 2-core machines, "
+        "two runs at a time.",
+        "",
+        "| seed | env steps trained | wall time (min) | shipped agent at (env steps) | its eval tracking error (m/s) | eval falls |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        agent = r["agent"]
+        score = agent.get("tracking_error_mps", agent.get("rms_attitude_deg"))
+        score_text = "-" if score is None else f"{score:.3f}"
+        falls = agent.get("falls")
+        lines.append(
+            f"| {r['seed']} | {r['env_steps']:,.0f} | {r['wall_s'] / 60:.1f} | {agent['env_steps']:,.0f} | "
+            f"{score_text} | {'-' if falls is None else int(falls)} |"
+        )
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("name", help="the method's folder name under --agents")
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders, one per training seed")
+    parser.add_argument("--agents", type=Path, default=AGENT_ROOT)
+    args = parser.parse_args(argv)
+    plans = [(run, RunPlan.from_run(run)) for run in args.runs]
+    seeds = [plan.seed for _, plan in plans]
+    if len(set(seeds)) != len(seeds):
+        parser.error(f"two runs share a training seed: {sorted(seeds)}")
+    method = args.agents / args.name
+    ordered = sorted(plans, key=lambda kv: kv[1].seed)
+    rows = [ship(run, method / f"seed_{plan.seed}", plan.env_id) for run, plan in ordered]
+    (method / "README.md").write_text("\n".join(readme(args.name, rows)) + "\n")
+    print(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
