@@ -337,6 +337,57 @@ def reproduction_gait(gait: Result) -> list[str]:
     return lines
 
 
+# --- push recovery -------------------------------------------------------------------------------
+
+_NO_RECOVERY: dict[str, Any] = {
+    "lean_limit": 0.17,
+    "pushed_lean_limit": 0.17,
+    "brace": False,
+    "widening": [0.0, 0.0],
+    "step_out": 0.0,
+    "quick": 1,
+    "ki_scale": 1.0,
+    "kick": 0.0,
+    "push_hold": 0.6,
+    "ki": None,
+}
+_WIDER = {"widening": [0.05, 0.07]}
+_BRACE = {"pushed_lean_limit": 0.1, "brace": True}
+_STACK = {**_BRACE, **_WIDER}
+PUSH_STEPS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("none (the PI's own limits)", {}),
+    ("wider stance alone", _WIDER),
+    ("brace + lower lean limit", _BRACE),
+    ("brace + lower lean limit + wider stance", _STACK),
+    ("+ quick steps (three-fold)", {**_STACK, "quick": 3}),
+    ("+ softer integral", {**_STACK, "quick": 3, "ki_scale": 0.25}),
+    ("+ odometry trigger", {**_STACK, "quick": 3, "ki_scale": 0.25, "kick": 0.45}),
+    ("+ five-fold quick steps (the defaults)", {**_STACK, "quick": 5, "ki_scale": 0.25, "kick": 0.45}),
+)
+"""docs/controllers.md's steps of push recovery, each added on the one before, as changes to no recovery;
+the last is the defaults."""
+
+
+def _push_row(rows: list[Result], changes: dict[str, Any]) -> Result:
+    settings = {**_NO_RECOVERY, **changes}
+    found = [r for r in rows if all(r.get(k) == v for k, v in settings.items())]
+    if len(found) != 1:
+        raise ValueError(f"{len(found)} rows of tune_push.json have the settings {settings}")
+    return found[0]
+
+
+def push_recovery(tune_push: Result) -> list[str]:
+    """docs/controllers.md's push-recovery evidence: falls per seed set and the undisturbed tilt, step by step."""
+    lines = ["| push recovery | falls | worst undisturbed RMS tilt |", "|---|---|---|"]
+    for i, (label, changes) in enumerate(PUSH_STEPS):
+        row = _push_row(tune_push["rows"], changes)
+        falls = " / ".join(str(row[s]["falls"]) for s in tune_push["seeds"])
+        if i == len(PUSH_STEPS) - 1:
+            label, falls = f"**{label}**", f"**{falls}**"
+        lines.append(f"| {label} | {falls} | {row['slow_max_rms_tilt_deg']:.2f}° |")
+    return lines
+
+
 # --- blocks written by their own scripts, registered so that one command renders them all ------------
 
 
@@ -362,6 +413,7 @@ BLOCKS: dict[str, Block] = {
     "gait": Block("README.md", _results("gait"), readme_gait),
     "speed": Block("README.md", _results("throughput", "training_throughput", "kinematics", "mutation"), readme_speed),
     "gait-measures": Block("docs/reproduction.md", _results("gait"), reproduction_gait),
+    "push-recovery": Block("docs/controllers.md", _results("tune_push"), push_recovery),
     "one-robot": Block("docs/performance.md", _results("throughput"), one_robot),
     "batch": Block("docs/performance.md", _results("throughput"), batch_table),
     "training": Block("docs/performance.md", _results("training_throughput"), training_table),
