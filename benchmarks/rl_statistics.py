@@ -27,8 +27,8 @@ Statistics (all from rliable):
 
 Writes ``benchmarks/results/{stem}.{json,md}`` and ``{stem}_{iqm,profile,curves}.png``, with the stem
 of the env id (:data:`STEMS`); the curves are the in-training evaluations with the classical
-controllers' scores on the same seeds as lines. ``--readme README.md`` renders README's table of
-every result it has a block for (``<!-- rl-statistics -->``, ``<!-- rl-statistics-joystick -->``).
+controllers' scores on the same seeds as lines. :func:`readme_table` is the table
+``python -m benchmarks.docs_tables`` renders from the JSON (blocks ``rl-statistics``, ``rl-statistics-joystick``).
 Loading an SB3 agent unpickles Python objects: only load trusted files.
 """
 
@@ -52,7 +52,7 @@ from quadtrot_env.benchmark.runner import run_episodes
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 STEMS = {ENV_ID: "rl_statistics", JOYSTICK_ENV_ID: "rl_statistics_joystick"}
-"""Per env id, the stem of its result files, its README block (``_`` as ``-``) and its episodes file."""
+"""Per env id, the stem of its result files and of its episodes file's folder."""
 EPISODE_METRICS = ("score", "fell", "trots", "rms_attitude_deg")
 """What :func:`collect` keeps of every episode."""
 HELD_OUT_SEEDS = 9000
@@ -416,11 +416,6 @@ def _beat_text(controller: str, when: dict[str, float] | None) -> str:
 LABELS = {"open-loop": "open loop", "pi": "PI", "foot-placement": "FootPlacementPI"}
 
 
-def readme_block(env_id: str) -> str:
-    """The README's block (:mod:`quadtrot_env.markdown`) that :func:`readme_table` fills for an env id."""
-    return STEMS[env_id].replace("_", "-")
-
-
 def readme_table(result: dict[str, Any]) -> list[str]:
     """The README's table of a result: IQM, raw score per task, trotting episodes, falls, and each
     method's probability of improvement over the reference."""
@@ -438,12 +433,6 @@ def readme_table(result: dict[str, Any]) -> list[str]:
             f"{100 * row['trot_fraction']:.0f} % | {row['falls']}/{row['episodes']} | {better} |"
         )
     return lines
-
-
-def render_readme(text: str, result: dict[str, Any]) -> str:
-    from quadtrot_env.markdown import replace_block
-
-    return replace_block(text, readme_block(result["task"]), readme_table(result))
 
 
 def plot_iqm(result: dict[str, Any], path: Path) -> None:
@@ -550,16 +539,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--episodes-file", type=Path, help="where the episodes' scores are kept (runs/{stem}/)")
     parser.add_argument("--reuse", action="store_true", help="recompute the statistics from --episodes-file")
-    parser.add_argument("--readme", type=Path, help="only render this README's table from --out's JSON (no run)")
     args = parser.parse_args(argv)
-    if args.readme is not None:
-        text = args.readme.read_text()
-        for env_id, stem in STEMS.items():
-            if f"<!-- {readme_block(env_id)} -->" in text and (args.out / f"{stem}.json").is_file():
-                text = render_readme(text, json.loads((args.out / f"{stem}.json").read_text()))
-                print(f"wrote the {readme_block(env_id)} table in {args.readme}")
-        args.readme.write_text(text)
-        return
     if args.episodes < 2:
         parser.error(f"--episodes must be >= 2 (a bootstrap needs two); got {args.episodes}")
     paths = parse_methods(args.methods, args.env_id)

@@ -160,16 +160,6 @@ def test_episodes_are_kept_and_reused(tmp_path):
         rs.load_episodes(tmp_path / "missing.json", ["pi"])
 
 
-def test_the_readme_table_is_rendered_from_the_committed_result():
-    import json
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    result = json.loads((root / "benchmarks" / "results" / "rl_statistics.json").read_text())
-    text = (root / "README.md").read_text()
-    assert rs.render_readme(text, result) == text, "render it: python -m benchmarks.rl_statistics --readme README.md"
-
-
 def _agent(folder, env_id: str) -> None:
     folder.mkdir(parents=True)
     (folder / "model.zip").write_bytes(b"")
@@ -182,7 +172,6 @@ def test_methods_are_found_per_env_id(tmp_path):
     _agent(tmp_path / "joy" / "seed_2", "QuadTrotJoystick-v0")
     assert rs.agents_for("QuadTrotJoystick-v0", tmp_path) == {"joy": [tmp_path / "joy" / f"seed_{k}" for k in (1, 2)]}
     assert list(rs.agents_for("QuadTrot-v0", tmp_path)) == ["tilt"]
-    assert rs.readme_block("QuadTrotJoystick-v0") == "rl-statistics-joystick"
     assert rs.episodes_file("QuadTrotJoystick-v0").parent.name == "rl_statistics_joystick"
 
 
