@@ -409,7 +409,8 @@ def _results(*names: str) -> tuple[str, ...]:
 
 BLOCKS: dict[str, Block] = {
     "scorecard": Block("README.md", ("quadtrot_env/benchmark/references/quick-v1.json",), scorecard),
-    "rl-statistics": Block("README.md", _results("rl_statistics"), rl_statistics),
+    "rl-statistics": Block("docs/training.md", _results("rl_statistics"), rl_statistics),
+    "rl-statistics-joystick": Block("README.md", _results("rl_statistics_joystick"), rl_statistics),
     "gait": Block("README.md", _results("gait"), readme_gait),
     "speed": Block("README.md", _results("throughput", "training_throughput", "kinematics", "mutation"), readme_speed),
     "gait-measures": Block("docs/reproduction.md", _results("gait"), reproduction_gait),

@@ -493,7 +493,7 @@ def plot_curves(env_id: str, methods: dict[str, list[str]], references: dict[str
     for k, (controller, score) in enumerate(references.items()):
         ax.axhline(score, color="k", lw=1, ls=("--", ":", "-.")[k % 3], label=LABELS.get(controller, controller))
     ax.set_xlabel("env steps")
-    ax.set_ylabel(f"in-training evaluation: {key} (lower is better)")
+    ax.set_ylabel(f"in-training eval: {key}\n(lower is better)", fontsize=9)
     ax.set_title(f"{env_id}: learning curves (IQM over training seeds)")
     ax.legend(fontsize=8)
     fig.tight_layout()
