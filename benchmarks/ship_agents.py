@@ -5,7 +5,9 @@ Usage: python -m benchmarks.ship_agents NAME RUN_DIR [RUN_DIR ...] [--agents ben
 Each run (a ``quadtrot train`` folder, stopped or finished) gives one ``seed_<k>`` folder, ``k`` its
 training seed: its ``best/`` agent (the in-training evaluation's best with no falls; the newest
 checkpoint where it has none) with the run's command, hyperparameters and progress logs, so that
-``benchmarks.rl_statistics`` reads the learning curve next to the agent. The method's
+``benchmarks.rl_statistics`` reads the learning curve next to the agent, and the run's newest
+checkpoint, so that a copy of the folder is a run folder ``quadtrot train --resume`` carries on to
+the run's total. The method's
 ``README.md`` lists every seed: env steps and wall time trained, the steps of the shipped agent and
 its in-training evaluation score. An earlier folder of the same name is replaced.
 """
@@ -59,21 +61,26 @@ def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
         shutil.rmtree(dest)
     dest.mkdir(parents=True)
     best = run / BEST
+    newest = max(checkpoint_steps(run), default=None)
+    prefix = run / CHECKPOINTS / CHECKPOINT_PREFIX
+    checkpoint = (Path(f"{prefix}_{newest}_steps.zip"), Path(f"{prefix}_vecnormalize_{newest}_steps.pkl"))
     if (best / MODEL_FILE).is_file():
         for name in (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE, ENV_ID_FILE, EVAL_FILE):
             if (best / name).is_file():
                 shutil.copy2(best / name, dest / name)
         chosen = json.loads((best / EVAL_FILE).read_text())
     else:
-        steps = max(checkpoint_steps(run), default=None)
-        if steps is None:
+        if newest is None:
             raise SystemExit(f"{run}: no best/ agent and no checkpoint to ship")
-        prefix = run / CHECKPOINTS / CHECKPOINT_PREFIX
-        shutil.copy2(f"{prefix}_{steps}_steps.zip", dest / MODEL_FILE)
-        shutil.copy2(f"{prefix}_vecnormalize_{steps}_steps.pkl", dest / VECNORMALIZE_FILE)
+        shutil.copy2(checkpoint[0], dest / MODEL_FILE)
+        shutil.copy2(checkpoint[1], dest / VECNORMALIZE_FILE)
         shutil.copy2(run / ENV_KWARGS_FILE, dest / ENV_KWARGS_FILE)
         (dest / ENV_ID_FILE).write_text(env_id + "\n")
-        chosen = {"env_steps": steps}
+        chosen = {"env_steps": newest}
+    if newest is not None:
+        (dest / CHECKPOINTS).mkdir()
+        for path in checkpoint:
+            shutil.copy2(path, dest / CHECKPOINTS / path.name)
     for name in (COMMAND_FILE, HYPERPARAMS_FILE):
         shutil.copy2(run / name, dest / name)
     for part in progress_files(run):
@@ -90,7 +97,8 @@ def readme(name: str, rows: list[dict[str, Any]]) -> list[str]:
         "Shipped by `python -m benchmarks.ship_agents`: each seed's `best/` agent (the in-training "
         "evaluation's best with no falls, seeds 1000 on) with its run's `command.txt`, `hyperparams.yml` "
         "and progress logs. Wall time is the sum of the run's parts on this project's 2-core machines, "
-        "two runs at a time.",
+        "two runs at a time. `checkpoints/` holds each run's newest checkpoint: `quadtrot train --resume` on a copy "
+        "of a seed folder carries its run on to the total in its `hyperparams.yml`.",
         "",
         "| seed | env steps trained | wall time (min) | shipped agent at (env steps) | its eval tracking error (m/s) | eval falls |",
         "|---|---|---|---|---|---|",

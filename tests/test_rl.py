@@ -515,5 +515,8 @@ def test_ship_agents_copies_each_runs_best_agent_and_learning_curve(ppo_run, tmp
     readme = (tmp_path / "tiny" / "README.md").read_text()
     assert "| seed_0 | 256 |" in readme, readme
     assert rl_statistics.agents_for("QuadTrot-v0", tmp_path) == {"tiny": [seed]}
+    # the newest checkpoint travels too: a copy of the folder is a run that --resume carries on
+    assert ship_agents.checkpoint_steps(seed) == ship_agents.checkpoint_steps(ppo_run)[:1]
+    assert ship_agents.RunPlan.from_run(seed).seed == 0
     with pytest.raises(SystemExit):
         ship_agents.main(["twice", str(ppo_run), str(ppo_run), "--agents", str(tmp_path)])
