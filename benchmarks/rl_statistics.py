@@ -174,8 +174,15 @@ def methods_under(root: Path) -> dict[str, list[Path]]:
     return found
 
 
+def env_ids(agents: Sequence[Path]) -> set[str]:
+    """The env ids the agents were trained on (their ``env_id.txt``)."""
+    from quadtrot_env.agents import ENV_ID_FILE
+
+    return {(a / ENV_ID_FILE).read_text().strip() for a in agents}
+
+
 def env_id_of(agents: Sequence[Path]) -> str:
-    ids = {(a / "env_id.txt").read_text().strip() for a in agents}
+    ids = env_ids(agents)
     if len(ids) != 1:
         raise ValueError(f"the agents are for different envs {sorted(ids)}; compare one env id at a time")
     (env_id,) = ids
@@ -250,18 +257,26 @@ def time_to_beat(curves: Sequence[np.ndarray], reference: float) -> dict[str, fl
     return None
 
 
-def curve_statistics(env_id: str, methods: dict[str, list[str]], references: dict[str, float]) -> dict[str, Any]:
-    """Per method with logged evaluations, when its IQM first passes each classical controller's
-    score on the in-training evaluation's own seeds (``references``)."""
+def method_curves(env_id: str, methods: dict[str, list[str]]) -> dict[str, list[np.ndarray]]:
+    """Per method, each agent's :func:`learning_curve` of the env id's in-training evaluation key."""
     from quadtrot_env.train_eval import EVAL_TASKS
 
     key = EVAL_TASKS[env_id].key
-    out = {}
-    for name, agents in methods.items():
-        curves = [learning_curve(Path(a), key) for a in agents]
-        if all(len(c) for c in curves):
-            out[name] = {"key": key, **{c: time_to_beat(curves, ref) for c, ref in references.items()}}
-    return out
+    return {name: [learning_curve(Path(a), key) for a in agents] for name, agents in methods.items()}
+
+
+def curve_statistics(env_id: str, curves: dict[str, list[np.ndarray]], references: dict[str, float]) -> dict[str, Any]:
+    """Per method with logged evaluations (``curves``: :func:`method_curves`), when its IQM first
+    passes each classical controller's score on the in-training evaluation's own seeds
+    (``references``)."""
+    from quadtrot_env.train_eval import EVAL_TASKS
+
+    key = EVAL_TASKS[env_id].key
+    return {
+        name: {"key": key, **{c: time_to_beat(runs, ref) for c, ref in references.items()}}
+        for name, runs in curves.items()
+        if all(len(c) for c in runs)
+    }
 
 
 def eval_references(env_id: str, agent: str) -> dict[str, float]:
@@ -471,25 +486,25 @@ def plot_profiles(matrices: dict[str, np.ndarray], path: Path) -> None:
     plt.close(fig)
 
 
-def plot_curves(env_id: str, methods: dict[str, list[str]], references: dict[str, float], path: Path) -> None:
-    """Each method's in-training evaluations against env steps (its seeds thin, their IQM thick) with
-    each classical controller's score on the same evaluation seeds as a horizontal line."""
+def plot_curves(env_id: str, curves: dict[str, list[np.ndarray]], references: dict[str, float], path: Path) -> None:
+    """Each method's in-training evaluations (``curves``: :func:`method_curves`) against env steps
+    (its seeds thin, their IQM thick) with each classical controller's score on the same evaluation
+    seeds as a horizontal line."""
     import matplotlib.pyplot as plt
 
     from quadtrot_env.train_eval import EVAL_TASKS
 
     key = EVAL_TASKS[env_id].key
     fig, ax = plt.subplots(figsize=(7, 4))
-    for k, (name, agents) in enumerate(methods.items()):
+    for k, (name, runs) in enumerate(curves.items()):
         color = f"C{k}"
-        curves = [learning_curve(Path(a), key) for a in agents]
-        for c in curves:
+        for c in runs:
             if len(c):
                 ax.plot(c[:, 0], c[:, 2], color=color, lw=0.6, alpha=0.4)
-        n = min(len(c) for c in curves)
+        n = min(len(c) for c in runs)
         if n:
-            steps = np.median([c[:n, 0] for c in curves], axis=0)
-            ax.plot(steps, [iqm(np.array([c[i, 2] for c in curves])) for i in range(n)], color=color, lw=2, label=name)
+            steps = np.median([c[:n, 0] for c in runs], axis=0)
+            ax.plot(steps, [iqm(np.array([c[i, 2] for c in runs])) for i in range(n)], color=color, lw=2, label=name)
     for k, (controller, score) in enumerate(references.items()):
         ax.axhline(score, color="k", lw=1, ls=("--", ":", "-.")[k % 3], label=LABELS.get(controller, controller))
     ax.set_xlabel("env steps")
@@ -503,11 +518,7 @@ def plot_curves(env_id: str, methods: dict[str, list[str]], references: dict[str
 
 def agents_for(env_id: str, root: Path = AGENT_ROOT) -> dict[str, list[Path]]:
     """The methods under ``root`` whose agents are for ``env_id``."""
-    return {
-        name: agents
-        for name, agents in methods_under(root).items()
-        if {(a / "env_id.txt").read_text().strip() for a in agents} == {env_id}
-    }
+    return {name: agents for name, agents in methods_under(root).items() if env_ids(agents) == {env_id}}
 
 
 def parse_methods(specs: Sequence[str] | None, env_id: str = ENV_ID) -> dict[str, list[Path]]:
@@ -560,10 +571,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     if logged(methods):
         first = next(iter(methods.values()))[0]
         references = eval_references(env_id, first)
-        result["time_to_beat"] = curve_statistics(env_id, methods, references)
+        curves = method_curves(env_id, methods)
+        result["time_to_beat"] = curve_statistics(env_id, curves, references)
         result["eval_references"] = references
         figures.append(f"{stem}_curves.png")
-        plot_curves(env_id, methods, references, args.out / figures[2])
+        plot_curves(env_id, curves, references, args.out / figures[2])
     result["machine"] = machine()
     result["methods_from"] = {name: [Path(a).name for a in agents] for name, agents in methods.items()}
     plot_iqm(result, args.out / figures[0])

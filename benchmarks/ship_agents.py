@@ -31,6 +31,7 @@ from quadtrot_env.agents import (
 )
 from quadtrot_env.run_plan import RunPlan
 from quadtrot_env.train import CHECKPOINT_PREFIX, CHECKPOINTS, checkpoint_steps, progress_files, read_progress
+from quadtrot_env.train_eval import EVAL_TASKS
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 BEST = "best"
@@ -38,8 +39,8 @@ EVAL_FILE = "eval.json"
 
 
 def trained(run: Path) -> dict[str, float]:
-    """Env steps (the newest checkpoint's, or the last logged where the run finished past it) and
-    wall time (s, every part of the run added up) of a run."""
+    """Env steps trained (a finished run's total, else its newest checkpoint's), the last step its
+    logs reach, and wall time (s, every part of the run added up) of a run."""
     parts = progress_files(run)
     rows = read_progress(parts)
     wall = 0.0
@@ -90,7 +91,10 @@ def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
     return {"seed": dest.name, "run": run.name, **trained(run), "agent": chosen}
 
 
-def readme(name: str, rows: list[dict[str, Any]]) -> list[str]:
+def readme(name: str, env_id: str, rows: list[dict[str, Any]]) -> list[str]:
+    """The method's README: how the folders were made, and a row per seed with the shipped agent's
+    in-training evaluation score (the env id's ranking key, :data:`~quadtrot_env.train_eval.EVAL_TASKS`)."""
+    key = EVAL_TASKS[env_id].key
     lines = [
         f"# {name}",
         "",
@@ -100,12 +104,12 @@ def readme(name: str, rows: list[dict[str, Any]]) -> list[str]:
         "two runs at a time. `checkpoints/` holds each run's newest checkpoint: `quadtrot train --resume` on a copy "
         "of a seed folder carries its run on to the total in its `hyperparams.yml`.",
         "",
-        "| seed | env steps trained | wall time (min) | shipped agent at (env steps) | its eval tracking error (m/s) | eval falls |",
+        f"| seed | env steps trained | wall time (min) | shipped agent at (env steps) | its eval {key} | eval falls |",
         "|---|---|---|---|---|---|",
     ]
     for r in rows:
         agent = r["agent"]
-        score = agent.get("tracking_error_mps", agent.get("rms_attitude_deg"))
+        score = agent.get(key)
         score_text = "-" if score is None else f"{score:.3f}"
         falls = agent.get("falls")
         lines.append(
@@ -125,10 +129,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     seeds = [plan.seed for _, plan in plans]
     if len(set(seeds)) != len(seeds):
         parser.error(f"two runs share a training seed: {sorted(seeds)}")
+    env_ids = {plan.env_id for _, plan in plans}
+    if len(env_ids) != 1:
+        parser.error(f"the runs are for different envs {sorted(env_ids)}; one method is one env id")
+    (env_id,) = env_ids
     method = args.agents / args.name
     ordered = sorted(plans, key=lambda kv: kv[1].seed)
-    rows = [ship(run, method / f"seed_{plan.seed}", plan.env_id) for run, plan in ordered]
-    (method / "README.md").write_text("\n".join(readme(args.name, rows)) + "\n")
+    rows = [ship(run, method / f"seed_{plan.seed}", env_id) for run, plan in ordered]
+    (method / "README.md").write_text("\n".join(readme(args.name, env_id, rows)) + "\n")
     print(json.dumps(rows, indent=2))
 
 

@@ -185,7 +185,7 @@ def test_learning_curves_are_drawn_with_the_controllers_as_lines(tmp_path):
             f"1000,10,{0.3 / k}\n2000,20,{0.2 / k}\n"
         )
     out = tmp_path / "curves.png"
-    rs.plot_curves(
-        "QuadTrotJoystick-v0", {"m": [str(tmp_path / "seed_1"), str(tmp_path / "seed_2")]}, {"pi": 0.25}, out
-    )
+    curves = rs.method_curves("QuadTrotJoystick-v0", {"m": [str(tmp_path / "seed_1"), str(tmp_path / "seed_2")]})
+    assert [len(c) for c in curves["m"]] == [2, 2]
+    rs.plot_curves("QuadTrotJoystick-v0", curves, {"pi": 0.25}, out)
     assert out.stat().st_size > 1000
