@@ -365,7 +365,7 @@ def statistics(
 
 def _outcomes(env_id: str, runs: list[dict[str, np.ndarray]]) -> dict[str, Any]:
     """Raw score and RMS tilt per task (means over runs and episodes), falls and the share of
-    trotting episodes."""
+    trotting episodes, and each run's own (``per_run``, in the order of ``runs``)."""
     names = [t.name for t in TASKS[env_id]]
     fell = np.concatenate([r["fell"].ravel() for r in runs])
 
@@ -378,6 +378,17 @@ def _outcomes(env_id: str, runs: list[dict[str, np.ndarray]]) -> dict[str, Any]:
         "falls": int(fell.sum()),
         "episodes": int(fell.size),
         "trot_fraction": float(np.mean([r["trots"].mean() for r in runs])),
+        "per_run": [_run_outcome(names, r) for r in runs],
+    }
+
+
+def _run_outcome(names: list[str], run: dict[str, np.ndarray]) -> dict[str, Any]:
+    """One run's raw score and RMS tilt per task (means over its episodes) and its falls."""
+    return {
+        "raw_per_task": dict(zip(names, run["score"].mean(axis=1).tolist(), strict=True)),
+        "rms_tilt_deg_per_task": dict(zip(names, run["rms_attitude_deg"].mean(axis=1).tolist(), strict=True)),
+        "falls": int(run["fell"].sum()),
+        "episodes": int(run["fell"].size),
     }
 
 

@@ -27,7 +27,7 @@ from quadtrot_env.gait import (
     stance_depth_for_period,
 )
 from quadtrot_env.pipeline import StepPipeline
-from quadtrot_env.validation import Bound, check_fields
+from quadtrot_env.validation import Bound, check_fields, checked_number
 from quadtrot_env.vector import QuadTrotVectorEnv
 
 PEER_CONTROL_DT = 0.02
@@ -100,6 +100,7 @@ class CommandSampler:
     small_fraction: float = 0.2
     small_speed: float = 0.1
     small_yaw_rate: float = 0.2
+    held_command: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, "", SAMPLER_BOUNDS, SAMPLER_RANGE_BOUNDS)
@@ -107,6 +108,20 @@ class CommandSampler:
             raise ValueError(
                 f"zero_fraction + small_fraction must be <= 1; got {self.zero_fraction} + {self.small_fraction}"
             )
+        if self.held_command is not None:
+            object.__setattr__(self, "held_command", self._checked_held(self.held_command))
+
+    def _checked_held(self, command: Any) -> tuple[float, float, float]:
+        """``held_command`` as three floats, each within its range (the ranges keep setting the
+        cadence and the reach check, so a held command must be one the sampler could draw)."""
+        if not (isinstance(command, (tuple, list, np.ndarray)) and len(command) == 3):
+            raise ValueError(f"held_command must be a (vx, vy, wz) triple or None; got {command!r}")
+        ranges = (self.forward_range, self.lateral_range, self.yaw_range)
+        names = ("forward_range", "lateral_range", "yaw_range")
+        return tuple(  # type: ignore[return-value]
+            checked_number(f"held_command[{i}] (within {name})", v, Bound(*r, unit))
+            for i, (v, r, name, unit) in enumerate(zip(command, ranges, names, ("m/s", "m/s", "rad/s"), strict=True))
+        )
 
     def corners(self) -> np.ndarray:
         """The 8 extreme commands of the ranges ``(8, 3)``."""
@@ -117,8 +132,11 @@ class CommandSampler:
         return cadence_period(max(command_speed(*c) for c in self.corners()))
 
     def draw(self, rng: np.random.Generator) -> np.ndarray:
-        """One command ``(vx, vy, ωz)``: zero with ``zero_fraction``, each component uniform in
-        ``±small_*`` (clipped to the ranges) with ``small_fraction``, else uniform in the ranges."""
+        """One command ``(vx, vy, ωz)``: ``held_command`` when one is held (no draw); else zero with
+        ``zero_fraction``, each component uniform in ``±small_*`` (clipped to the ranges) with
+        ``small_fraction``, else uniform in the ranges."""
+        if self.held_command is not None:
+            return np.array(self.held_command)
         u = rng.uniform()
         ranges = np.array([self.forward_range, self.lateral_range, self.yaw_range])
         if u < self.zero_fraction:
@@ -274,7 +292,10 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
     ``QuadTrot-v0``'s, except the command knobs (``forward_speed``, ``lateral_speed``, ``yaw_rate``,
     ``gait_period``, ``step_length``: the sampler sets them), plus the :class:`CommandSampler`
     fields: ``forward_range``, ``lateral_range``, ``yaw_range``, ``command_interval``,
-    ``zero_fraction``, ``small_fraction``, ``small_speed``, ``small_yaw_rate``.
+    ``zero_fraction``, ``small_fraction``, ``small_speed``, ``small_yaw_rate``, and
+    ``held_command`` (``None``; a ``(vx, vy, ωz)`` within the ranges: every command of the episode
+    is that one, at the cadence the ranges set, so a policy trained on the joystick can be judged
+    at one command without changing the gait it was trained on).
 
     ## Vector env
     ``gymnasium.make_vec("QuadTrotJoystick-v0", num_envs=N, **kwargs)`` is

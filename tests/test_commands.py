@@ -297,6 +297,26 @@ def test_joystick_draws_zero_small_and_full_commands():
     assert draws[:, 0].min() < -0.45 and draws[:, 0].max() > 0.95 and np.abs(draws[:, 2]).max() > 0.95
 
 
+def test_joystick_holds_a_command_at_the_cadence_of_its_ranges():
+    plain = gym.make("QuadTrotJoystick-v0", episode_duration=4.0)
+    held = gym.make("QuadTrotJoystick-v0", episode_duration=4.0, held_command=[0.5, 0.3, 0.0])
+    assert held.unwrapped.config.gait_period == plain.unwrapped.config.gait_period  # the training cadence
+    held.reset(seed=2)
+    np.testing.assert_array_equal(held.unwrapped.command_schedule, [[0.5, 0.3, 0.0]])
+    *_, info = held.step(np.zeros(12))
+    for _ in range(150):
+        *_, info = held.step(np.zeros(12))
+    np.testing.assert_array_equal(info["command"], [0.5, 0.3, 0.0])
+    vec = gym.make_vec("QuadTrotJoystick-v0", num_envs=2, held_command=(0.0, 0.0, 1.0))
+    vec.reset(seed=5)
+    np.testing.assert_array_equal(vec.unwrapped.command_schedules, np.tile([0.0, 0.0, 1.0], (2, 5, 1)))
+    with pytest.raises(ValueError, match=r"held_command\[0\] \(within forward_range\) must be .* \[0, 0.5\] m/s; got 1.0"):
+        gym.make("QuadTrotJoystick-v0", forward_range=(0.0, 0.5), held_command=(1.0, 0.0, 0.0))
+    for bad in ((0.1, 0.0), "fast", (0.1, math.nan, 0.0)):
+        with pytest.raises(ValueError, match="held_command"):
+            gym.make("QuadTrotJoystick-v0", held_command=bad)
+
+
 def test_joystick_tracking_reward_does_not_pay_standing_still():
     assert rewards.linear_tracking(0.0, 0.0, 0.1, 0.0) == pytest.approx(math.exp(-4))
     assert rewards.linear_tracking(0.0, 0.0, 1.0, 0.0) == pytest.approx(math.exp(-4))

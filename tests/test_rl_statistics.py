@@ -100,6 +100,11 @@ def test_statistics_table_reproduces_from_its_own_scores():
     assert m["iqm"] == pytest.approx(rs.iqm(np.array(m["score_matrix"])))
     assert m["ci95"][0] <= m["iqm"] <= m["ci95"][1] and m["ci95"][0] >= 2.0
     assert m["probability_of_improvement"]["pi"]["p"] == pytest.approx(1.0)
+    for k, run in enumerate(m["per_run"]):  # each seed's own raw scores: the PI's over 2 + 0.1·k
+        assert run["raw_per_task"] == pytest.approx(
+            dict(zip(result["tasks"], np.arange(1.0, tasks + 1) / (2 + 0.1 * k), strict=True))
+        )
+    assert rows["foot-placement"]["per_run"][0]["falls"] == 4 * tasks
     assert set(result) >= {"task", "score", "tasks", "held_out_seeds", "methods"}
     assert result["held_out_seeds"] == [rs.HELD_OUT_SEEDS, rs.HELD_OUT_SEEDS + 3]
 

@@ -63,8 +63,7 @@ def run(episode: Episode) -> dict[str, Any]:
         traj = run_episode(env, policy, episode.seed)
         cfg = env.unwrapped.config
         metrics = {k: float(v) for k, v in episode_metrics(traj).items()}
-        gait = env.unwrapped.gait
-        metrics.update(_floor_metrics(traj, cfg, float(gait.speed), float(gait.period), metrics))
+        metrics.update(_floor_metrics(traj, cfg, float(env.unwrapped.gait.period), metrics))
     finally:
         env.close()
     metrics["passes"] = float(passes(episode.floor, metrics, episode.check_yaw))
@@ -75,7 +74,7 @@ def run(episode: Episode) -> dict[str, Any]:
 
 
 def _floor_metrics(
-    traj: Any, cfg: Any, gait_speed: float, gait_period: float, metrics: dict[str, float]
+    traj: Any, cfg: Any, gait_period: float, metrics: dict[str, float]
 ) -> dict[str, float]:
     """What the floors read on top of ``metrics`` (:func:`~quadtrot_env.evaluation.episode_metrics`)."""
     from quadtrot_env.evaluation import max_stance_slip, meets_trot_floors
@@ -84,7 +83,7 @@ def _floor_metrics(
     settled = t >= cfg.stand_duration + SETTLE
     trot = t >= cfg.stand_duration - 1e-9
     out: dict[str, float] = {}
-    target = command[-1]  # the command in force at the end (fixed on QuadTrot-v0)
+    target = command[-1]  # the command in force at the end (fixed on QuadTrot-v0 and a held joystick)
     if settled.any():
         velocity = traj.velocity[settled].mean(axis=0)
         tolerance = np.maximum(TRACK_FRACTION * np.abs(target), TRACK_FLOOR)
@@ -99,10 +98,10 @@ def _floor_metrics(
         )
     if trot.any():
         out["speed_along_slope_mps"] = along_slope(float(traj.velocity[trot, 0].mean()), cfg.slope_deg)
-        out["mean_yaw_rate_radps"] = mean_yaw_rate(t[trot], traj.rpy[trot, 2], float(cfg.yaw_rate))
+        out["mean_yaw_rate_radps"] = mean_yaw_rate(t[trot], traj.rpy[trot, 2], float(target[2]))
     else:
         out["speed_along_slope_mps"] = out["mean_yaw_rate_radps"] = math.nan
-    out["command_speed_mps"], out["command_yaw_rate_radps"] = gait_speed, float(cfg.yaw_rate)
+    out["command_speed_mps"], out["command_yaw_rate_radps"] = float(target[0]), float(target[2])
     out["trots"] = float(meets_trot_floors(metrics, max_stance_slip(gait_period)))
     return out
 
