@@ -14,19 +14,19 @@ floor of ``bench_gait`` (:func:`~quadtrot_env.evaluation.meets_trot_floors`). Ev
 method and the classical controllers run the same episodes.
 
 **Push frontier.** The largest push impulse (N·s; 0.1 s pushes in a random horizontal direction,
-one in every 2 s of trot) at which ≥ 90 % of :data:`FRONTIER_SEEDS` onward survive and track a held
-0.3 m/s within 20 %, bisected to ``--tol`` of :data:`PUSH_AXIS` (0 → 120 N·s, twice
-``bench_frontier``'s range, so that a frontier 1.25× FootPlacementPI's is inside it), the joystick
-env and cadence for every policy; the tests are ``bench_frontier``'s
-(:mod:`quadtrot_env.benchmark.frontier`).
+one in every 2 s of trot) at which ≥ 90 % of the seeds from :data:`FRONTIER_SEEDS` survive and
+track a held 0.3 m/s within 20 %, bisected to ``--tol`` of the push axis, here 0 →
+:data:`MAX_PUSH_IMPULSE` N·s, on the joystick env and cadence for both policies: a frontier of
+``quadtrot benchmark``'s runner (:class:`~quadtrot_env.benchmark.suites.FrontierSpec`).
 
 **Floors** (issue "RL that earns its place"): the best agent of the method (highest mean
 normalised score in ``rl_statistics_joystick.json``; ``--agent`` picks another) against
 FootPlacementPI: tracking error ≥ 20 % lower on flat and hard, no more falls, RMS tilt at most 10 %
 higher, every trot floor on ≥ 80 % of the held-command episodes, push frontier ≥ 1.25×.
 
-Writes ``benchmarks/results/joystick_floors.{json,md}``; the episodes are appended to
-``runs/joystick_floors/episodes.jsonl`` as each batch finishes and ``--resume`` reuses them.
+Both are suites of the benchmark runner (:func:`~quadtrot_env.benchmark.runner.run_suite`), run in
+``runs/joystick_floors/{held,frontier}/``: every episode is kept as it finishes and ``--resume``
+continues a run that stopped. Writes ``benchmarks/results/joystick_floors.{json,md}``.
 """
 
 from __future__ import annotations
@@ -42,17 +42,9 @@ import numpy as np
 from benchmarks.common import RESULTS, machine, write_results
 from quadtrot_env import JOYSTICK_ENV_ID
 from quadtrot_env.benchmark import policies as specs
-from quadtrot_env.benchmark.episodes import Episode, passes
-from quadtrot_env.benchmark.frontier import (
-    BASE_SPEED,
-    PASS_FRACTION,
-    PUSH_DURATION,
-    PUSH_INTERVAL,
-    Axis,
-    bisect_frontier,
-)
-from quadtrot_env.benchmark.runner import read_records, run_episodes
-from quadtrot_env.benchmark.suites import COMMANDS
+from quadtrot_env.benchmark.frontier import BASE_SPEED, PASS_FRACTION
+from quadtrot_env.benchmark.runner import run_suite
+from quadtrot_env.benchmark.suites import COMMANDS, Cell, FrontierSpec, Suite
 
 NAME = "joystick_floors"
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
@@ -67,16 +59,9 @@ HELD_SEEDS = 9100
 """First seed of the held-command episodes (used by no tuning, training or other benchmark)."""
 FRONTIER_SEEDS = 9200
 """First seed of the frontier episodes (likewise)."""
-PUSH_AXIS = Axis(
-    "push",
-    "push",
-    "N·s",
-    "push_force",
-    0.0,
-    120.0,
-    1.0 / PUSH_DURATION,
-    {"push_duration": PUSH_DURATION, "push_interval": PUSH_INTERVAL},
-)
+MAX_PUSH_IMPULSE = 120.0
+"""Hardest push of the frontier here (N·s): twice ``bench_frontier``'s, so that 1.25× a frontier
+found there is inside the axis."""
 FLOORS = {"tracking_reduction": 0.20, "tilt_increase": 0.10, "trot_fraction": 0.80, "frontier_ratio": 1.25}
 
 
@@ -84,93 +69,47 @@ def label(command: Sequence[float]) -> str:
     return "({:g}, {:g}, {:g})".format(*command)
 
 
-# --- episodes -------------------------------------------------------------------------------------
+# --- the two suites -------------------------------------------------------------------------------
 
 
-def held_episodes(spec: specs.PolicySpec, n: int) -> list[Episode]:
-    out = []
-    for command in COMMANDS:
-        kwargs = {"held_command": list(command), "episode_duration": EPISODE_DURATION}
-        for seed in range(HELD_SEEDS, HELD_SEEDS + n):
-            key = f"{spec.target}|held {label(command)}|{seed}"
-            out.append(Episode(key, spec, f"held {label(command)}", JOYSTICK_ENV_ID, kwargs, seed, "trot"))
-    return out
+def held_suite(episodes: int) -> Suite:
+    """The ladder's six commands, each held for a whole episode on the joystick, ``episodes`` seeds each."""
+    seeds = tuple(range(HELD_SEEDS, HELD_SEEDS + episodes))
+    cells = tuple(
+        Cell(f"held {label(c)}", f"held {label(c)}", "held", JOYSTICK_ENV_ID, {"held_command": list(c)}, seeds, "trot")
+        for c in COMMANDS
+    )
+    return Suite(f"{NAME}_held", cells, episode_duration=EPISODE_DURATION)
 
 
-def level_episodes(spec: specs.PolicySpec, fraction: float, n: int) -> list[Episode]:
-    kwargs = {
-        "held_command": [BASE_SPEED, 0.0, 0.0],
-        "episode_duration": EPISODE_DURATION,
-        **PUSH_AXIS.env_kwargs(fraction),
+def frontier_suite(seeds: int, tol: float) -> Suite:
+    """The push axis (to :data:`MAX_PUSH_IMPULSE`) at a held :data:`BASE_SPEED` on the joystick."""
+    frontier = FrontierSpec(
+        ("push",),
+        tuple(range(FRONTIER_SEEDS, FRONTIER_SEEDS + seeds)),
+        tol,
+        BASE_SPEED,
+        JOYSTICK_ENV_ID,
+        {"push": MAX_PUSH_IMPULSE},
+    )
+    return Suite(f"{NAME}_frontier", (), frontier, episode_duration=EPISODE_DURATION)
+
+
+def held_trots(scores: dict[str, Any]) -> dict[str, Any]:
+    """One policy's held-command cells: per command and over all, episodes meeting every trot floor."""
+    per = {
+        label(c): {k: scores["cells"][f"held {label(c)}"][k] for k in ("trots", "falls", "episodes")} for c in COMMANDS
     }
-    cell = f"push {fraction!r}"
-    return [
-        Episode(f"{spec.target}|{cell}|{seed}", spec, cell, JOYSTICK_ENV_ID, kwargs, seed, "frontier")
-        for seed in range(FRONTIER_SEEDS, FRONTIER_SEEDS + n)
+    trots, n = sum(c["trots"] for c in per.values()), sum(c["episodes"] for c in per.values())
+    return {"per_command": per, "trots": trots, "episodes": n, "trot_fraction": trots / n}
+
+
+def push_frontier(scores: dict[str, Any]) -> dict[str, Any]:
+    f = scores["frontiers"]["push"]
+    levels = [
+        {"impulse_Ns": lv["level"], "survival": lv["survival"], "pass": lv["pass_fraction"]} for lv in f["levels"]
     ]
-
-
-class Records:
-    """The finished episodes' metrics by key, appended to ``path`` batch by batch (``--resume``)."""
-
-    def __init__(self, path: Path, resume: bool, workers: int) -> None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if not resume:
-            path.write_text("")
-        self.path, self.workers = path, workers
-        self.done = {k: r["metrics"] for k, r in read_records(path).items()}
-
-    def metrics(self, episodes: list[Episode], desc: str) -> list[dict[str, float]]:
-        pending = [e for e in episodes if e.key not in self.done]
-        if pending:
-            records = run_episodes(pending, self.workers, desc=desc)
-            with self.path.open("a") as sink:
-                for r in records:
-                    sink.write(json.dumps({"key": r["key"], "metrics": r["metrics"]}) + "\n")
-                    self.done[r["key"]] = r["metrics"]
-        return [self.done[e.key] for e in episodes]
-
-
-# --- the two measurements ---------------------------------------------------------------------------
-
-
-def held_trots(records: Records, spec: specs.PolicySpec, n: int) -> dict[str, Any]:
-    """Per command and over all: episodes meeting every trot floor, and falls."""
-    metrics = records.metrics(held_episodes(spec, n), f"held {spec.name}")
-    per: dict[str, Any] = {}
-    for i, command in enumerate(COMMANDS):
-        ms = metrics[i * n : (i + 1) * n]
-        per[label(command)] = {
-            "trots": int(sum(m["trots"] for m in ms)),
-            "falls": int(sum(m["fell"] or m["physics_error"] for m in ms)),
-            "episodes": n,
-            "min_swing_lift_mm": float(np.min([m["min_swing_lift_mm"] for m in ms])),
-            "diagonal_agreement": float(np.mean([m["diagonal_agreement"] for m in ms])),
-        }
-    trots = sum(c["trots"] for c in per.values())
-    return {
-        "per_command": per,
-        "trots": trots,
-        "episodes": n * len(COMMANDS),
-        "trot_fraction": trots / (n * len(COMMANDS)),
-    }
-
-
-def push_frontier(records: Records, spec: specs.PolicySpec, n: int, tol: float) -> dict[str, Any]:
-    """The bisected push frontier (N·s) and every level tried."""
-    levels: list[dict[str, Any]] = []
-
-    def level_passes(fraction: float) -> bool:
-        ms = records.metrics(level_episodes(spec, fraction, n), f"push {spec.name} {PUSH_AXIS.level(fraction):.1f} N·s")
-        ok = [passes("frontier", m) for m in ms]
-        survived = [not (m["fell"] or m["physics_error"]) for m in ms]
-        levels.append(
-            {"impulse_Ns": PUSH_AXIS.level(fraction), "survival": float(np.mean(survived)), "pass": float(np.mean(ok))}
-        )
-        return bool(np.mean(ok) >= PASS_FRACTION - 1e-12)
-
-    b = bisect_frontier(level_passes, tol)
-    return {"frontier_Ns": PUSH_AXIS.level(b.frontier), "status": b.status, "levels": levels}
+    return {"frontier_Ns": f["level"], "status": f["status"], "levels": levels}
 
 
 # --- floors -----------------------------------------------------------------------------------------
@@ -254,6 +193,34 @@ def markdown(result: dict[str, Any]) -> list[str]:
     return lines
 
 
+def readme_summary(result: dict[str, Any]) -> str:
+    """The README's sentence of a result: each floor's measure against FootPlacementPI's, met or not."""
+    f = {c["floor"].split(":")[0]: c for c in result["floors"]}
+
+    def mark(c: dict[str, Any]) -> str:
+        return "met" if c["passed"] else "**not met**"
+
+    track = [f[k] for k in f if k.startswith("tracking error")]
+    tilt = [f[k] for k in f if k.startswith("RMS tilt")]
+    held, push, falls = f["held commands"], f["push frontier"], f["falls"]
+    return (
+        f"**Floors of its best seed ({result['agent']}) against FootPlacementPI** "
+        f"([joystick_floors.md](benchmarks/results/joystick_floors.md), `python -m benchmarks.joystick_floors`): "
+        "tracking error "
+        + ", ".join(
+            f"{100 * c['value']:.1f} % lower {c['floor'].split(',')[1].split(':')[0].strip()} ({mark(c)})"
+            for c in track
+        )
+        + " (floor 20 %); RMS tilt "
+        + ", ".join(f"{c['agent']:.2f}° against {c['controller']:.2f}° ({mark(c)})" for c in tilt)
+        + "; "
+        f"falls {100 * falls['agent']:.0f} % against {100 * falls['controller']:.0f} % ({mark(falls)}); "
+        f"every trot floor on {100 * held['agent']:.0f} % of the ladder's six commands held at the joystick cadence "
+        f"(FootPlacementPI {100 * held['controller']:.0f} %; floor 80 %: {mark(held)}); push frontier "
+        f"{push['agent']:.1f} N·s against {push['controller']:.1f} (×{push['value']:.2f}; floor 1.25×: {mark(push)})."
+    )
+
+
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--method", default=DEFAULT_METHOD, help="a method of rl_statistics_joystick.json")
@@ -264,8 +231,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--statistics", type=Path, default=STATISTICS)
     parser.add_argument("--out", type=Path, default=RESULTS)
-    parser.add_argument("--run-dir", type=Path, default=RUN_DIR, help="where the episodes are kept")
-    parser.add_argument("--resume", action="store_true", help="reuse the episodes in --run-dir")
+    parser.add_argument("--run-dir", type=Path, default=RUN_DIR, help="where the episodes are kept (held/, frontier/)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --run-dir")
     args = parser.parse_args(argv)
     if args.held_episodes < 1 or args.frontier_seeds < 1:
         parser.error(
@@ -291,14 +258,15 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     folder = AGENT_ROOT / args.method / agent
     if agent not in statistics["methods_from"][args.method] or not folder.is_dir():
         raise SystemExit(f"--agent {agent!r}: not a seed of {args.method} in {args.statistics} and {AGENT_ROOT}")
-    records = Records(args.run_dir / "episodes.jsonl", args.resume, args.workers)
     seeds = sorted(p for p in (AGENT_ROOT / args.method).glob("seed_*") if p.is_dir())
-    held_specs = {CONTROLLER: specs.resolve(CONTROLLER), "pi": specs.resolve("pi")}
-    held_specs |= {p.name: specs.resolve(str(p)) for p in seeds}
-    held = {name: held_trots(records, spec, args.held_episodes) for name, spec in held_specs.items()}
-    frontier = {
-        name: push_frontier(records, held_specs[name], args.frontier_seeds, args.tol) for name in (CONTROLLER, agent)
-    }
+    held_specs = [specs.resolve(CONTROLLER), specs.resolve("pi"), *(specs.resolve(str(p)) for p in seeds)]
+    by_name = {spec.name: spec for spec in held_specs}
+    run = {"workers": args.workers, "resume": args.resume}
+    held_scores = run_suite(held_suite(args.held_episodes), held_specs, args.run_dir / "held", **run)
+    held = {name: held_trots(s) for name, s in held_scores.items()}
+    pushed = [by_name[CONTROLLER], by_name[agent]]
+    frontier_scores = run_suite(frontier_suite(args.frontier_seeds, args.tol), pushed, args.run_dir / "frontier", **run)
+    frontier = {name: push_frontier(s) for name, s in frontier_scores.items()}
     result = {
         "env_id": JOYSTICK_ENV_ID,
         "method": args.method,

@@ -4,12 +4,13 @@ held-command and push-level episodes it runs, and one tiny run end to end (secon
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
 from benchmarks import joystick_floors as jf
-from quadtrot_env.benchmark import policies
-from quadtrot_env.benchmark.suites import COMMANDS
+from quadtrot_env.benchmark import policies, runner
+from quadtrot_env.benchmark.suites import COMMANDS, FrontierSpec, suite
 
 
 def _run(flat: float, hard: float, tilt: float, falls: int) -> dict:
@@ -56,16 +57,28 @@ def test_floor_checks_compare_the_agent_with_the_controller():
     assert [c["passed"] for c in worse] == [False, False, True, True, False, False, False]
 
 
-def test_held_and_push_episodes_hold_their_command_at_the_joystick_cadence():
-    spec = policies.resolve("pi")
-    held = jf.held_episodes(spec, 2)
-    assert len(held) == 2 * len(COMMANDS) and len({e.key for e in held}) == len(held)
-    assert [e.kwargs["held_command"] for e in held[::2]] == [list(c) for c in COMMANDS]
-    assert {e.env_id for e in held} == {"QuadTrotJoystick-v0"} and {e.floor for e in held} == {"trot"}
-    level = jf.level_episodes(spec, 0.5, 3)
-    assert level[0].kwargs["push_force"] == pytest.approx(600.0)  # half of 120 N·s, over 0.1 s
-    assert level[0].kwargs["held_command"] == [jf.BASE_SPEED, 0.0, 0.0] and level[0].floor == "frontier"
-    assert "push_force" not in jf.level_episodes(spec, 0.0, 1)[0].kwargs  # the nominal world
+def test_the_suites_hold_their_command_at_the_joystick_cadence():
+    held = jf.held_suite(2)
+    assert [c.kwargs["held_command"] for c in held.cells] == [list(c) for c in COMMANDS]
+    assert {c.env_id for c in held.cells} == {"QuadTrotJoystick-v0"} and {c.floor for c in held.cells} == {"trot"}
+    assert held.cells[0].seeds == (jf.HELD_SEEDS, jf.HELD_SEEDS + 1) and held.episode_duration == jf.EPISODE_DURATION
+    pushes = jf.frontier_suite(3, 0.25)
+    assert (
+        pushes.frontier.axis("push").hardest == jf.MAX_PUSH_IMPULSE and pushes.frontier.env_id == "QuadTrotJoystick-v0"
+    )
+    half = runner._level_episodes(pushes, policies.resolve("pi"), "push", 0.5)
+    assert len(half) == 3 and half[0].env_id == "QuadTrotJoystick-v0" and half[0].floor == "frontier"
+    assert half[0].kwargs["push_force"] == pytest.approx(600.0)  # half of 120 N·s, over 0.1 s
+    assert half[0].kwargs["held_command"] == [jf.BASE_SPEED, 0.0, 0.0]
+    assert "push_force" not in runner._level_episodes(pushes, policies.resolve("pi"), "push", 0.0)[0].kwargs
+
+
+def test_a_frontier_spec_names_its_env_and_axes():
+    with pytest.raises(ValueError, match="frontier env_id must be"):
+        FrontierSpec(("push",), (1,), env_id="Ant-v5")
+    with pytest.raises(ValueError, match=r"hardest names axes \['slope_up'\]"):
+        FrontierSpec(("push",), (1,), hardest={"slope_up": 20.0})
+    assert "env_id" not in suite("full").frontier.definition()  # the shipped v1 suites keep their fingerprint
 
 
 def test_a_tiny_run_writes_the_floors_and_resumes(tmp_path, monkeypatch):
@@ -76,10 +89,15 @@ def test_a_tiny_run_writes_the_floors_and_resumes(tmp_path, monkeypatch):
     monkeypatch.setattr(jf, "COMMANDS", ((0.3, 0.0, 0.0),))
     monkeypatch.setattr(jf, "EPISODE_DURATION", 1.5)
     agents = tmp_path / "agents" / "m"
-    for seed in ("seed_1", "seed_2"):  # the controllers stand in for agents (the script only runs POLICY folders)
+    for seed in ("seed_1", "seed_2"):
         (agents / seed).mkdir(parents=True)
     monkeypatch.setattr(jf, "AGENT_ROOT", tmp_path / "agents")
-    monkeypatch.setattr(jf.specs, "resolve", lambda text: policies.classical("pi" if "seed" in text else text))
+    resolve = policies.resolve
+
+    def stand_in(text: str) -> policies.PolicySpec:  # the PI stands in for each seed's agent
+        return policies.classical("pi", name=Path(text).name) if "seed" in text else resolve(text)
+
+    monkeypatch.setattr(jf.specs, "resolve", stand_in)
     argv = ["--statistics", str(path), "--method", "m", "--held-episodes", "1", "--frontier-seeds", "1"]
     argv += ["--tol", "1.0", "--out", str(tmp_path / "out"), "--run-dir", str(tmp_path / "run"), "--workers", "1"]
     result = jf.main(argv)
@@ -88,7 +106,7 @@ def test_a_tiny_run_writes_the_floors_and_resumes(tmp_path, monkeypatch):
     text = (tmp_path / "out" / "joystick_floors.md").read_text()
     assert text.startswith("# Joystick floors: m (seed_2) against FootPlacementPI")
     assert sum(c["floor"] in text for c in result["floors"]) == len(result["floors"]) == 7
-    lines = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    kept = [(tmp_path / "run" / part / "episodes.jsonl").read_text() for part in ("held", "frontier")]
     again = jf.main([*argv, "--resume"])
-    assert again["held_commands"] == result["held_commands"]
-    assert (tmp_path / "run" / "episodes.jsonl").read_text().splitlines() == lines  # nothing rerun
+    assert again["held_commands"] == result["held_commands"] and again["push_frontier"] == result["push_frontier"]
+    assert [(tmp_path / "run" / part / "episodes.jsonl").read_text() for part in ("held", "frontier")] == kept

@@ -22,7 +22,7 @@ from typing import Any
 
 from quadtrot_env.benchmark import episodes as ep
 from quadtrot_env.benchmark import scores as sc
-from quadtrot_env.benchmark.frontier import PASS_FRACTION, Bisection, axes, bisection_step
+from quadtrot_env.benchmark.frontier import PASS_FRACTION, Bisection, bisection_step
 from quadtrot_env.benchmark.policies import PolicySpec
 from quadtrot_env.benchmark.suites import Suite
 
@@ -56,15 +56,14 @@ def cell_episodes(suite: Suite, spec: PolicySpec) -> list[ep.Episode]:
 
 
 def _level_episodes(suite: Suite, spec: PolicySpec, axis: str, fraction: float) -> list[ep.Episode]:
-    assert suite.frontier is not None
-    a = axes(suite.frontier.base_speed)[axis]
-    kwargs: dict[str, Any] = {"forward_speed": suite.frontier.base_speed, **a.env_kwargs(fraction)}
+    f = suite.frontier
+    assert f is not None
+    kwargs: dict[str, Any] = {**f.base_kwargs(), **f.axis(axis).env_kwargs(fraction)}
     if suite.episode_duration is not None:
         kwargs["episode_duration"] = suite.episode_duration
     cell = NOMINAL if fraction == 0.0 else f"frontier_{axis}_{fraction!r}"
     return [
-        ep.Episode(f"{spec.name}|{cell}|{seed}", spec, cell, "QuadTrot-v0", kwargs, seed, "frontier")
-        for seed in suite.frontier.seeds
+        ep.Episode(f"{spec.name}|{cell}|{seed}", spec, cell, f.env_id, kwargs, seed, "frontier") for seed in f.seeds
     ]
 
 
@@ -88,7 +87,7 @@ def frontier_state(
     needed: list[ep.Episode] = []
     finished: dict[str, dict[str, Any]] = {}
     for name in suite.frontier.axes:
-        axis = axes(suite.frontier.base_speed)[name]
+        axis = suite.frontier.axis(name)
         tried: list[tuple[float, bool]] = []
         levels: list[dict[str, Any]] = []
         while True:

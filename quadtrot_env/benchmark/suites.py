@@ -18,10 +18,10 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from quadtrot_env.benchmark.frontier import BASE_SPEED, axes
+from quadtrot_env.benchmark.frontier import BASE_SPEED, Axis, axes
 from quadtrot_env.config import SCENARIOS
 
 VERSION = "v1"
@@ -76,20 +76,45 @@ class Cell:
 
 @dataclass(frozen=True)
 class FrontierSpec:
-    """The ``full`` suite's frontiers: these axes bisected to ``tol`` on ``seeds`` at ``base_speed``."""
+    """Frontiers: these axes bisected to ``tol`` on ``seeds`` at ``base_speed`` on ``env_id`` (the
+    ``full`` suite's: ``QuadTrot-v0``; on the joystick the base command is held, at the joystick's
+    cadence); ``hardest`` moves an axis's hardest level (axis name → level in its unit)."""
 
     axes: tuple[str, ...]
     seeds: tuple[int, ...]
     tol: float = FRONTIER_TOL
     base_speed: float = BASE_SPEED
+    env_id: str = ENV
+    hardest: Mapping[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.env_id not in (ENV, JOYSTICK):
+            raise ValueError(f"frontier env_id must be {ENV!r} or {JOYSTICK!r}; got {self.env_id!r}")
+        unknown = sorted(set(self.hardest) - set(self.axes))
+        if unknown:
+            raise ValueError(f"hardest names axes {unknown} that are not among {list(self.axes)}")
+
+    def axis(self, name: str) -> Axis:
+        """Axis ``name`` at this base speed, with its ``hardest`` level if moved."""
+        a = axes(self.base_speed)[name]
+        return replace(a, hardest=float(self.hardest[name])) if name in self.hardest else a
+
+    def base_kwargs(self) -> dict[str, Any]:
+        """The base command as the env takes it."""
+        if self.env_id == JOYSTICK:
+            return {"held_command": [self.base_speed, 0.0, 0.0]}
+        return {"forward_speed": self.base_speed}
 
     def definition(self) -> dict[str, Any]:
-        return {
-            "axes": {name: axes(self.base_speed)[name].definition() for name in self.axes},
+        out = {
+            "axes": {name: self.axis(name).definition() for name in self.axes},
             "seeds": list(self.seeds),
             "tol": self.tol,
             "base_speed": self.base_speed,
         }
+        if self.env_id != ENV:  # the v1 suites' fingerprints (and their shipped references) stay
+            out["env_id"] = self.env_id
+        return out
 
 
 @dataclass(frozen=True)
