@@ -3,11 +3,13 @@
 Usage: python -m benchmarks.ship_agents NAME RUN_DIR [RUN_DIR ...] [--agents benchmarks/agents]
 
 Each run (a ``quadtrot train`` folder, stopped or finished) gives one ``seed_<k>`` folder, ``k`` its
-training seed: its ``best/`` agent (the in-training evaluation's best with no falls; the newest
-checkpoint where it has none) with the run's command, hyperparameters and progress logs, so that
+training seed: its ``best/`` agent (the in-training evaluation's best with no falls; for a shipped
+seed folder carried on, the better of ``best/`` and the folder's own agent; the newest checkpoint
+where it has none) with the run's command, hyperparameters and progress logs, so that
 ``benchmarks.rl_statistics`` reads the learning curve next to the agent, and the run's newest
-checkpoint, so that a copy of the folder is a run folder ``quadtrot train --resume`` carries on to
-the run's total. The method's
+checkpoint and ``best/eval.json`` (the best score so far), so that a copy of the folder is a run
+folder ``quadtrot train --resume`` carries on to the run's total, keeping the shipped agent unless
+it finds a better one. The method's
 ``README.md`` lists every seed: env steps and wall time trained, the steps of the shipped agent and
 its in-training evaluation score. An earlier folder of the same name is replaced.
 """
@@ -56,39 +58,61 @@ def trained(run: Path) -> dict[str, float]:
     }
 
 
+AGENT_FILES = (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE, ENV_ID_FILE, EVAL_FILE)
+
+
+def best_source(run: Path, env_id: str) -> Path | None:
+    """The folder of the run's best agent: ``best/``, or the run folder itself where it is a shipped
+    seed folder carried on (its own agent and ``eval.json`` at the top) and ``best/`` has not beaten
+    that agent since (lower ranking key, no falls); ``None`` where neither holds an evaluated agent."""
+    key = EVAL_TASKS[env_id].key
+    candidates = [d for d in (run / BEST, run) if (d / MODEL_FILE).is_file() and (d / EVAL_FILE).is_file()]
+    scored = [(json.loads((d / EVAL_FILE).read_text()), d) for d in candidates]
+    scored = [(e[key], d) for e, d in scored if key in e and e.get("falls", 0) == 0]
+    return min(scored, key=lambda sd: sd[0])[1] if scored else None
+
+
 def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
     """Copy one run's agent and logs into ``dest``; returns its README row."""
-    if dest.exists():
-        shutil.rmtree(dest)
-    dest.mkdir(parents=True)
-    best = run / BEST
+    source = best_source(run, env_id)
     newest = max(checkpoint_steps(run), default=None)
     prefix = run / CHECKPOINTS / CHECKPOINT_PREFIX
     checkpoint = (Path(f"{prefix}_{newest}_steps.zip"), Path(f"{prefix}_vecnormalize_{newest}_steps.pkl"))
-    if (best / MODEL_FILE).is_file():
-        for name in (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE, ENV_ID_FILE, EVAL_FILE):
-            if (best / name).is_file():
-                shutil.copy2(best / name, dest / name)
-        chosen = json.loads((best / EVAL_FILE).read_text())
+    if source is None and newest is None:
+        raise SystemExit(f"{run}: no best/ agent and no checkpoint to ship")
+    staged = dest.with_name(dest.name + ".staging")  # the run may be a copy of dest itself
+    if staged.exists():
+        shutil.rmtree(staged)
+    staged.mkdir(parents=True)
+    if source is not None:
+        for name in AGENT_FILES:
+            if (source / name).is_file():
+                shutil.copy2(source / name, staged / name)
+        chosen = json.loads((source / EVAL_FILE).read_text())
+        # the best so far, for a copy that is carried on: its evaluations must beat this to replace it
+        (staged / BEST).mkdir()
+        (staged / BEST / EVAL_FILE).write_text(json.dumps(chosen) + "\n")
     else:
-        if newest is None:
-            raise SystemExit(f"{run}: no best/ agent and no checkpoint to ship")
-        shutil.copy2(checkpoint[0], dest / MODEL_FILE)
-        shutil.copy2(checkpoint[1], dest / VECNORMALIZE_FILE)
-        shutil.copy2(run / ENV_KWARGS_FILE, dest / ENV_KWARGS_FILE)
-        (dest / ENV_ID_FILE).write_text(env_id + "\n")
+        shutil.copy2(checkpoint[0], staged / MODEL_FILE)
+        shutil.copy2(checkpoint[1], staged / VECNORMALIZE_FILE)
+        shutil.copy2(run / ENV_KWARGS_FILE, staged / ENV_KWARGS_FILE)
+        (staged / ENV_ID_FILE).write_text(env_id + "\n")
         chosen = {"env_steps": newest}
     if newest is not None:
-        (dest / CHECKPOINTS).mkdir()
+        (staged / CHECKPOINTS).mkdir()
         for path in checkpoint:
-            shutil.copy2(path, dest / CHECKPOINTS / path.name)
+            shutil.copy2(path, staged / CHECKPOINTS / path.name)
     for name in (COMMAND_FILE, HYPERPARAMS_FILE):
-        shutil.copy2(run / name, dest / name)
+        shutil.copy2(run / name, staged / name)
     for part in progress_files(run):
-        target = dest / part.relative_to(run)
+        target = staged / part.relative_to(run)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(part, target)
-    return {"seed": dest.name, "run": run.name, **trained(run), "agent": chosen}
+    row = {"seed": dest.name, "run": run.name, **trained(run), "agent": chosen}
+    if dest.exists():
+        shutil.rmtree(dest)
+    staged.rename(dest)
+    return row
 
 
 def readme(name: str, env_id: str, rows: list[dict[str, Any]]) -> list[str]:

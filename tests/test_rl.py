@@ -518,5 +518,27 @@ def test_ship_agents_copies_each_runs_best_agent_and_learning_curve(ppo_run, tmp
     # the newest checkpoint travels too: a copy of the folder is a run that --resume carries on
     assert ship_agents.checkpoint_steps(seed) == ship_agents.checkpoint_steps(ppo_run)[:1]
     assert ship_agents.RunPlan.from_run(seed).seed == 0
+    assert (seed / "best" / "eval.json").read_text().strip() == (seed / "eval.json").read_text().strip()
     with pytest.raises(SystemExit):
         ship_agents.main(["twice", str(ppo_run), str(ppo_run), "--agents", str(tmp_path)])
+
+
+def test_a_carried_on_seed_folder_ships_the_better_of_its_own_agent_and_best(tmp_path):
+    from benchmarks.ship_agents import best_source
+
+    def agent(folder, score, falls=0.0):
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "model.zip").write_bytes(b"")
+        (folder / "eval.json").write_text(json.dumps({"env_steps": 1, "tracking_error_mps": score, "falls": falls}))
+
+    run = tmp_path / "seed_1"
+    agent(run, 0.18)  # the agent it was shipped with
+    agent(run / "best", 0.19)  # a later, worse best
+    assert best_source(run, "QuadTrotJoystick-v0") == run
+    agent(run / "best", 0.17)
+    assert best_source(run, "QuadTrotJoystick-v0") == run / "best"
+    agent(run / "best", 0.10, falls=1.0)  # a fall disqualifies
+    assert best_source(run, "QuadTrotJoystick-v0") == run
+    (run / "best" / "model.zip").unlink()  # a copy whose run never beat the shipped agent
+    assert best_source(run, "QuadTrotJoystick-v0") == run
+    assert best_source(tmp_path / "none", "QuadTrotJoystick-v0") is None
