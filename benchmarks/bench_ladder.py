@@ -33,26 +33,23 @@ import numpy as np
 
 from benchmarks.common import machine, meets_trot_floors, write_results
 from quadtrot_env.benchmark import policies
-from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.episodes import (
+    MAX_RMS_TILT_DEG,
+    SETTLE,
+    SLOPE_PROGRESS,
+    TRACK_FLOOR,
+    TRACK_FRACTION,
+    Episode,
+)
 from quadtrot_env.benchmark.runner import run_episodes
+from quadtrot_env.benchmark.suites import COMMAND_DURATION, COMMANDS, LADDER_PUSH, SLOPE_DEG, SLOPE_SPEED
 from quadtrot_env.evaluation import Trajectory, max_stance_slip
 
 POLICIES = dict(zip(("open_loop", "pi", "foot_placement"), policies.LADDER, strict=True))
 """The table's policy names and the ladder's (:mod:`quadtrot_env.benchmark.policies`)."""
-COMMANDS = ((1.0, 0.0, 0.0), (0.5, 0.3, 0.0), (0.0, 0.0, 1.0), (-0.3, 0.0, 0.0), (0.6, 0.0, 0.6), (0.1, 0.0, 0.0))
-"""The issue's commands (vx m/s, vy m/s, ωz rad/s)."""
-COMMAND_DURATION = 10.0
-"""Episode length (s) of a command run."""
-SETTLE = 2.0
-"""Seconds of trot left out of the means (the body speeds up from standing)."""
-TRACK_FRACTION, TRACK_FLOOR = 0.10, 0.05
-"""Tracking tolerance per component: ``max(10 % of the command, 0.05)`` (m/s or rad/s)."""
-MAX_RMS_TILT_DEG = 2.0
-"""The trot floors' median stance slip (m/s): 2 cm/s at the paper's 2 s period, 5 cm/s on faster
-trots (as ``benchmarks/bench_gait.py``)."""
+# the ladder's definitions are the benchmark's (one place: the suites and the floors of an episode)
 TROT_KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
-PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
-SLOPE_DEG, SLOPE_SPEED, SLOPE_PROGRESS = 10.0, 0.3, 0.80
+PUSH = LADDER_PUSH
 
 PARTS = {
     "commands": [
