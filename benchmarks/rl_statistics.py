@@ -245,16 +245,42 @@ def learning_curve(agent: Path, key: str) -> np.ndarray:
     )
 
 
+def common_evaluations(curves: Sequence[np.ndarray]) -> np.ndarray:
+    """The evaluations every curve logged, matched on env steps: ``(evals, seeds, 3)`` (env steps,
+    wall time, score), in step order. A run stopped and resumed can miss an evaluation another seed
+    has, so position alone does not match them."""
+    if not curves or any(len(c) == 0 for c in curves):
+        return np.zeros((0, len(curves), 3))
+    steps = sorted(set.intersection(*(set(c[:, 0].tolist()) for c in curves)))
+    return np.array([[c[np.flatnonzero(c[:, 0] == s)[0]] for c in curves] for s in steps]).reshape(-1, len(curves), 3)
+
+
 def time_to_beat(curves: Sequence[np.ndarray], reference: float) -> dict[str, float] | None:
-    """When a method first beats ``reference`` (lower is better): the first evaluation at which the
-    IQM over training seeds of the logged score is below it, as the median over seeds of that
-    evaluation's env steps and wall time; ``None`` when it never does (or nothing was logged)."""
-    n = min((len(c) for c in curves), default=0)
-    for k in range(n):
-        at = np.array([c[k] for c in curves])
+    """When a method first beats ``reference`` (lower is better): the first evaluation (of those
+    every seed logged) at which the IQM over training seeds of the logged score is below it, with
+    that evaluation's env steps and median wall time over seeds; ``None`` when it never does (or
+    nothing was logged)."""
+    for at in common_evaluations(curves):
         if iqm(at[:, 2]) < reference:
-            return {"env_steps": float(np.median(at[:, 0])), "wall_s": float(np.median(at[:, 1]))}
+            return {"env_steps": float(at[0, 0]), "wall_s": float(np.median(at[:, 1]))}
     return None
+
+
+def iqm_curve(curves: Sequence[np.ndarray]) -> list[list[float]]:
+    """``[env steps, IQM over seeds]`` at each evaluation every seed logged."""
+    return [[float(at[0, 0]), iqm(at[:, 2])] for at in common_evaluations(curves)]
+
+
+def second_half_change(curve: list[list[float]]) -> float | None:
+    """Relative change of the IQM from the evaluation nearest half the last one's steps to the
+    last (negative: still improving, for a lower-is-better score); ``None`` with fewer than two."""
+    if len(curve) < 2:
+        return None
+    steps = np.array([c[0] for c in curve])
+    half = int(np.argmin(np.abs(steps - steps[-1] / 2)))
+    if half == len(curve) - 1:
+        return None
+    return curve[-1][1] / curve[half][1] - 1.0
 
 
 def method_curves(env_id: str, methods: dict[str, list[str]]) -> dict[str, list[np.ndarray]]:
@@ -268,15 +294,21 @@ def method_curves(env_id: str, methods: dict[str, list[str]]) -> dict[str, list[
 def curve_statistics(env_id: str, curves: dict[str, list[np.ndarray]], references: dict[str, float]) -> dict[str, Any]:
     """Per method with logged evaluations (``curves``: :func:`method_curves`), when its IQM first
     passes each classical controller's score on the in-training evaluation's own seeds
-    (``references``)."""
+    (``references``), its IQM curve and how much the IQM moved over the second half of training."""
     from quadtrot_env.train_eval import EVAL_TASKS
 
     key = EVAL_TASKS[env_id].key
-    return {
-        name: {"key": key, **{c: time_to_beat(runs, ref) for c, ref in references.items()}}
-        for name, runs in curves.items()
-        if all(len(c) for c in runs)
-    }
+    out = {}
+    for name, runs in curves.items():
+        if all(len(c) for c in runs):
+            curve = iqm_curve(runs)
+            out[name] = {
+                "key": key,
+                **{c: time_to_beat(runs, ref) for c, ref in references.items()},
+                "iqm_curve": curve,
+                "second_half_change": second_half_change(curve),
+            }
+    return out
 
 
 def eval_references(env_id: str, agent: str) -> dict[str, float]:
@@ -426,8 +458,14 @@ def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Seq
     for name, t in result.get("time_to_beat", {}).items():
         if t is not None:
             lines.append(
-                f"| {name}: first beats | " + "; ".join(_beat_text(c, v) for c, v in t.items() if c != "key") + " |"
+                f"| {name}: first beats | " + "; ".join(_beat_text(c, t[c]) for c in CLASSICAL if c in t) + " |"
             )
+            if t.get("second_half_change") is not None:
+                last_steps, last = t["iqm_curve"][-1]
+                lines.append(
+                    f"| {name}: learning curve | IQM {last:.3f} at {last_steps:,.0f} env steps; "
+                    f"{100 * t['second_half_change']:+.1f} % over the second half |"
+                )
     command = "python -m benchmarks.rl_statistics" + ("" if result["task"] == ENV_ID else f" --env-id {result['task']}")
     lines += ["", *(f"![{f}]({f})" for f in figures), "", f"Produced by `{command}`."]
     return lines
@@ -512,10 +550,9 @@ def plot_curves(env_id: str, curves: dict[str, list[np.ndarray]], references: di
         for c in runs:
             if len(c):
                 ax.plot(c[:, 0], c[:, 2], color=color, lw=0.6, alpha=0.4)
-        n = min(len(c) for c in runs)
-        if n:
-            steps = np.median([c[:n, 0] for c in runs], axis=0)
-            ax.plot(steps, [iqm(np.array([c[i, 2] for c in runs])) for i in range(n)], color=color, lw=2, label=name)
+        curve = np.array(iqm_curve(runs))
+        if len(curve):
+            ax.plot(curve[:, 0], curve[:, 1], color=color, lw=2, label=name)
     for k, (controller, score) in enumerate(references.items()):
         ax.axhline(score, color="k", lw=1, ls=("--", ":", "-.")[k % 3], label=LABELS.get(controller, controller))
     ax.set_xlabel("env steps")

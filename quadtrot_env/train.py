@@ -69,15 +69,20 @@ STATS_FILE = "training_stats.json"
 def read_progress(progress_csvs: Path | list[Path]) -> list[dict[str, float]]:
     """The logged rows of a run's ``progress.csv`` files (the run and its ``--resume``
     continuations, whose step counts go on), joined: rows an earlier part logged past the step where
-    the next one restarted are dropped."""
+    the next one restarted are dropped, and ``time/time_elapsed`` goes on too (a continuation's
+    clock starts at 0: it is offset by the last kept row's, so that it is the wall time of the
+    training the row's steps took)."""
     import csv
 
+    elapsed = "time/time_elapsed"
     rows: list[dict[str, float]] = []
     for path in [progress_csvs] if isinstance(progress_csvs, Path) else progress_csvs:
         with path.open() as f:
             part = [{k: float(v) for k, v in r.items() if v not in (None, "")} for r in csv.DictReader(f)]
         start = min((r["time/total_timesteps"] for r in part), default=float("inf"))
-        rows = [r for r in rows if r["time/total_timesteps"] < start] + part
+        rows = [r for r in rows if r["time/total_timesteps"] < start]
+        offset = max((r[elapsed] for r in rows if elapsed in r), default=0.0)
+        rows += [{**r, elapsed: r[elapsed] + offset} if elapsed in r else r for r in part]
     return rows
 
 

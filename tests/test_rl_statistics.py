@@ -143,6 +143,16 @@ def test_time_to_beat_reads_the_iqm_over_seeds():
     assert rs.time_to_beat(curves, 1.0) == {"env_steps": 3e5, "wall_s": 300.0}
     assert rs.time_to_beat(curves, 0.1) is None
     assert rs.time_to_beat([], 1.0) is None
+    # a resumed run missed the 3rd evaluation: the seeds are matched on env steps, not position
+    gapped = [curves[0], *(np.delete(c, 2, axis=0) for c in curves[1:4]), curves[4]]
+    assert rs.time_to_beat(gapped, 1.0) == {"env_steps": 4e5, "wall_s": 400.0}
+    assert [c[0] for c in rs.iqm_curve(gapped)] == [1e5, 2e5, 4e5]
+
+
+def test_second_half_change_compares_the_last_iqm_with_the_one_at_half_the_steps():
+    curve = [[1e5, 2.0], [2e5, 1.0], [3e5, 0.95], [4e5, 0.9]]
+    assert rs.second_half_change(curve) == pytest.approx(0.9 / 1.0 - 1.0)
+    assert rs.second_half_change(curve[:1]) is None
 
 
 def test_learning_curve_from_a_progress_csv(tmp_path):
@@ -150,6 +160,14 @@ def test_learning_curve_from_a_progress_csv(tmp_path):
         "time/total_timesteps,time/time_elapsed,eval/agent_rms_attitude_deg\n1000,10,2.5\n2000,20,\n3000,30,1.5\n"
     )
     np.testing.assert_array_equal(rs.learning_curve(tmp_path, "rms_attitude_deg"), [[1000, 10, 2.5], [3000, 30, 1.5]])
+    # resumed at the 2000-step checkpoint: the continuation's clock starts at 0 and is carried on
+    (tmp_path / "resumed_2000_steps").mkdir()
+    (tmp_path / "resumed_2000_steps" / "progress.csv").write_text(
+        "time/total_timesteps,time/time_elapsed,eval/agent_rms_attitude_deg\n3000,12,1.2\n4000,22,1.0\n"
+    )
+    np.testing.assert_array_equal(
+        rs.learning_curve(tmp_path, "rms_attitude_deg"), [[1000, 10, 2.5], [3000, 32, 1.2], [4000, 42, 1.0]]
+    )
 
 
 def test_episodes_are_kept_and_reused(tmp_path):
