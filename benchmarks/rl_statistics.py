@@ -35,7 +35,9 @@ Loading an SB3 agent unpickles Python objects: only load trusted files.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -335,20 +337,46 @@ def logged(methods: dict[str, list[str]]) -> bool:
     return any(progress_files(Path(a)) for agents in methods.values() for a in agents)
 
 
+def fingerprint(policy: str) -> str:
+    """What a kept episode of ``policy`` is valid for: a classical controller's name, or the SHA-256
+    of an agent folder's model, normalisation and env kwargs (a reshipped agent is run again). A
+    controller's code is not in it: after changing one, run without ``--reuse``."""
+    from quadtrot_env.agents import ENV_KWARGS_FILE, MODEL_FILE, VECNORMALIZE_FILE
+
+    folder = Path(policy)
+    if not folder.is_dir():
+        return policy
+    digest = hashlib.sha256()
+    for name in (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE):
+        if (folder / name).is_file():
+            digest.update(name.encode() + (folder / name).read_bytes())
+    return digest.hexdigest()
+
+
 def save_episodes(path: Path, episodes: dict[str, dict[str, np.ndarray]]) -> None:
-    """Keep the episodes' scores (an hour of episodes on two cores) before any statistics run."""
+    """Keep the episodes' scores, each policy's with its :func:`fingerprint`, before any statistics run."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({p: {k: v.tolist() for k, v in rows.items()} for p, rows in episodes.items()}))
+    kept = {
+        p: {"fingerprint": fingerprint(p), "rows": {k: v.tolist() for k, v in rows.items()}}
+        for p, rows in episodes.items()
+    }
+    path.write_text(json.dumps(kept))
 
 
-def load_episodes(path: Path, policies: list[str]) -> dict[str, dict[str, np.ndarray]]:
+def load_episodes(path: Path, policies: list[str], episodes: int) -> dict[str, dict[str, np.ndarray]]:
+    """The kept episodes of those ``policies`` whose fingerprint is unchanged and that ran
+    ``episodes`` episodes per task (``--reuse``); the others are for :func:`collect` to run."""
     if not path.is_file():
-        raise SystemExit(f"--reuse: no episodes at {path}; run once without --reuse")
+        return {}
     kept = json.loads(path.read_text())
-    missing = sorted(set(policies) - set(kept))
-    if missing:
-        raise SystemExit(f"--reuse: {path} has no episodes of {missing}; run without --reuse")
-    return {p: {k: np.array(v) for k, v in kept[p].items()} for p in policies}
+    out = {}
+    for p in policies:
+        entry = kept.get(p)
+        if isinstance(entry, dict) and entry.get("fingerprint") == fingerprint(p):
+            rows = {k: np.array(v) for k, v in entry["rows"].items()}
+            if rows["score"].shape[1] == episodes:
+                out[p] = rows
+    return out
 
 
 # --- the table --------------------------------------------------------------------------------------
@@ -597,7 +625,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--reps", type=int, default=REPS, help="bootstrap replications")
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--episodes-file", type=Path, help="where the episodes' scores are kept (runs/{stem}/)")
-    parser.add_argument("--reuse", action="store_true", help="recompute the statistics from --episodes-file")
+    parser.add_argument(
+        "--reuse", action="store_true", help="take the unchanged policies' episodes from --episodes-file; run the rest"
+    )
     args = parser.parse_args(argv)
     if args.episodes < 2:
         parser.error(f"--episodes must be >= 2 (a bootstrap needs two); got {args.episodes}")
@@ -608,10 +638,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     stem, kept = STEMS[env_id], args.episodes_file or episodes_file(env_id)
     methods = {name: [str(a) for a in agents] for name, agents in paths.items()}
     policies = [*CLASSICAL, *(a for agents in methods.values() for a in agents)]
+    episodes = load_episodes(kept, policies, args.episodes) if args.reuse else {}
+    todo = [p for p in policies if p not in episodes]
     if args.reuse:
-        episodes = load_episodes(kept, policies)
-    else:
-        episodes = collect(env_id, policies, args.episodes, args.workers)
+        print(f"--reuse {kept}: {len(episodes)} policies kept, {len(todo)} to run", file=sys.stderr)
+    if todo:
+        episodes |= collect(env_id, todo, args.episodes, args.workers)
         save_episodes(kept, episodes)
     result = statistics(env_id, methods, episodes, args.reps)
     figures = [f"{stem}_iqm.png", f"{stem}_profile.png"]

@@ -170,17 +170,21 @@ def test_learning_curve_from_a_progress_csv(tmp_path):
     )
 
 
-def test_episodes_are_kept_and_reused(tmp_path):
+def test_episodes_are_kept_and_reused_while_the_policy_is_unchanged(tmp_path):
     path = tmp_path / "episodes.json"
-    episodes = {"pi": _episodes(np.array([[0.1, 0.2], [0.3, 0.4]]))}
+    agent = tmp_path / "seed_1"
+    agent.mkdir()
+    (agent / "model.zip").write_bytes(b"first")
+    episodes = {"pi": _episodes(np.array([[0.1, 0.2], [0.3, 0.4]])), str(agent): _episodes(np.ones((2, 2)))}
     rs.save_episodes(path, episodes)
-    back = rs.load_episodes(path, ["pi"])
+    back = rs.load_episodes(path, ["pi", str(agent), "open-loop"], episodes=2)
+    assert set(back) == {"pi", str(agent)}  # open-loop was never run: it is left to run
     for k, v in episodes["pi"].items():
         np.testing.assert_array_equal(back["pi"][k], v)
-    with pytest.raises(SystemExit, match="no episodes of"):
-        rs.load_episodes(path, ["pi", "open-loop"])
-    with pytest.raises(SystemExit, match="run once without --reuse"):
-        rs.load_episodes(tmp_path / "missing.json", ["pi"])
+    assert rs.load_episodes(path, ["pi"], episodes=3) == {}  # another number of episodes
+    (agent / "model.zip").write_bytes(b"reshipped")
+    assert set(rs.load_episodes(path, ["pi", str(agent)], episodes=2)) == {"pi"}
+    assert rs.load_episodes(tmp_path / "missing.json", ["pi"], episodes=2) == {}
 
 
 def _agent(folder, env_id: str) -> None:
