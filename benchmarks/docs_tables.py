@@ -403,6 +403,12 @@ def rl_statistics(result: Result) -> list[str]:
     return readme_table(result)
 
 
+def joystick_floors(result: Result) -> list[str]:
+    from benchmarks.joystick_floors import readme_summary
+
+    return paragraph(readme_summary(result))
+
+
 def _results(*names: str) -> tuple[str, ...]:
     return tuple(f"{RESULTS}/{name}.json" for name in names)
 
@@ -411,6 +417,7 @@ BLOCKS: dict[str, Block] = {
     "scorecard": Block("README.md", ("quadtrot_env/benchmark/references/quick-v1.json",), scorecard),
     "rl-statistics": Block("docs/training.md", _results("rl_statistics"), rl_statistics),
     "rl-statistics-joystick": Block("README.md", _results("rl_statistics_joystick"), rl_statistics),
+    "joystick-floors": Block("README.md", _results("joystick_floors"), joystick_floors),
     "gait": Block("README.md", _results("gait"), readme_gait),
     "speed": Block("README.md", _results("throughput", "training_throughput", "kinematics", "mutation"), readme_speed),
     "gait-measures": Block("docs/reproduction.md", _results("gait"), reproduction_gait),

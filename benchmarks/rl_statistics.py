@@ -35,7 +35,6 @@ Loading an SB3 agent unpickles Python objects: only load trusted files.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
 from collections.abc import Callable, Sequence
@@ -338,19 +337,11 @@ def logged(methods: dict[str, list[str]]) -> bool:
 
 
 def fingerprint(policy: str) -> str:
-    """What a kept episode of ``policy`` is valid for: a classical controller's name, or the SHA-256
-    of an agent folder's model, normalisation and env kwargs (a reshipped agent is run again). A
-    controller's code is not in it: after changing one, run without ``--reuse``."""
-    from quadtrot_env.agents import ENV_KWARGS_FILE, MODEL_FILE, VECNORMALIZE_FILE
-
-    folder = Path(policy)
-    if not folder.is_dir():
-        return policy
-    digest = hashlib.sha256()
-    for name in (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE):
-        if (folder / name).is_file():
-            digest.update(name.encode() + (folder / name).read_bytes())
-    return digest.hexdigest()
+    """What a kept episode of ``policy`` is valid for (:func:`~quadtrot_env.benchmark.policies.fingerprint`:
+    an agent by its files' bytes, a controller by name): after changing a controller's code, run
+    without ``--reuse``."""
+    kind = "classical" if policy in specs.LADDER else "agent"
+    return specs.fingerprint(specs.PolicySpec(Path(policy).name, kind, policy))
 
 
 def save_episodes(path: Path, episodes: dict[str, dict[str, np.ndarray]]) -> None:

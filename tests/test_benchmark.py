@@ -299,3 +299,23 @@ def test_the_cli_refuses_conflicting_flags(tmp_path: Path) -> None:
         main(["benchmark", "pi", "--ray", "--workers", "2", "--out", str(tmp_path / "a")])
     with pytest.raises(SystemExit, match="drop --out"):
         main(["benchmark", "pi", "--resume", str(tmp_path / "a"), "--out", str(tmp_path / "b")])
+
+
+def test_a_policy_s_fingerprint_follows_its_content(tmp_path: Path) -> None:
+    """A resumed run refuses an agent reshipped under the same path: the manifest holds its bytes' hash."""
+    folder = tmp_path / "seed_1"
+    folder.mkdir()
+    (folder / "model.zip").write_bytes(b"first")
+    spec = policies.PolicySpec("seed_1", "agent", str(folder))
+    first = policies.fingerprint(spec)
+    assert policies.fingerprint(spec) == first
+    (folder / "model.zip").write_bytes(b"reshipped")
+    assert policies.fingerprint(spec) != first
+    pi, tuned = policies.classical("pi"), policies.classical("pi", {"kp": 2.0})
+    assert policies.fingerprint(pi) == policies.fingerprint(policies.resolve("pi")) != policies.fingerprint(tuned)
+    out = tmp_path / "run"
+    out.mkdir()
+    runner._start(out, tiny(), [spec], resume=False)
+    (folder / "model.zip").write_bytes(b"again")
+    with pytest.raises(ValueError, match="that run was"):
+        runner._start(out, tiny(), [spec], resume=True)

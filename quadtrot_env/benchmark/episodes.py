@@ -73,9 +73,7 @@ def run(episode: Episode) -> dict[str, Any]:
     return record
 
 
-def _floor_metrics(
-    traj: Any, cfg: Any, gait_period: float, metrics: dict[str, float]
-) -> dict[str, float]:
+def _floor_metrics(traj: Any, cfg: Any, gait_period: float, metrics: dict[str, float]) -> dict[str, float]:
     """What the floors read on top of ``metrics`` (:func:`~quadtrot_env.evaluation.episode_metrics`)."""
     from quadtrot_env.evaluation import max_stance_slip, meets_trot_floors
 

@@ -23,7 +23,7 @@ from typing import Any
 from quadtrot_env.benchmark import episodes as ep
 from quadtrot_env.benchmark import scores as sc
 from quadtrot_env.benchmark.frontier import PASS_FRACTION, Bisection, bisection_step
-from quadtrot_env.benchmark.policies import PolicySpec
+from quadtrot_env.benchmark.policies import PolicySpec, fingerprint
 from quadtrot_env.benchmark.suites import Suite
 
 EPISODES_FILE = "episodes.jsonl"
@@ -252,7 +252,7 @@ def _manifest(suite: Suite, specs: Sequence[PolicySpec]) -> dict[str, Any]:
     return {
         "suite": suite.name,
         "fingerprint": suite.fingerprint(),
-        "policies": [[s.name, s.kind, s.target] for s in specs],
+        "policies": [[s.name, s.kind, s.target, fingerprint(s)] for s in specs],
     }
 
 
