@@ -310,7 +310,9 @@ def test_joystick_holds_a_command_at_the_cadence_of_its_ranges():
     vec = gym.make_vec("QuadTrotJoystick-v0", num_envs=2, held_command=(0.0, 0.0, 1.0))
     vec.reset(seed=5)
     np.testing.assert_array_equal(vec.unwrapped.command_schedules, np.tile([0.0, 0.0, 1.0], (2, 5, 1)))
-    with pytest.raises(ValueError, match=r"held_command\[0\] \(within forward_range\) must be .* \[0, 0.5\] m/s; got 1.0"):
+    with pytest.raises(
+        ValueError, match=r"held_command\[0\] \(within forward_range\) must be .* \[0, 0.5\] m/s; got 1.0"
+    ):
         gym.make("QuadTrotJoystick-v0", forward_range=(0.0, 0.5), held_command=(1.0, 0.0, 0.0))
     for bad in ((0.1, 0.0), "fast", (0.1, math.nan, 0.0)):
         with pytest.raises(ValueError, match="held_command"):
