@@ -47,16 +47,14 @@ from quadtrot_env.evaluation import Trajectory, max_stance_slip
 
 POLICIES = dict(zip(("open_loop", "pi", "foot_placement"), policies.LADDER, strict=True))
 """The table's policy names and the ladder's (:mod:`quadtrot_env.benchmark.policies`)."""
-# the ladder's definitions are the benchmark's (one place: the suites and the floors of an episode)
 TROT_KEYS = ("min_swing_lift_mm", "min_duty", "max_duty", "diagonal_agreement", "stance_slip_median_mps")
-PUSH = LADDER_PUSH
 
 PARTS = {
     "commands": [
         {"forward_speed": c[0], "lateral_speed": c[1], "yaw_rate": c[2], "episode_duration": COMMAND_DURATION}
         for c in COMMANDS
     ],
-    "push": [PUSH],
+    "push": [LADDER_PUSH],
     "slope": [{"slope_deg": s, "forward_speed": SLOPE_SPEED} for s in (SLOPE_DEG, -SLOPE_DEG)],
 }
 

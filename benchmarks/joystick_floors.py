@@ -45,6 +45,7 @@ from quadtrot_env.benchmark import policies as specs
 from quadtrot_env.benchmark.frontier import BASE_SPEED, PASS_FRACTION
 from quadtrot_env.benchmark.runner import run_suite
 from quadtrot_env.benchmark.suites import COMMANDS, Cell, FrontierSpec, Suite
+from quadtrot_env.joystick import CommandSampler
 
 NAME = "joystick_floors"
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
@@ -246,8 +247,6 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
-    import gymnasium as gym
-
     args = parse_args(argv)
     statistics = json.loads(args.statistics.read_text())
     if args.method not in statistics.get("methods_from", {}):
@@ -271,7 +270,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         "env_id": JOYSTICK_ENV_ID,
         "method": args.method,
         "agent": agent,
-        "gait_period_s": gym.make(JOYSTICK_ENV_ID).unwrapped.config.gait_period,
+        "gait_period_s": CommandSampler().period(),  # the joystick's single trot period
         "held_episodes": args.held_episodes,
         "frontier_seeds": args.frontier_seeds,
         "tol": args.tol,

@@ -121,18 +121,17 @@ def resolve_all(texts: list[str]) -> list[PolicySpec]:
     return specs
 
 
-AGENT_CONTENT = ("model.zip", "vecnormalize.pkl", "env_kwargs.json")
-"""The files of an agent folder whose bytes make the agent (its :func:`fingerprint`)."""
-
-
 def fingerprint(spec: PolicySpec) -> str:
     """What a kept episode of ``spec`` is valid for: SHA-256 of an agent's or an ONNX file's bytes
     (so a reshipped agent under the same path is not taken for the old one), a classical
     controller's name and settings, a factory's target. Code is not in it: a changed controller
     or factory under the same name fingerprints the same."""
+    from quadtrot_env.agents import ENV_KWARGS_FILE, MODEL_FILE, VECNORMALIZE_FILE
+
+    content = (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE)  # the files whose bytes make an agent
     digest = hashlib.sha256(f"{spec.kind}|{spec.target}|{json.dumps(dict(spec.config), sort_keys=True)}".encode())
     path = Path(spec.target)
-    files = [path / n for n in AGENT_CONTENT] if path.is_dir() else [path] if spec.kind in ("agent", "onnx") else []
+    files = [path / n for n in content] if path.is_dir() else [path] if spec.kind in ("agent", "onnx") else []
     for f in files:
         if f.is_file():
             digest.update(f.name.encode() + f.read_bytes())
