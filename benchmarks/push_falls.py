@@ -46,11 +46,12 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmarks.common import machine, wilson, write_results
-from benchmarks.tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, push_behind
+from benchmarks.tune_push import CLOSE_PUSHES, EARLY_PUSH, PUSH, falls_under_pushes, foot_placement, push_behind
 from benchmarks.variants import variant_changes, variant_config
-from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController
+from controllers import FootPlacementConfig, FootPlacementPI
 from controllers.push_recovery import RecoveryStatus
 from quadtrot_env import constants as C
+from quadtrot_env.benchmark.policies import classical
 from quadtrot_env.evaluation import fall_times, vector_episode
 from quadtrot_env.gait import stance_depth_for_period
 from quadtrot_env.vector import QuadTrotVectorEnv
@@ -249,13 +250,13 @@ def cadence_gait(period: float) -> dict[str, float]:
 def cadence(first_seed: int, seeds: int) -> None:
     """``--cadence``: the PI's and FootPlacementPI's (without the quick steps) falls at every period of
     :data:`CADENCE_PERIODS`."""
-    policies = {"pi": PIAttitudeController, "foot_placement": lambda env: FootPlacementPI(env, CADENCE_CONFIG)}
+    specs = {"pi": classical("pi"), "foot_placement": foot_placement(CADENCE_CONFIG)}
     rows = []
     for period in tqdm(CADENCE_PERIODS, desc="push_falls cadence"):
         gait = cadence_gait(period)
         row: dict[str, Any] = {"gait": gait}
-        for name, make in policies.items():
-            out = falls_under_pushes(make, first_seed, seeds, **gait)
+        for name, spec in specs.items():
+            out = falls_under_pushes(spec, first_seed, seeds, **gait)
             gaps = out["push_since_previous_push_s"]
             row[name] = {
                 "falls": out["falls"],

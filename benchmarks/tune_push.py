@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -36,11 +35,16 @@ import numpy as np
 
 from benchmarks.common import machine, wilson, write_results
 from benchmarks.variants import variant_config
-from controllers import FootPlacementConfig, FootPlacementPI, PIConfig, PushRecoveryConfig
+from controllers import FootPlacementConfig, PIConfig, PushRecoveryConfig
 from controllers.push_recovery import tip_over_lift
-from quadtrot_env.evaluation import vector_episode
+from quadtrot_env.benchmark import policies
+from quadtrot_env.benchmark.episodes import Episode
+from quadtrot_env.benchmark.policies import PolicySpec
+from quadtrot_env.benchmark.runner import run_episodes
+from quadtrot_env.evaluation import Trajectory
 from quadtrot_env.vector import QuadTrotVectorEnv
 
+ENV_ID = "QuadTrot-v0"
 PUSH = {"push_force": 600.0, "push_duration": 0.1, "push_interval": 2.0}
 VARIANTS: tuple[str, ...] = (
     "no_push_recovery",
@@ -110,20 +114,28 @@ def settings(name: str) -> dict[str, Any]:
     return out
 
 
+def foot_placement(config: FootPlacementConfig) -> PolicySpec:
+    """FootPlacementPI with ``config``, as the benchmark runner builds it."""
+    return policies.classical("foot-placement", asdict(config))
+
+
+def trajectories(spec: PolicySpec, first_seed: int, seeds: int, desc: str, **env_kwargs: Any) -> list[Trajectory]:
+    """One episode of ``spec`` per robot ``first_seed ... first_seed + seeds - 1`` on ``QuadTrot-v0``
+    with ``env_kwargs``, as one batch of the benchmark runner (:func:`~quadtrot_env.benchmark.runner.run_episodes`)."""
+    todo = [
+        Episode(f"{desc}|{s}", spec, desc, ENV_ID, env_kwargs, s, "survive", trajectory=True)
+        for s in range(first_seed, first_seed + seeds)
+    ]
+    return [r["trajectory"] for r in run_episodes(todo, desc=desc, progress=False, batch=True)]
+
+
 def slow_tilt(config: FootPlacementConfig, first_seed: int) -> float:
     """Worst RMS roll or pitch (deg) over :data:`SLOW_SEEDS` undisturbed 0.1 m/s runs."""
-    env = QuadTrotVectorEnv(num_envs=SLOW_SEEDS, **SLOW)
-    policy = FootPlacementPI(env, config)
-    obs, _ = env.reset(seed=first_seed)
-    tilts = []
-    for _, info, terminated, truncated in vector_episode(env, policy, obs):
-        if info["time"][0] >= env.config.stand_duration + SETTLE:
-            tilts.append((info["roll_deg"], info["pitch_deg"]))
-        if (terminated | truncated).any():
-            break
-    env.close()
-    rms = np.sqrt(np.mean(np.square(np.array(tilts)), axis=0))  # (2, n)
-    return float(rms.max())
+    worst = 0.0
+    for traj in trajectories(foot_placement(config), first_seed, SLOW_SEEDS, "slow", **SLOW):
+        tilt = traj.rpy[traj.time >= traj.stand_duration + SETTLE, :2]
+        worst = max(worst, float(np.sqrt(np.mean(np.square(tilt), axis=0)).max()))
+    return worst
 
 
 def tip_over_lifts() -> dict[str, dict[str, float]]:
@@ -157,47 +169,38 @@ def push_behind(starts: np.ndarray, fell_at: float, stand: float, half: float) -
 
 def run(config: FootPlacementConfig, first_seed: int, seeds: int, force: float = PUSH["push_force"]) -> dict[str, Any]:
     """:func:`falls_under_pushes` of FootPlacementPI with ``config``, pushed with ``force`` (N)."""
-    return falls_under_pushes(lambda env: FootPlacementPI(env, config), first_seed, seeds, push_force=force)
+    return falls_under_pushes(foot_placement(config), first_seed, seeds, push_force=force)
 
 
-def falls_under_pushes(
-    make_policy: Callable[[QuadTrotVectorEnv], Any], first_seed: int, seeds: int, **env_kwargs: Any
-) -> dict[str, Any]:
-    """Falls of ``seeds`` robots of ``make_policy(env)`` in the push case (:data:`PUSH`, with
-    ``env_kwargs`` changed), and per fall the last push's time since the last switch (s) and since
-    the push before it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`; and the
-    shares of the standing robots' steps with a tilt past :data:`ROCKING_TILT` and with no foot in
-    contact."""
-    env = QuadTrotVectorEnv(num_envs=seeds, **{**PUSH, **env_kwargs})
-    policy = make_policy(env)
-    obs, _ = env.reset(seed=first_seed)
-    p = env.pipeline  # the push schedule, read before a fallen robot's auto-reset draws a new one
-    starts, counts = p.push_starts.copy(), p.push_counts.copy()
-    fell_at = np.full(seeds, np.nan)
+def falls_under_pushes(spec: PolicySpec, first_seed: int, seeds: int, **env_kwargs: Any) -> dict[str, Any]:
+    """Falls of ``seeds`` robots of ``spec`` in the push case (:data:`PUSH`, with ``env_kwargs``
+    changed), and per fall the last push's time since the last switch (s) and since the push before
+    it (s); how many robots had two pushes within :data:`CLOSE_PUSHES`; and the shares of the
+    standing robots' steps (all but a fall's last) with a tilt past :data:`ROCKING_TILT` and with no
+    foot in contact."""
+    trajs = trajectories(spec, first_seed, seeds, "pushes", **{**PUSH, **env_kwargs})
     steps = tilted = airborne = 0
-    for alive, info, terminated, _ in vector_episode(env, policy, obs):
-        fell_at = np.where(alive & terminated, info["time"], fell_at)
-        up = alive & ~terminated
-        tilt = np.maximum(np.abs(info["roll_deg"]), np.abs(info["pitch_deg"]))
-        steps += int(up.sum())
-        tilted += int((up & (tilt > ROCKING_TILT)).sum())
-        airborne += int((up & ~info["foot_contact"].any(axis=1)).sum())
-    half, stand = env.gait.swing_duration, env.config.stand_duration
-    env.close()
-    fell = np.flatnonzero(np.isfinite(fell_at))
-    since_switch, since_push = [], []
-    for i in fell:
-        _, switch, previous = push_behind(starts[i, : counts[i]], fell_at[i], stand, half)
-        since_switch.append(switch)
-        since_push.append(previous)
-    close = sum(bool(np.any(np.diff(starts[i, : counts[i]]) < CLOSE_PUSHES)) for i in range(seeds))
+    fallen, since_switch, since_push = [], [], []
+    for i, traj in enumerate(trajs):
+        ended = traj.fell or traj.physics_error
+        up = slice(0, len(traj.time) - 1 if ended else None)
+        tilt = np.abs(traj.rpy[up, :2]).max(axis=1)
+        steps += len(tilt)
+        tilted += int((tilt > ROCKING_TILT).sum())
+        airborne += int((~traj.foot_contact[up].any(axis=1)).sum())
+        if ended:
+            half = 0.5 * traj.gait_period
+            _, switch, previous = push_behind(traj.push_starts, float(traj.time[-1]), traj.stand_duration, half)
+            fallen.append(first_seed + i)
+            since_switch.append(switch)
+            since_push.append(previous)
     return {
-        "falls": len(fell),
-        "seeds_fallen": [first_seed + int(i) for i in fell],
+        "falls": len(fallen),
+        "seeds_fallen": fallen,
         "push_since_switch_s": since_switch,
         "push_since_previous_push_s": since_push,
-        "robots_with_close_pushes": close,
-        "half_period_s": half,
+        "robots_with_close_pushes": sum(bool(np.any(np.diff(t.push_starts) < CLOSE_PUSHES)) for t in trajs),
+        "half_period_s": 0.5 * trajs[0].gait_period,
         "tilted_share": tilted / max(steps, 1),
         "airborne_share": airborne / max(steps, 1),
     }

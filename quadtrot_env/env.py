@@ -323,7 +323,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
         return int(c[_DELAY]), int(c[_SPLIT])
 
     def nominal_model(self) -> mujoco.MjModel:
-        """A copy of the model with the nominal trunk (no payload or mass randomisation)."""
+        """A copy of the model as built, before any episode (:meth:`~quadtrot_env.pipeline.TrotSetup.nominal_model`)."""
         return self.setup.nominal_model()
 
     def reset_model(self) -> np.ndarray:

@@ -55,11 +55,13 @@ class Trajectory:
     weight: float  # robot weight (N), for load fractions
     velocity: np.ndarray | None = None  # (T, 3) forward, lateral velocity (m/s, heading frame), yaw rate (rad/s)
     command: np.ndarray | None = None  # (T, 3) the command tracked (vx, vy m/s, ωz rad/s); 0 while standing
+    push_starts: np.ndarray | None = None  # (P,) the onsets (s, run time) of the pushes drawn at reset
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray] | None = None) -> Trajectory:
     """Run one episode from ``env.reset(seed=seed)`` to its end; optionally collect rendered frames."""
     obs, _ = env.reset(seed=seed)
+    push_starts = _push_starts(env.unwrapped.pipeline, 0)
     state, start = None, np.ones(1, dtype=bool)
     rows, rewards, foot_rows, errors, motion, clamped = [], [], [], [], [], 0
     info: dict[str, Any] = {}
@@ -118,16 +120,24 @@ def run_episode(env: gym.Env, policy: Policy, seed: int, frames: list[np.ndarray
         weight=float(np.sum(core.model.body_mass) * -core.model.opt.gravity[2]),
         velocity=np.asarray(motion, dtype=np.float64)[:, :3],
         command=np.asarray(motion, dtype=np.float64)[:, 3:],
+        push_starts=push_starts,
     )
 
 
-def vector_trajectories(env: Any, policy: Policy, seed: int) -> list[Trajectory]:
+def _push_starts(pipeline: Any, i: int) -> np.ndarray:
+    """Robot ``i``'s push onsets (s), as drawn at its reset."""
+    return pipeline.push_starts[i, : pipeline.push_counts[i]].copy()
+
+
+def vector_trajectories(env: Any, policy: Policy, seed: int | list[int]) -> list[Trajectory]:
     """One episode per robot of a native vector env (``QuadTrotVectorEnv`` or the joystick's) from
     ``env.reset(seed=seed)``, as :func:`run_episode` records it: robot ``i``'s trajectory is the
-    single env's with seed ``seed + i`` (the vector env's robots are the single env's, bit for bit).
-    A robot's samples end with its episode; the batch runs until every episode has ended."""
+    single env's with seed ``seed + i`` (or ``seed[i]`` for a list; the vector env's robots are
+    the single env's, bit for bit). A robot's samples end with its episode; the batch runs until
+    every episode has ended."""
     obs, _ = env.reset(seed=seed)
     n = env.num_envs
+    pushes = [_push_starts(env.pipeline, i) for i in range(n)]  # before an auto-reset draws new ones
     gravity = -env.model.opt.gravity[2]
     weights = [float(np.sum(env.physics.fields_of(i).body_mass) * gravity) for i in range(n)]  # set at reset
     axes = [env.pipeline.heading_axes(i).copy() for i in range(n)]
@@ -149,6 +159,8 @@ def vector_trajectories(env: Any, policy: Policy, seed: int) -> list[Trajectory]
                 rpy=np.stack([row["roll_deg"], row["pitch_deg"], row["heading_error_deg"]], axis=1),
                 base_pos=row["base_pos"],
                 forward_velocity=row["forward_velocity"],
+                lateral_velocity=row["lateral_velocity"],
+                yaw_rate=row["yaw_rate"],
                 velocity_error=np.stack(
                     [
                         np.hypot(row["forward_velocity"] - command[:, 0], row["lateral_velocity"] - command[:, 1]),
@@ -170,6 +182,7 @@ def vector_trajectories(env: Any, policy: Policy, seed: int) -> list[Trajectory]
                 weight=weights[i],
                 velocity=np.stack([row["forward_velocity"], row["lateral_velocity"], row["yaw_rate"]], axis=1),
                 command=command.astype(np.float64),
+                push_starts=pushes[i],
             )
         )
     return out

@@ -60,6 +60,7 @@ class TrotSetup:
     def __init__(self, config: QuadTrotConfig, model: mujoco.MjModel, model_path: Any) -> None:
         cfg = self.config = config
         self.model, self.model_path = model, model_path
+        self._built = model.__copy__()  # the model before any episode writes into it (nominal_model)
         self.frame_skip = cfg.frame_skip
         self.dt = model.opt.timestep * cfg.frame_skip
         self.kinematics = kin = RobotKinematics.from_model(model)
@@ -119,10 +120,12 @@ class TrotSetup:
         return self.planner.plan(steps * self.dt).swing
 
     def nominal_model(self) -> mujoco.MjModel:
-        """A copy of the model with the nominal trunk (no payload or mass randomisation)."""
-        model = self.model.__copy__()
-        self.world.nominal_base.write(model, self.world.ids.base_body)
-        return model
+        """A copy of the model as built, before any episode: the nominal trunk, friction and actuator
+        gains (no payload, domain randomisation or scenario values) and the constants
+        ``mj_setConst`` derives from them. The single env's ``model`` is the one its episodes write
+        into (:meth:`quadtrot_env.world.World.apply`), so a copy of it would carry the last
+        episode's values, and what a controller plans from it would depend on what ran before."""
+        return self._built.__copy__()
 
     def _nominal_feet(self) -> np.ndarray:
         """Walking posture: feet under the HFE joints, at the zero-angle lateral offset, ``base_height``

@@ -115,7 +115,7 @@ class QuadTrotVectorEnv(VectorEnv):
     # --- what the PI reference reads (as from the single env) ----------------------------------
 
     def nominal_model(self) -> Any:
-        """A copy of the model with the nominal trunk (no payload or mass randomisation)."""
+        """A copy of the model as built, before any episode (:meth:`~quadtrot_env.pipeline.TrotSetup.nominal_model`)."""
         return self.setup.nominal_model()
 
     def set_commands(self, commands: Any, ids: Any = None) -> None:

@@ -82,7 +82,7 @@ def test_bad_suite_arguments_are_refused() -> None:
         suites.Cell("x", "x", "g", suites.ENV, {}, (8000,), "fast")
 
 
-@pytest.mark.parametrize("name", ["quick", "standard"])
+@pytest.mark.parametrize("name", ["quick", "standard", "full"])
 def test_the_shipped_references_are_for_the_suite_as_defined(name: str) -> None:
     quick = suites.suite(name)
     data = json.loads(references.path(quick).read_text())
@@ -96,6 +96,7 @@ def test_the_shipped_references_are_for_the_suite_as_defined(name: str) -> None:
     for row in loaded.values():
         assert row["source"] == "reference" and list(row["cells"]) == names
         assert all(set(sc.CELL_KEYS) <= set(cell) for cell in row["cells"].values())
+        assert list(row["frontiers"]) == list(quick.frontier.axes if quick.frontier else ())
 
 
 # --- the floors -----------------------------------------------------------------------------------
@@ -150,6 +151,28 @@ def test_resume_runs_only_the_missing_episodes(
         runner.run_suite(tiny(), [policies.resolve("pi")], tmp_path, progress=False)
     with pytest.raises(ValueError, match="that run was"):
         runner.run_suite(tiny(), [policies.resolve("pi")], tmp_path, resume=True, progress=False)
+
+
+def test_a_batch_scores_as_single_episodes_bit_for_bit(tmp_path: Path) -> None:
+    """Two seeds per cell and frontier level: with ``batch`` each runs as one vector env (also on
+    two workers), and the scores equal one fresh single env per episode; a resume keeps the mode."""
+    quick = {c.name: c for c in suites.quick_cells()}
+    cells = tuple(
+        suites.Cell(c.name, c.label, c.group, c.env_id, c.kwargs, c.seeds[:2], c.floor, c.trace)
+        for c in (quick["paper"], quick["joystick"])
+    )
+    two = suites.Suite("tiny2", cells, suites.FrontierSpec(("push",), (8100, 8101), tol=0.5), episode_duration=1.6)
+    specs = [policies.resolve("foot-placement")]
+    single = runner.run_suite(two, specs, tmp_path / "single", progress=False)
+    batched = runner.run_suite(two, specs, tmp_path / "batched", progress=False, batch=True)
+    workers = runner.run_suite(two, specs, tmp_path / "workers", workers=2, progress=False, batch=True)
+    assert dumped(batched) == dumped(single) == dumped(workers)
+    assert [len(g) for g in runner.groups(runner.cell_episodes(two, specs[0]), batch=True)] == [2, 2]
+    with pytest.raises(ValueError, match="that run was"):
+        runner.run_suite(two, specs, tmp_path / "batched", resume=True, progress=False)
+    a, b = runner.cell_episodes(two, specs[0])[1:3]  # the paper's second seed, the joystick's first
+    with pytest.raises(ValueError, match="differ only in their seed"):
+        episodes.run_batch([a, b])
 
 
 def test_the_report_shows_the_frontiers(serial: tuple[Path, dict], tmp_path: Path) -> None:
@@ -315,7 +338,7 @@ def test_a_policy_s_fingerprint_follows_its_content(tmp_path: Path) -> None:
     assert policies.fingerprint(pi) == policies.fingerprint(policies.resolve("pi")) != policies.fingerprint(tuned)
     out = tmp_path / "run"
     out.mkdir()
-    runner._start(out, tiny(), [spec], resume=False)
+    runner._start(out, tiny(), [spec], resume=False, batch=False)
     (folder / "model.zip").write_bytes(b"again")
     with pytest.raises(ValueError, match="that run was"):
-        runner._start(out, tiny(), [spec], resume=True)
+        runner._start(out, tiny(), [spec], resume=True, batch=False)

@@ -5,6 +5,7 @@ Short episodes: seconds in all."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable
 from typing import Any
@@ -65,6 +66,27 @@ def test_a_configured_controller_scores_as_the_plain_loop(target: str, changes: 
         [Episode("d", policies.classical(target), "c", "QuadTrot-v0", SHORT, 3, "survive")], progress=False
     )
     assert not same(defaults[0]["metrics"], episode_metrics(plain(SHORT, make, [3])[0]))  # the settings act
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("QuadTrot-v0", {**SHORT, "push_force": 600.0, "push_duration": 0.1, "push_interval": 0.5}),
+        ("QuadTrotJoystick-v0", {"episode_duration": 1.6, "domain_randomization": True}),
+    ],
+)
+def test_a_batch_keeps_each_robot_s_whole_trajectory(env_id: str, kwargs: dict[str, Any]) -> None:
+    """The studies read whole trajectories (the pushes too) from batches: every field equals the
+    single env's, bit for bit, for seeds out of order."""
+    spec = policies.classical("foot-placement")
+    todo = [Episode(f"k{s}", spec, "c", env_id, kwargs, s, "survive", trajectory=True) for s in (9, 3, 4)]
+    single = run_episodes(todo, progress=False)
+    batched = run_episodes(todo, progress=False, batch=True)
+    for a, b in zip(single, batched, strict=True):
+        for f in dataclasses.fields(Trajectory):
+            x, y = getattr(a["trajectory"], f.name), getattr(b["trajectory"], f.name)
+            assert np.array_equal(np.asarray(x), np.asarray(y)), f.name
+    assert len(single[0]["trajectory"].push_starts) == (1 if env_id == "QuadTrot-v0" else 0)  # 0.6 s of trot
 
 
 def test_bad_settings_are_refused_before_any_episode() -> None:

@@ -328,6 +328,61 @@ def test_the_sway_plan_is_the_one_of_the_env_s_own_model_and_gait(reference_xml_
     assert faster.period < ours.period
 
 
+def _model_arrays(model) -> dict[str, np.ndarray]:
+    return {n: getattr(model, n).copy() for n in dir(model) if isinstance(getattr(model, n, None), np.ndarray)}
+
+
+DR_JOYSTICK = {"push_force": 400.0, "push_duration": 0.1, "push_interval": 3.0, "domain_randomization": True}
+
+
+def test_nominal_model_is_the_model_as_built_whatever_the_episodes_wrote():
+    """An episode writes its randomised trunk, friction and actuator gains into the single env's
+    model (and ``mj_setConst`` the constants derived from them); ``nominal_model()`` is the model as
+    built all the same, bit for bit, so what a controller plans from it does not depend on which
+    episodes ran on the env before."""
+    env = gym.make("QuadTrotJoystick-v0", **DR_JOYSTICK)
+    core = env.unwrapped
+    built = _model_arrays(core.nominal_model())
+    env.reset(seed=1000)
+    for _ in range(5):
+        env.step(np.zeros(12))
+    assert not np.array_equal(core.model.actuator_gainprm, built["actuator_gainprm"])  # the episode wrote
+    after = _model_arrays(core.nominal_model())
+    changed = [n for n in built if not np.array_equal(built[n], after[n])]
+    assert not changed, changed
+
+
+def test_a_pi_built_after_another_controller_ran_on_its_env_is_the_fresh_one(monkeypatch):
+    """The in-training eval references (``rl_statistics.eval_references``) build the PI on the env
+    the open loop just ran on: its sway plan, and so every step it takes, is the one of a PI built
+    on a fresh env, bit for bit (the sway cache emptied before each, so each plans its own)."""
+    from controllers import pi_attitude
+
+    monkeypatch.setattr(pi_attitude, "_SWAY_CACHE", {})
+    kwargs = {**DR_JOYSTICK, "base_policy": "trot", "episode_duration": 3.0}
+
+    def episode(env, policy):
+        obs, _ = env.reset(seed=1000)
+        actions = []
+        for _ in range(200):
+            action, _ = policy.predict(obs, deterministic=True)
+            actions.append(action)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+        return np.array(actions)
+
+    fresh_env = gym.make("QuadTrotJoystick-v0", **kwargs)
+    fresh = PIAttitudeController(fresh_env)
+    env = gym.make("QuadTrotJoystick-v0", **kwargs)
+    episode(env, OpenLoopTrot(env))
+    pi_attitude._SWAY_CACHE.clear()
+    later = PIAttitudeController(env)
+    assert np.array_equal(fresh.sway.lateral, later.sway.lateral)
+    assert np.array_equal(fresh.sway.fore_aft, later.sway.fore_aft)
+    assert np.array_equal(episode(fresh_env, fresh), episode(env, later))
+
+
 def test_compliance_feed_forward_without_a_stance_depth_is_finite():
     """With ``stance_depth=0`` every stance foot carries its full share from touch-down on."""
     env = gym.make("QuadTrot-v0", stance_depth=0.0, episode_duration=1.5)

@@ -1,5 +1,6 @@
-"""benchmarks/bench_frontier.py: the bisection on synthetic pass/fail functions and the tracking
-measure on hand-made numbers (no simulation)."""
+"""Failure frontiers (:mod:`quadtrot_env.benchmark.frontier`, run by ``benchmarks/bench_frontier.py``):
+the bisection on synthetic pass/fail functions and the tracking measure on hand-made numbers; the
+script's run folder and resume, on a tiny run."""
 
 from __future__ import annotations
 
@@ -9,9 +10,9 @@ import numpy as np
 import pytest
 
 from benchmarks import bench_frontier
-from quadtrot_env.config import QuadTrotConfig
-
-bf = bench_frontier
+from quadtrot_env.benchmark import episodes
+from quadtrot_env.benchmark import frontier as bf
+from quadtrot_env.config import FIELD_BOUNDS, QuadTrotConfig
 
 
 @pytest.mark.parametrize("edge", [0.05, 0.3, 0.5, 0.71, 0.999])
@@ -91,26 +92,13 @@ def test_progress_along_the_slope() -> None:
     assert bf.along_slope(0.3, -60.0) == pytest.approx(0.6)
 
 
-def test_trot_means_ignore_the_stand_up_and_what_follows_a_fall() -> None:
-    dt, stand = 0.1, 1.0
-    times = np.arange(1, 31) * dt
-    rows = []
-    for k, t in enumerate(times):
-        live = np.array([True, k < 20])  # robot 1's episode ends at step 19
-        v = np.array([0.0 if t < stand else 0.3, 0.0 if t < stand else (0.2 if k < 20 else 9.0)])
-        rows.append((live, np.full(2, t), v, np.zeros(2)))
-    speed, yaw = bf._trot_means(rows, stand, 0.1, 0.0)
-    assert speed == pytest.approx([0.3, 0.2])
-    assert yaw == pytest.approx([0.1, 0.1])
-
-
 def test_axes_follow_the_config_bounds() -> None:
     axes = bf.axes()
     assert set(axes) == {
         "push", "slope_up", "slope_down", "terrain", "friction", "speed", "yaw_rate", "imu_latency", "payload"
     }  # fmt: skip
-    assert axes["speed"].hardest == bf.FIELD_BOUNDS["forward_speed"].high
-    assert axes["yaw_rate"].hardest == bf.FIELD_BOUNDS["yaw_rate"].high
+    assert axes["speed"].hardest == FIELD_BOUNDS["forward_speed"].high
+    assert axes["yaw_rate"].hardest == FIELD_BOUNDS["yaw_rate"].high
     assert axes["push"].env_kwargs(0.5)["push_force"] == pytest.approx(0.5 * bf.MAX_PUSH_IMPULSE / bf.PUSH_DURATION)
     assert axes["slope_down"].env_kwargs(1.0)["slope_deg"] == -bf.MAX_SLOPE
     assert axes["friction"].env_kwargs(1.0)["friction"] == (bf.MIN_FRICTION, bf.MIN_FRICTION)
@@ -120,34 +108,28 @@ def test_axes_follow_the_config_bounds() -> None:
             QuadTrotConfig.from_kwargs(**{"forward_speed": bf.BASE_SPEED, **axis.env_kwargs(fraction)})
 
 
-def test_the_checkpoint_is_a_run_artifact_kept_out_of_the_results(tmp_path) -> None:
-    default = bf.parse_args([]).checkpoint
-    assert default == bf.RUN_CHECKPOINT and default.parts[-3:] == ("runs", "frontier", "checkpoint.jsonl")
-    assert bf.RESULTS.resolve() not in default.resolve().parents
-    assert bf.parse_args(["--out", str(tmp_path)]).checkpoint == tmp_path / bf.CHECKPOINT_NAME
-    assert bf.parse_args(["--quick"]).checkpoint.parent == bf.parse_args(["--quick"]).out
-    chosen = tmp_path / "elsewhere" / "c.jsonl"
-    assert bf.parse_args(["--checkpoint", str(chosen)]).checkpoint == chosen
+def test_the_run_folder_is_a_run_artifact_kept_out_of_the_results(tmp_path) -> None:
+    default = bench_frontier.parse_args([]).run
+    assert default == bench_frontier.RUN_FOLDER and default.parts[-2:] == ("runs", "frontier")
+    assert bench_frontier.RESULTS.resolve() not in default.resolve().parents
+    assert bench_frontier.parse_args(["--out", str(tmp_path)]).run == tmp_path / bench_frontier.RUN_NAME
+    chosen = tmp_path / "elsewhere"
+    assert bench_frontier.parse_args(["--run", str(chosen)]).run == chosen
 
 
-def test_resume_skips_the_frontiers_already_in_the_checkpoint(tmp_path, monkeypatch) -> None:
-    found: list[tuple[str, str]] = []
-
-    def fake_frontier(spec, axis, settings, on_level, cache):
-        found.append((spec.name, axis.name))
-        return {"key": settings.key(spec.name, axis), "policy": spec.name, "axis": axis.name, "seconds": 1.0}
-
-    monkeypatch.setattr(bf, "find_frontier", fake_frontier)
-    monkeypatch.setattr(bf, "plot", lambda *args: None)
-    monkeypatch.setattr(bf, "markdown", lambda *args: [])
-    checkpoint = tmp_path / "runs" / "checkpoint.jsonl"
-    argv = ["--policies", "open_loop", "--out", str(tmp_path / "out"), "--checkpoint", str(checkpoint)]
-    bf.main([*argv, "--axes", "push"])
-    assert found == [("open_loop", "push")] and len(bf.read_checkpoint(checkpoint)) == 1
-    result = bf.main([*argv, "--axes", "push", "slope_up", "--resume"])
-    assert found == [("open_loop", "push"), ("open_loop", "slope_up")]  # push came from the checkpoint
-    assert set(result["frontiers"]["open_loop"]) == {"push", "slope_up"}
-    assert [r["axis"] for r in bf.read_checkpoint(checkpoint)] == ["push", "slope_up"]
-    assert not (tmp_path / "out" / bf.CHECKPOINT_NAME).exists()
-    bf.main([*argv, "--axes", "push"])  # without --resume it runs again
-    assert found[-1] == ("open_loop", "push")
+def test_a_resumed_run_reads_its_levels_back_and_runs_none_again(tmp_path, monkeypatch) -> None:
+    """A smoke run (2 seeds, 3 s episodes) of the open loop's push axis as batches of the runner,
+    then ``--resume`` of it: the same frontiers from the run folder, not one episode run again."""
+    argv = ["--quick", "--policies", "open_loop", "--axes", "push", "--out", str(tmp_path / "out")]
+    argv += ["--run", str(tmp_path / "run")]
+    first = bench_frontier.main(argv)
+    row = first["frontiers"]["open_loop"]["push"]
+    assert row["status"] in ("nominal_fails", "all_pass", "bracketed") and row["levels"][0]["fraction"] == 0.0
+    assert {"survival", "pass_fraction", "mean_speed_mps"} <= set(row["levels"][0])
+    assert (tmp_path / "out" / "frontier.md").exists() and (tmp_path / "out" / "frontier.png").exists()
+    ran: list[str] = []
+    monkeypatch.setattr(episodes, "run_batch", lambda todo: ran.append(todo[0].key) or [])
+    again = bench_frontier.main([*argv, "--resume"])
+    assert again["frontiers"] == first["frontiers"] and not ran
+    with pytest.raises(ValueError, match="holds a run already"):
+        bench_frontier.main(argv)

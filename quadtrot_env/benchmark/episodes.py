@@ -2,12 +2,16 @@
 
 An :class:`Episode` is plain data (the key, the env, its kwargs, the seed, the floor), so the same
 function runs it in this process, a worker process or a Ray task, with the same result bit for
-bit: every episode makes its own env and policy and resets with its own seed.
+bit: every episode makes its own env and policy and resets with its own seed. A study that runs
+many seeds of one setting runs them as one batch instead (:func:`run_batch`: one robot per seed
+on the native vector env).
 """
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,17 +59,58 @@ def run(episode: Episode) -> dict[str, Any]:
 
     import controllers  # noqa: F401  (registers base_policy="pi" for residual agents)
     import quadtrot_env  # noqa: F401  (registers the envs)
-    from quadtrot_env.evaluation import episode_metrics, run_episode
+    from quadtrot_env.evaluation import run_episode
 
     env = gym.make(episode.env_id, **policies.env_kwargs(episode.policy, episode.kwargs))
     try:
-        policy = policies.build(episode.policy, env)
-        traj = run_episode(env, policy, episode.seed)
-        cfg = env.unwrapped.config
-        metrics = {k: float(v) for k, v in episode_metrics(traj).items()}
-        metrics.update(_floor_metrics(traj, cfg, float(env.unwrapped.gait.period), metrics))
+        traj = run_episode(env, policies.build(episode.policy, env), episode.seed)
+        cfg, period = env.unwrapped.config, float(env.unwrapped.gait.period)
     finally:
         env.close()
+    return _record(episode, traj, cfg, period)
+
+
+def batch_key(episode: Episode) -> str:
+    """What episodes must share to run in one batch (:func:`run_batch`): all but key, seed and what
+    the record keeps."""
+    return json.dumps(
+        [repr(episode.policy), episode.cell, episode.env_id, episode.kwargs, episode.floor, episode.check_yaw],
+        sort_keys=True,
+        default=repr,
+    )
+
+
+def run_batch(episodes: Sequence[Episode]) -> list[dict[str, Any]]:
+    """Episodes that differ only in their seed (:func:`batch_key`), one robot each of one native
+    vector env (the env id's ``vector_entry_point``) with one policy: the records of :func:`run`, in
+    order. A robot of the vector env walks the single env's episode bit for bit, so a classical
+    controller's records equal :func:`run`'s (tested); a learned policy's actions come from one
+    batched forward pass, which can differ from single rows in the last bits."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    import controllers  # noqa: F401  (registers base_policy="pi" for residual agents)
+    import quadtrot_env  # noqa: F401  (registers the envs)
+    from quadtrot_env.evaluation import vector_trajectories
+
+    first = episodes[0]
+    if len({batch_key(e) for e in episodes}) != 1:
+        raise ValueError(f"a batch's episodes must differ only in their seed; {first.key!r} has others with it")
+    make = load_env_creator(gym.spec(first.env_id).vector_entry_point)
+    env = make(num_envs=len(episodes), **policies.env_kwargs(first.policy, first.kwargs))
+    try:
+        trajs = vector_trajectories(env, policies.build(first.policy, env), [e.seed for e in episodes])
+        cfg, period = env.config, float(env.gait.period)
+    finally:
+        env.close()
+    return [_record(e, traj, cfg, period) for e, traj in zip(episodes, trajs, strict=True)]
+
+
+def _record(episode: Episode, traj: Any, cfg: Any, gait_period: float) -> dict[str, Any]:
+    from quadtrot_env.evaluation import episode_metrics
+
+    metrics = {k: float(v) for k, v in episode_metrics(traj).items()}
+    metrics.update(_floor_metrics(traj, cfg, gait_period, metrics))
     metrics["passes"] = float(passes(episode.floor, metrics, episode.check_yaw))
     record = {"key": episode.key, "metrics": metrics, "trace": _trace(traj) if episode.trace else None}
     if episode.trajectory:

@@ -1,11 +1,12 @@
 """The ladder's reference scores shipped with the package, so a user's run computes only their policy.
 
-``references/quick-v1.json`` and ``standard-v1.json`` hold the ``policies`` part of ``scores.json``
+``references/quick-v1.json``, ``standard-v1.json`` and ``full-v1.json`` hold the ``policies`` part of ``scores.json``
 (schema :mod:`quadtrot_env.benchmark.scores`) for ``open-loop``, ``pi`` and ``foot-placement`` on
 that suite, with the suite's fingerprint: references for another definition are not used.
-Written by ``python -m quadtrot_env.benchmark.references [--suite NAME] [--workers N]``, which runs
-the ladder on the suite (``references/NAME-VERSION.json``; a suite without one runs the ladder in
-every benchmark run); ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
+Written by ``python -m quadtrot_env.benchmark.references [--suite NAME] [--workers N] [--run DIR]``,
+which runs the ladder on the suite in ``DIR`` (default ``runs/references/NAME``; a run killed there
+continues where it stopped when started again) and writes ``references/NAME-VERSION.json`` (a
+suite without one runs the ladder in every benchmark run); ``quadtrot benchmark --rerun-references`` recomputes them in a run instead.
 ``--readme README.md`` (alone: no run) renders the README's scorecard from the shipped file
 in its ``scorecard`` block (:mod:`quadtrot_env.markdown`).
 """
@@ -14,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,7 @@ from typing import Any
 from quadtrot_env.benchmark import scores as sc
 from quadtrot_env.benchmark.policies import LADDER, resolve
 from quadtrot_env.benchmark.report import scorecard
-from quadtrot_env.benchmark.runner import machine, run_suite
+from quadtrot_env.benchmark.runner import RUN_FILE, machine, run_suite
 from quadtrot_env.benchmark.suites import SUITE_NAMES, Suite, suite
 from quadtrot_env.markdown import replace_block
 
@@ -47,11 +47,12 @@ def load(s: Suite) -> dict[str, dict[str, Any]] | None:
     return {name: {**row, "source": "reference"} for name, row in data["policies"].items()}
 
 
-def generate(s: Suite, workers: int = 1) -> Path:
-    """Run the ladder on ``s`` and write its reference file."""
+def generate(s: Suite, workers: int = 1, run: Path | None = None) -> Path:
+    """Run the ladder on ``s`` in ``run`` (continuing a run left there) and write its reference file;
+    ``wall_s`` is this call's time (the time of a run done in one go)."""
+    run = run or Path("runs") / "references" / s.name
     began = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        found = run_suite(s, [resolve(name) for name in LADDER], Path(tmp), workers=workers)
+    found = run_suite(s, [resolve(name) for name in LADDER], run, workers=workers, resume=(run / RUN_FILE).exists())
     data = {
         "schema": sc.SCHEMA,
         "schema_version": sc.SCHEMA_VERSION,
@@ -87,13 +88,14 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--suite", choices=SUITE_NAMES, default="quick")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--run", type=Path, default=None, help="the run folder (default runs/references/SUITE)")
     parser.add_argument("--readme", type=Path, default=None, help="only render this README's scorecard")
     args = parser.parse_args(argv)
     if args.readme is not None:
         args.readme.write_text(render_readme(args.readme.read_text()))
         print(f"wrote the scorecard in {args.readme}")
         return
-    print(f"wrote {generate(suite(args.suite), args.workers)}")
+    print(f"wrote {generate(suite(args.suite), args.workers, args.run)}")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ Everything is checked before the first episode (the policies, the output folder,
 address); then :func:`~quadtrot_env.benchmark.runner.run_suite` runs what is missing and
 :mod:`~quadtrot_env.benchmark.report` writes ``report.md`` and ``report.html`` beside
 ``scores.json``. The ladder (``open-loop``, ``pi``, ``foot-placement``) comes from the shipped
-references where they exist for the suite (``quick``, ``standard``), else it runs with the policies.
+references where they exist for the suite (``quick``, ``standard``, ``full``), else it runs with the policies.
 """
 
 from __future__ import annotations

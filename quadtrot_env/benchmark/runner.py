@@ -6,11 +6,16 @@ run in any order on any worker; the scores are built from the records in the sui
 they are the same bit for bit whatever the number of workers or the engine. The frontiers are
 bisected in rounds: each round runs the next level of every unfinished axis (all its seeds), and
 the levels tried follow from the records alone, so a resumed run asks for the same levels.
+
+With ``batch`` the episodes that differ only in their seed (a cell's, a frontier level's) run as one
+task on the native vector env (:func:`~quadtrot_env.benchmark.episodes.run_batch`), the way the
+studies in ``benchmarks/`` run hundreds of seeds; the groups follow from the episode list alone.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import multiprocessing
 import platform
 import socket
@@ -71,11 +76,20 @@ def _level_result(records: list[dict[str, Any]], check_yaw: bool) -> dict[str, f
     metrics = [r["metrics"] for r in records]
     ok = [ep.passes("frontier", m, check_yaw) for m in metrics]
     pass_fraction = sum(ok) / len(ok)
+    up = [m for m in metrics if not (m["fell"] or m["physics_error"])]
     return {
         "pass_fraction": pass_fraction,
-        "survival": sum(not (m["fell"] or m["physics_error"]) for m in metrics) / len(metrics),
+        "survival": len(up) / len(metrics),
         "passed": bool(pass_fraction >= PASS_FRACTION - 1e-12),
+        "mean_speed_mps": _mean([m["speed_along_slope_mps"] for m in up]),
+        "mean_yaw_rate_radps": _mean([m["mean_yaw_rate_radps"] for m in up]),
     }
+
+
+def _mean(values: list[float]) -> float:
+    """The mean of the finite ``values`` (NaN where there are none)."""
+    kept = [v for v in values if math.isfinite(v)]
+    return sum(kept) / len(kept) if kept else math.nan
 
 
 def frontier_state(
@@ -119,9 +133,26 @@ def _frontier_row(axis: Any, bisection: Bisection, levels: list[dict[str, Any]])
 # --- engines --------------------------------------------------------------------------------------
 
 
-def _serial(episodes: Sequence[ep.Episode]) -> Iterator[dict[str, Any]]:
+def groups(episodes: Sequence[ep.Episode], batch: bool) -> list[list[ep.Episode]]:
+    """The tasks: one episode each, or with ``batch`` the runs of consecutive episodes that can share
+    a vector env (:func:`~quadtrot_env.benchmark.episodes.batch_key`)."""
+    out: list[list[ep.Episode]] = []
     for e in episodes:
-        yield ep.run(e)
+        if batch and out and ep.batch_key(out[-1][0]) == ep.batch_key(e):
+            out[-1].append(e)
+        else:
+            out.append([e])
+    return out
+
+
+def run_group(episodes: Sequence[ep.Episode]) -> list[dict[str, Any]]:
+    """The records of one task of :func:`groups` (a batch where it holds more than one episode)."""
+    return ep.run_batch(episodes) if len(episodes) > 1 else [ep.run(episodes[0])]
+
+
+def _serial(tasks: Sequence[list[ep.Episode]]) -> Iterator[list[dict[str, Any]]]:
+    for task in tasks:
+        yield run_group(task)
 
 
 class Processes:
@@ -130,8 +161,8 @@ class Processes:
     def __init__(self, workers: int) -> None:
         self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
-    def __call__(self, episodes: Sequence[ep.Episode]) -> Iterator[dict[str, Any]]:
-        futures = [self.pool.submit(ep.run, e) for e in episodes]
+    def __call__(self, tasks: Sequence[list[ep.Episode]]) -> Iterator[list[dict[str, Any]]]:
+        futures = [self.pool.submit(run_group, t) for t in tasks]
         try:
             for future in as_completed(futures):
                 yield future.result()
@@ -144,10 +175,15 @@ class Processes:
 
 
 def run_episodes(
-    episodes: Sequence[ep.Episode], workers: int = 1, desc: str = "episodes", progress: bool = True
+    episodes: Sequence[ep.Episode],
+    workers: int = 1,
+    desc: str = "episodes",
+    progress: bool = True,
+    batch: bool = False,
 ) -> list[dict[str, Any]]:
     """Each episode's record (:func:`~quadtrot_env.benchmark.episodes.run`), in the order of
-    ``episodes`` whatever order they finish in, on ``workers`` local processes (1: this one)."""
+    ``episodes`` whatever order they finish in, on ``workers`` local processes (1: this one); with
+    ``batch``, the episodes that differ only in their seed share a vector env (:func:`groups`)."""
     from tqdm.auto import tqdm
 
     keys = [e.key for e in episodes]
@@ -155,11 +191,14 @@ def run_episodes(
         raise ValueError(f"episode keys must be unique; {len(keys) - len(set(keys))} repeat")
     if workers < 1:
         raise ValueError(f"workers must be at least 1; got {workers}")
-    engine = Processes(workers) if workers > 1 and len(episodes) > 1 else None
+    tasks = groups(episodes, batch)
+    engine = Processes(workers) if workers > 1 and len(tasks) > 1 else None
     done: dict[str, dict[str, Any]] = {}
     try:
-        for record in tqdm((engine or _serial)(episodes), total=len(keys), desc=desc, disable=not progress):
-            done[record["key"]] = record
+        with tqdm(total=len(keys), desc=desc, disable=not progress) as bar:
+            for records in (engine or _serial)(tasks):
+                done.update((r["key"], r) for r in records)
+                bar.update(len(records))
     finally:
         if engine is not None:
             engine.close()
@@ -194,10 +233,10 @@ class Ray:
         self.started = not ray.is_initialized()
         if self.started:
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
-        self.task = ray.remote(num_cpus=1)(ep.run)
+        self.task = ray.remote(num_cpus=1)(run_group)
 
-    def __call__(self, episodes: Sequence[ep.Episode]) -> Iterator[dict[str, Any]]:
-        pending = [self.task.remote(e) for e in episodes]
+    def __call__(self, tasks: Sequence[list[ep.Episode]]) -> Iterator[list[dict[str, Any]]]:
+        pending = [self.task.remote(t) for t in tasks]
         try:
             while pending:
                 ready, pending = self.ray.wait(pending, num_returns=1)
@@ -248,16 +287,19 @@ def read_records(path: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def _manifest(suite: Suite, specs: Sequence[PolicySpec]) -> dict[str, Any]:
-    return {
+def _manifest(suite: Suite, specs: Sequence[PolicySpec], batch: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {
         "suite": suite.name,
         "fingerprint": suite.fingerprint(),
         "policies": [[s.name, s.kind, s.target, fingerprint(s)] for s in specs],
     }
+    if batch:  # a learned policy's batched actions can differ from single rows: a resume keeps the mode
+        out["batch"] = True
+    return out
 
 
-def _start(out: Path, suite: Suite, specs: Sequence[PolicySpec], resume: bool) -> None:
-    manifest = _manifest(suite, specs)
+def _start(out: Path, suite: Suite, specs: Sequence[PolicySpec], resume: bool, batch: bool) -> None:
+    manifest = _manifest(suite, specs, batch)
     path = out / RUN_FILE
     if resume:
         earlier = json.loads(path.read_text())
@@ -280,9 +322,11 @@ def run_suite(
     use_ray: bool = False,
     resume: bool = False,
     progress: bool = True,
+    batch: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """Run every episode of ``suite`` for ``specs`` (skipping those ``out`` holds when ``resume``)
-    and return each policy's scores (``{"cells", "frontiers", "summary"}`` by policy name)."""
+    and return each policy's scores (``{"cells", "frontiers", "summary"}`` by policy name); with
+    ``batch``, a cell's or a frontier level's seeds run as one batch (:func:`groups`)."""
     from tqdm.auto import tqdm
 
     if workers < 1:
@@ -290,7 +334,7 @@ def run_suite(
     check_out(out, resume)
     if use_ray:
         check_ray(ray_address)
-    _start(out, suite, specs, resume)
+    _start(out, suite, specs, resume, batch)
     done = read_records(out / EPISODES_FILE)
     engine: Any = Ray(ray_address) if use_ray else (Processes(workers) if workers > 1 else None)
     bar = tqdm(total=0, desc=f"benchmark {suite.name}", unit="ep", disable=not progress, dynamic_ncols=True)
@@ -302,11 +346,12 @@ def run_suite(
                     break
                 bar.total += len(pending)
                 bar.refresh()
-                for record in (engine or _serial)(pending):
-                    sink.write(json.dumps(record) + "\n")
+                for records in (engine or _serial)(groups(pending, batch)):
+                    for record in records:
+                        sink.write(json.dumps(record) + "\n")
+                        done[record["key"]] = record
                     sink.flush()
-                    done[record["key"]] = record
-                    bar.update(1)
+                    bar.update(len(records))
     finally:
         bar.close()
         if engine is not None:

@@ -15,7 +15,8 @@ that renames or removes a key, or changes a meaning, is a new version. Top level
   ``yaw_rate_error_radps``, ``mean_speed_mps`` (:data:`MEAN_METRICS`); ``frontiers[axis]`` =
   ``frontier`` (fraction of the axis), ``level`` (in ``unit``), ``status`` (``nominal_fails``,
   ``all_pass``, ``bracketed``), ``levels`` (each tried: ``fraction``, ``level``, ``pass_fraction``,
-  ``survival``, ``passed``); ``summary`` = ``episodes``, ``pass_rate``, ``fall_rate``,
+  ``survival``, ``passed``, and the survivors' ``mean_speed_mps`` along the slope and
+  ``mean_yaw_rate_radps`` over the trot); ``summary`` = ``episodes``, ``pass_rate``, ``fall_rate``,
   ``trot_rate`` over every cell's episodes;
 * ``seeds``: every seed the suite runs; ``machine`` and ``wall_s`` of this run (not part of the
   scores: they differ between machines and runs).
