@@ -12,7 +12,7 @@ the seeds *pass*. An episode passes when the robot
 * **survives**: no fall (tilt, height or trunk/thigh contact termination) and no physics error over
   the whole episode (the default 9 s: 1 s stand-up, 8 s of trot, a push every 2 s of trot on the
   push axis), and
-* **tracks** the command within :data:`TRACKING_TOLERANCE` (20 %) (:func:`tracks`): the mean, over
+* **tracks** the command within :data:`TRACKING_TOLERANCE` (20 %) (:func:`~quadtrot_env.benchmark.frontier.tracks`): the mean, over
   the trot (``t >= stand_duration``), of the base velocity along the commanded heading, divided by
   ``cos(slope)`` so that it is the progress along the slope's surface, is within 20 % of the
   commanded speed; on the yaw-rate axis also the mean yaw rate over the trot (the commanded rate
@@ -33,7 +33,7 @@ else the frontier is 0 ("fails at nominal"); if the hardest level passes the fro
 hardest level ("≥ hardest"); otherwise the interval [last pass, first fail] is halved until it is
 narrower than ``--tol`` (a fraction of the axis; default 1/16) and the last passing level is the
 frontier. Bisection assumes pass/fail is monotone in the level; it need not be (a level can fail
-between two that pass), so every level tried, with its survival and tracking fractions, is in the
+between two that pass), so every level tried, with its survival and pass fractions, is in the
 JSON, and the frontier is "a largest passing level found", not a proof that all easier levels pass.
 
 **Base command.** Every axis but the speed axis walks at :data:`BASE_SPEED` (0.3 m/s, a 0.67 s
