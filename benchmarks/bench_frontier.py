@@ -162,6 +162,7 @@ def markdown(
     frontiers: dict[str, dict[str, dict[str, Any]]], axis_defs: dict[str, Axis], args: argparse.Namespace, wall_s: float
 ) -> list[str]:
     names, found = list(axis_defs), list(frontiers)
+    header = ["| policy | " + " | ".join(axis_defs[n].label for n in names) + " |", "|---|" + "---|" * len(names)]
     seeds = f"seeds {args.first_seed}-{args.first_seed + args.seeds - 1}"
     lines = [
         f"# Failure frontiers ({args.seeds} {seeds}, base command {args.base_speed:g} m/s)",
@@ -173,8 +174,7 @@ def markdown(
         + ", ".join(f"{a.label} {a.nominal:g} → {a.hardest:g} {a.unit}" for a in axis_defs.values())
         + ".",
         "",
-        "| policy | " + " | ".join(axis_defs[n].label for n in names) + " |",
-        "|---|" + "---|" * len(names),
+        *header,
     ]
     lines += [f"| {p} | " + " | ".join(cell(frontiers[p][n]) for n in names) + " |" for p in found]
     lines += [
@@ -183,16 +183,20 @@ def markdown(
         "survivors' mean speed against the command, or their yaw rate on the yaw-rate axis, and the "
         "fraction that survived and tracked):",
         "",
-        "| policy | " + " | ".join(axis_defs[n].label for n in names) + " |",
-        "|---|" + "---|" * len(names),
+        *header,
     ]
     lines += [
         f"| {p} | " + " | ".join(failure(frontiers[p][n], axis_defs[n], args.base_speed) for n in names) + " |"
         for p in found
     ]
-    levels = len(
-        {(p, lv["fraction"] and n, lv["fraction"]) for p in found for n in names for lv in frontiers[p][n]["levels"]}
-    )
+    # the levels run: one per (policy, axis, fraction), the nominal one (fraction 0) once per policy
+    runs = {
+        (p, n if lv["fraction"] else None, lv["fraction"])
+        for p in found
+        for n in names
+        for lv in frontiers[p][n]["levels"]
+    }
+    levels = len(runs)
     lines += [
         "",
         f"{levels} levels of {args.seeds} episodes; this invocation {wall_s / 60:.1f} min on "

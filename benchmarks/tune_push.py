@@ -179,6 +179,7 @@ def falls_under_pushes(spec: PolicySpec, first_seed: int, seeds: int, **env_kwar
     standing robots' steps (all but a fall's last) with a tilt past :data:`ROCKING_TILT` and with no
     foot in contact."""
     trajs = trajectories(spec, first_seed, seeds, "pushes", **{**PUSH, **env_kwargs})
+    half = 0.5 * trajs[0].gait_period  # the swing duration (TrotGait.swing_duration), one gait for the batch
     steps = tilted = airborne = 0
     fallen, since_switch, since_push = [], [], []
     for i, traj in enumerate(trajs):
@@ -189,7 +190,6 @@ def falls_under_pushes(spec: PolicySpec, first_seed: int, seeds: int, **env_kwar
         tilted += int((tilt > ROCKING_TILT).sum())
         airborne += int((~traj.foot_contact[up].any(axis=1)).sum())
         if ended:
-            half = 0.5 * traj.gait_period
             _, switch, previous = push_behind(traj.push_starts, float(traj.time[-1]), traj.stand_duration, half)
             fallen.append(first_seed + i)
             since_switch.append(switch)
@@ -200,7 +200,7 @@ def falls_under_pushes(spec: PolicySpec, first_seed: int, seeds: int, **env_kwar
         "push_since_switch_s": since_switch,
         "push_since_previous_push_s": since_push,
         "robots_with_close_pushes": sum(bool(np.any(np.diff(t.push_starts) < CLOSE_PUSHES)) for t in trajs),
-        "half_period_s": 0.5 * trajs[0].gait_period,
+        "half_period_s": half,
         "tilted_share": tilted / max(steps, 1),
         "airborne_share": airborne / max(steps, 1),
     }

@@ -137,11 +137,14 @@ def groups(episodes: Sequence[ep.Episode], batch: bool) -> list[list[ep.Episode]
     """The tasks: one episode each, or with ``batch`` the runs of consecutive episodes that can share
     a vector env (:func:`~quadtrot_env.benchmark.episodes.batch_key`)."""
     out: list[list[ep.Episode]] = []
+    last = None
     for e in episodes:
-        if batch and out and ep.batch_key(out[-1][0]) == ep.batch_key(e):
+        key = ep.batch_key(e) if batch else None
+        if batch and out and key == last:
             out[-1].append(e)
         else:
             out.append([e])
+        last = key
     return out
 
 
