@@ -272,16 +272,29 @@ def iqm_curve(curves: Sequence[np.ndarray]) -> list[list[float]]:
     return [[float(at[0, 0]), iqm(at[:, 2])] for at in common_evaluations(curves)]
 
 
-def second_half_change(curve: list[list[float]]) -> float | None:
-    """Relative change of the IQM from the evaluation nearest half the last one's steps to the
-    last (negative: still improving, for a lower-is-better score); ``None`` with fewer than two."""
+def second_half_change(curve: list[list[float]], start: float = 0.0) -> float | None:
+    """Relative change of the IQM from the evaluation nearest half way from ``start`` (env steps:
+    the last curriculum stage's first step) to the last evaluation, to the last (negative: still
+    improving, for a lower-is-better score); ``None`` with fewer than two evaluations after ``start``."""
+    curve = [c for c in curve if c[0] > start]
     if len(curve) < 2:
         return None
     steps = np.array([c[0] for c in curve])
-    half = int(np.argmin(np.abs(steps - steps[-1] / 2)))
+    half = int(np.argmin(np.abs(steps - (start + steps[-1]) / 2)))
     if half == len(curve) - 1:
         return None
     return curve[-1][1] / curve[half][1] - 1.0
+
+
+def stage_starts(agents: Sequence[str | Path]) -> list[int]:
+    """The env steps at which the agents' runs began each curriculum stage after the first
+    (``stages.json``; the same for every seed of a method, else a ValueError)."""
+    from quadtrot_env.train import read_stages
+
+    starts = {tuple(s["from_env_steps"] for s in read_stages(Path(a))[1:]) for a in agents}
+    if len(starts) > 1:
+        raise ValueError(f"the seeds' curriculum stages start at different steps: {sorted(starts)}")
+    return list(next(iter(starts), ()))
 
 
 def method_curves(env_id: str, methods: dict[str, list[str]]) -> dict[str, list[np.ndarray]]:
@@ -292,37 +305,49 @@ def method_curves(env_id: str, methods: dict[str, list[str]]) -> dict[str, list[
     return {name: [learning_curve(Path(a), key) for a in agents] for name, agents in methods.items()}
 
 
-def curve_statistics(env_id: str, curves: dict[str, list[np.ndarray]], references: dict[str, float]) -> dict[str, Any]:
+def curve_statistics(
+    env_id: str,
+    curves: dict[str, list[np.ndarray]],
+    references: dict[str, float],
+    stages: dict[str, list[int]] | None = None,
+) -> dict[str, Any]:
     """Per method with logged evaluations (``curves``: :func:`method_curves`), when its IQM first
     passes each classical controller's score on the in-training evaluation's own seeds
-    (``references``), its IQM curve and how much the IQM moved over the second half of training."""
+    (``references``, on the first curriculum stage's scenario, so read against that stage's
+    evaluations only), its IQM curve and how much the IQM moved over the second half of its last
+    stage (``stages``: per method, :func:`stage_starts`; none: one stage)."""
     from quadtrot_env.train_eval import EVAL_TASKS
 
     key = EVAL_TASKS[env_id].key
     out = {}
     for name, runs in curves.items():
         if all(len(c) for c in runs):
+            starts = (stages or {}).get(name, [])
+            first = [c[c[:, 0] <= starts[0]] for c in runs] if starts else runs
             curve = iqm_curve(runs)
             out[name] = {
                 "key": key,
-                **{c: time_to_beat(runs, ref) for c, ref in references.items()},
+                **{c: time_to_beat(first, ref) for c, ref in references.items()},
                 "iqm_curve": curve,
-                "second_half_change": second_half_change(curve),
+                "stage_starts": starts,
+                "second_half_change": second_half_change(curve, starts[-1] if starts else 0.0),
             }
     return out
 
 
 def eval_references(env_id: str, agent: str) -> dict[str, float]:
     """Each classical controller's in-training evaluation score (the default evaluation seeds, the
-    agent's env without its residual), the bar its learning curve is read against."""
+    agent's env of its first curriculum stage without its residual), the bar its learning curve is
+    read against."""
     import gymnasium as gym
 
-    from quadtrot_env.agents import load_agent
     from quadtrot_env.benchmark import policies
+    from quadtrot_env.train import read_stages
     from quadtrot_env.train_eval import DEFAULT_EVAL_EPISODES, EVAL_TASKS, eval_seeds
 
     task = EVAL_TASKS[env_id]
-    env = gym.make(env_id, **{**load_agent(agent).env_kwargs, "base_policy": "trot"})
+    first_stage = read_stages(Path(agent))[0]["env_kwargs"]  # the scenario the curves start on
+    env = gym.make(env_id, **{**first_stage, "base_policy": "trot"})
     seeds = eval_seeds(DEFAULT_EVAL_EPISODES)
     try:
         return {c: task.score(env, policies.build(policies.resolve(c), env), seeds)[task.key] for c in CLASSICAL}
@@ -481,9 +506,15 @@ def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Seq
             )
             if t.get("second_half_change") is not None:
                 last_steps, last = t["iqm_curve"][-1]
+                starts = t.get("stage_starts") or []
+                half = (
+                    f"the second half of its last curriculum stage (from {starts[-1]:,})"
+                    if starts
+                    else "the second half"
+                )
                 lines.append(
                     f"| {name}: learning curve | IQM {last:.3f} at {last_steps:,.0f} env steps; "
-                    f"{100 * t['second_half_change']:+.1f} % over the second half |"
+                    f"{100 * t['second_half_change']:+.1f} % over {half} |"
                 )
     command = "python -m benchmarks.rl_statistics" + ("" if result["task"] == ENV_ID else f" --env-id {result['task']}")
     lines += ["", *(f"![{f}]({f})" for f in figures), "", f"Produced by `{command}`."]
@@ -554,10 +585,17 @@ def plot_profiles(matrices: dict[str, np.ndarray], path: Path) -> None:
     plt.close(fig)
 
 
-def plot_curves(env_id: str, curves: dict[str, list[np.ndarray]], references: dict[str, float], path: Path) -> None:
+def plot_curves(
+    env_id: str,
+    curves: dict[str, list[np.ndarray]],
+    references: dict[str, float],
+    path: Path,
+    stages: dict[str, list[int]] | None = None,
+) -> None:
     """Each method's in-training evaluations (``curves``: :func:`method_curves`) against env steps
     (its seeds thin, their IQM thick) with each classical controller's score on the same evaluation
-    seeds as a horizontal line."""
+    seeds (the first curriculum stage's scenario) as a horizontal line, and a dotted vertical line
+    where a method's next curriculum stage (``stages``) begins, on a harder scenario."""
     import matplotlib.pyplot as plt
 
     from quadtrot_env.train_eval import EVAL_TASKS
@@ -572,6 +610,8 @@ def plot_curves(env_id: str, curves: dict[str, list[np.ndarray]], references: di
         curve = np.array(iqm_curve(runs))
         if len(curve):
             ax.plot(curve[:, 0], curve[:, 1], color=color, lw=2, label=name)
+        for start in (stages or {}).get(name, []):
+            ax.axvline(start, color=color, lw=1, ls=":", label=f"{name}: next curriculum stage")
     for k, (controller, score) in enumerate(references.items()):
         ax.axhline(score, color="k", lw=1, ls=("--", ":", "-.")[k % 3], label=LABELS.get(controller, controller))
     ax.set_xlabel("env steps")
@@ -643,10 +683,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         first = next(iter(methods.values()))[0]
         references = eval_references(env_id, first)
         curves = method_curves(env_id, methods)
-        result["time_to_beat"] = curve_statistics(env_id, curves, references)
+        stages = {name: stage_starts(agents) for name, agents in methods.items()}
+        result["time_to_beat"] = curve_statistics(env_id, curves, references, stages)
         result["eval_references"] = references
         figures.append(f"{stem}_curves.png")
-        plot_curves(env_id, curves, references, args.out / figures[2])
+        plot_curves(env_id, curves, references, args.out / figures[2], stages)
     result["machine"] = machine()
     result["methods_from"] = {name: [Path(a).name for a in agents] for name, agents in methods.items()}
     plot_iqm(result, args.out / figures[0])

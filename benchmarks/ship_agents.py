@@ -3,7 +3,8 @@
 Usage: python -m benchmarks.ship_agents NAME RUN_DIR [RUN_DIR ...] [--agents benchmarks/agents]
 
 Each run (a ``quadtrot train`` folder, stopped or finished) gives one ``seed_<k>`` folder, ``k`` its
-training seed: its ``best/`` agent (the in-training evaluation's best with no falls; for a shipped
+training seed: its ``best/`` agent (the in-training evaluation's best with no falls, that trots on the
+joystick: :meth:`~quadtrot_env.train_eval.EvalTask.rank`; for a shipped
 seed folder carried on, the better of ``best/`` and the folder's own agent; the newest checkpoint
 where it has none) with the run's command, hyperparameters and progress logs, so that
 ``benchmarks.rl_statistics`` reads the learning curve next to the agent, and the run's newest
@@ -32,7 +33,14 @@ from quadtrot_env.agents import (
     VECNORMALIZE_FILE,
 )
 from quadtrot_env.run_plan import RunPlan
-from quadtrot_env.train import CHECKPOINT_PREFIX, CHECKPOINTS, checkpoint_steps, progress_files, read_progress
+from quadtrot_env.train import (
+    CHECKPOINT_PREFIX,
+    CHECKPOINTS,
+    STAGES_FILE,
+    checkpoint_steps,
+    progress_files,
+    read_progress,
+)
 from quadtrot_env.train_eval import EVAL_TASKS
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
@@ -58,18 +66,21 @@ def trained(run: Path) -> dict[str, float]:
     }
 
 
-AGENT_FILES = (MODEL_FILE, VECNORMALIZE_FILE, ENV_KWARGS_FILE, ENV_ID_FILE, EVAL_FILE)
+AGENT_FILES = (MODEL_FILE, VECNORMALIZE_FILE, ENV_ID_FILE, EVAL_FILE)
+"""The agent's own files; ``env_kwargs.json`` is the run's (its current curriculum stage's, so that
+``--resume`` on the folder goes on as the run would; ``stages.json`` has each stage's)."""
 
 
 def best_source(run: Path, env_id: str) -> Path | None:
-    """The folder of the run's best agent: ``best/``, or the run folder itself where it is a shipped
-    seed folder carried on (its own agent and ``eval.json`` at the top) and ``best/`` has not beaten
-    that agent since (lower ranking key, no falls); ``None`` where neither holds an evaluated agent."""
-    key = EVAL_TASKS[env_id].key
+    """The folder of the run's best agent by :meth:`~quadtrot_env.train_eval.EvalTask.rank`:
+    ``best/``, or the run folder itself where it is a shipped seed folder carried on (its own agent
+    and ``eval.json`` at the top) and ``best/`` has not beaten that agent since; ``None`` where
+    neither holds an evaluated agent without falls."""
+    task = EVAL_TASKS[env_id]
     candidates = [d for d in (run / BEST, run) if (d / MODEL_FILE).is_file() and (d / EVAL_FILE).is_file()]
     scored = [(json.loads((d / EVAL_FILE).read_text()), d) for d in candidates]
-    scored = [(e[key], d) for e, d in scored if key in e and e.get("falls", 0) == 0]
-    return min(scored, key=lambda sd: sd[0])[1] if scored else None
+    scored = [(e, d) for e, d in scored if task.key in e and e.get("falls", 0) == 0]
+    return max(scored, key=lambda ed: task.rank(ed[0]))[1] if scored else None
 
 
 def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
@@ -95,15 +106,15 @@ def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
     else:
         shutil.copy2(checkpoint[0], staged / MODEL_FILE)
         shutil.copy2(checkpoint[1], staged / VECNORMALIZE_FILE)
-        shutil.copy2(run / ENV_KWARGS_FILE, staged / ENV_KWARGS_FILE)
         (staged / ENV_ID_FILE).write_text(env_id + "\n")
         chosen = {"env_steps": newest}
     if newest is not None:
         (staged / CHECKPOINTS).mkdir()
         for path in checkpoint:
             shutil.copy2(path, staged / CHECKPOINTS / path.name)
-    for name in (COMMAND_FILE, HYPERPARAMS_FILE):
-        shutil.copy2(run / name, staged / name)
+    for name in (COMMAND_FILE, HYPERPARAMS_FILE, ENV_KWARGS_FILE, STAGES_FILE):
+        if name != STAGES_FILE or (run / name).is_file():
+            shutil.copy2(run / name, staged / name)
     for part in progress_files(run):
         target = staged / part.relative_to(run)
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -123,22 +134,24 @@ def readme(name: str, env_id: str, rows: list[dict[str, Any]]) -> list[str]:
         f"# {name}",
         "",
         "Shipped by `python -m benchmarks.ship_agents`: each seed's `best/` agent (the in-training "
-        "evaluation's best with no falls, seeds 1000 on) with its run's `command.txt`, `hyperparams.yml` "
+        "evaluation's best with no falls, seeds 1000 on; on the joystick also trotting at held commands) with "
+        "its run's `command.txt`, `stages.json` where it has curriculum stages, `hyperparams.yml` "
         "and progress logs. Wall time is the sum of the run's parts on this project's 2-core machines, "
-        "two runs at a time. `checkpoints/` holds each run's newest checkpoint: `quadtrot train --resume` on a copy "
+        "two to five runs at a time. `checkpoints/` holds each run's newest checkpoint: `quadtrot train --resume` on a copy "
         "of a seed folder carries its run on to the total in its `hyperparams.yml`.",
         "",
-        f"| seed | env steps trained | wall time (min) | shipped agent at (env steps) | its eval {key} | eval falls |",
-        "|---|---|---|---|---|---|",
+        f"| seed | env steps trained | wall time (min) | shipped agent at (env steps) | its eval {key} | eval falls "
+        "| held commands trotted |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         agent = r["agent"]
         score = agent.get(key)
         score_text = "-" if score is None else f"{score:.3f}"
-        falls = agent.get("falls")
+        falls, trots = agent.get("falls"), agent.get("trot_fraction")
         lines.append(
             f"| {r['seed']} | {r['env_steps']:,.0f} | {r['wall_s'] / 60:.1f} | {agent['env_steps']:,.0f} | "
-            f"{score_text} | {'-' if falls is None else int(falls)} |"
+            f"{score_text} | {'-' if falls is None else int(falls)} | {'-' if trots is None else f'{trots:.0%}'} |"
         )
     return lines
 

@@ -124,6 +124,7 @@ SCENARIOS: dict[str, dict[str, Any]] = {
 SCENARIO_KNOBS: tuple[str, ...] = (
     "scenario",
     *sorted({knob for preset in SCENARIOS.values() for knob in preset}),
+    "push_force_min",
     "push_probability",
     "payload_probability",
     "domain_randomization",
@@ -159,6 +160,7 @@ FIELD_BOUNDS: dict[str, Bound] = {
     "lateral_speed": Bound(-MAX_LATERAL_SPEED, MAX_LATERAL_SPEED, "m/s"),
     "yaw_rate": Bound(-MAX_YAW_RATE, MAX_YAW_RATE, "rad/s"),
     "push_force": Bound(0.0, 2000.0, "N"),
+    "push_force_min": Bound(0.0, 2000.0, "N"),
     "push_duration": Bound(0.0, 60.0, "s", open_low=True),
     "push_interval": Bound(0.0, MAX_EPISODE_DURATION, "s", open_low=True),
     "payload_mass": Bound(0.0, 100.0, "kg"),
@@ -223,6 +225,9 @@ class QuadTrotConfig:
         push_force, push_duration, push_interval: horizontal force (N) on the trunk, held for
             ``push_duration`` (s, rounded to control steps) once in every ``push_interval`` (s) of
             trot, at a random time within the interval and in a random direction.
+        push_force_min: ``None`` (every push is ``push_force``), or the low end (N, at most
+            ``push_force``) of a magnitude drawn uniformly per push in ``[push_force_min,
+            push_force]``: pushes of every size up to the hardest, for training.
         payload_mass: extra point mass (kg) on the trunk, at a CoM offset drawn uniformly in
             ``±payload_offset`` (m) along the trunk's x and y at every reset.
         push_probability, payload_probability: the share of episodes that get the pushes and the
@@ -243,7 +248,7 @@ class QuadTrotConfig:
             classical loop; ``"foot-placement"`` (also registered there) to FootPlacementPI's.
     """
 
-    _NULLABLE = ("forward_speed", "friction")
+    _NULLABLE = ("forward_speed", "friction", "push_force_min")
 
     xml_file: str | None = None
     frame_skip: int = 5
@@ -269,6 +274,7 @@ class QuadTrotConfig:
     lateral_speed: float = 0.0
     yaw_rate: float = 0.0
     push_force: float = 0.0
+    push_force_min: float | None = None
     push_duration: float = 0.1
     push_interval: float = 2.0
     payload_mass: float = 0.0
@@ -317,6 +323,10 @@ class QuadTrotConfig:
             raise ValueError(f"need min_height < max_height; got {self.min_height!r}, {self.max_height!r}")
         if self.push_duration > self.push_interval:
             raise ValueError(f"push_duration {self.push_duration} must not exceed push_interval {self.push_interval}")
+        if self.push_force_min is not None and self.push_force_min > self.push_force:
+            raise ValueError(
+                f"push_force_min {self.push_force_min!r} must not exceed push_force {self.push_force!r} (N)"
+            )
         if self.push_interval < self.control_dt:
             raise ValueError(
                 f"push_interval must be at least one control step ({self.control_dt:g} s at "

@@ -207,7 +207,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       ``push_probability`` and ``payload_probability`` (1 by default: every episode as before) give
       the pushes and the payload to a share of the episodes, drawn per reset; the legged reward
       terms (vertical velocity, roll/pitch rate, feet air time, clearance, slip, termination),
-      weight 0 by default.
+      weight 0 by default; ``push_force_min`` (``None`` by default: every push ``push_force``)
+      draws each push's magnitude in ``[push_force_min, push_force]``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

@@ -244,7 +244,7 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
     command's strides; ``"pi"`` the PI reference controller; ``"foot-placement"`` FootPlacementPI
     (both registered by ``import controllers``, run inside the env on the same observation). A
     zero action is then exactly that controller (tested), on this env and on its vector env.
-    Domain randomisation (``domain_randomization=True``) and pushes (``push_force``,
+    Domain randomisation (``domain_randomization=True``) and pushes (``push_force``, ``push_force_min``,
     ``push_duration``, ``push_interval``, ``push_probability``) are ``QuadTrot-v0``'s kwargs.
 
     ## Rewards

@@ -129,6 +129,13 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
     p.add_argument("--resume", type=Path, default=d(None), help="run folder of a stopped run to continue (trusted)")
     p.add_argument("--init-from", type=Path, default=d(None), help="agent to start a new run from (trusted)")
     p.add_argument(
+        "--stage-env-kwargs",
+        type=json.loads,
+        default=d(None),
+        help="with --resume: a curriculum stage, these env kwargs (JSON, merged over the run's) from the resume "
+        "point on; recorded in the run's stages.json",
+    )
+    p.add_argument(
         "--torch-threads",
         type=int,
         default=d(1),
@@ -244,6 +251,13 @@ def check_args(args: argparse.Namespace) -> None:
         value = getattr(args, name)
         if value is not None and not (math.isfinite(value) and value >= low and value == int(value)):
             raise SystemExit(f"--{name.replace('_', '-')} must be a whole number >= {low}; got {value:g}")
+    if args.stage_env_kwargs is not None:
+        if args.resume is None:
+            raise SystemExit(
+                "--stage-env-kwargs starts a curriculum stage of a run: give the run with --resume RUN_DIR"
+            )
+        if not isinstance(args.stage_env_kwargs, dict) or not args.stage_env_kwargs:
+            raise SystemExit(f"--stage-env-kwargs must be a non-empty JSON object; got {args.stage_env_kwargs!r}")
     if not 1 <= args.eval_episodes <= MAX_EVAL_EPISODES:
         raise SystemExit(f"--eval-episodes must be in [1, {MAX_EVAL_EPISODES}]; got {args.eval_episodes}")
 
@@ -286,7 +300,7 @@ def resume_conflicts(argv: list[str], run_dir: Path, run: RunPlan) -> list[str]:
     plan = RunPlan.from_args(asked)
     option_field = {"timesteps": "total", "hyperparams": "hyperparams"} | {f.name: f.name for f in fields(RunPlan)}
     out = []
-    runtime_only = {"resume", "no_progress", "torch_threads"}  # how to run, not what the run is
+    runtime_only = {"resume", "no_progress", "torch_threads", "stage_env_kwargs"}  # not what the run was
     for dest in sorted(set(given) - runtime_only):
         if dest == "out":
             same = (asked.out / run_dir.name).resolve() == run_dir.resolve()

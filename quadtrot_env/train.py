@@ -23,8 +23,12 @@ Ray tasks; :mod:`quadtrot_env.sweep`), each in its own process and folder.
 complete checkpoint (model, VecNormalize, SAC replay buffer), with the run's own env kwargs and
 hyperparameters, counting on (``reset_num_timesteps=False``: the step counter and the checkpoint
 numbers continue) up to the run's total; the continuation logs to ``RUN_DIR/resumed_{N}_steps/``.
-Options given with ``--resume`` must agree with the run's (it refuses otherwise). ``--init-from
-AGENT`` starts a new run from an agent's weights and statistics instead.
+Options given with ``--resume`` must agree with the run's (it refuses otherwise), except
+``--stage-env-kwargs JSON``: a curriculum stage, the run going on from its newest checkpoint with
+those env kwargs merged over its own (harder pushes, say). ``stages.json`` records each stage's
+first step and env kwargs, ``env_kwargs.json`` becomes the stage's, and the in-training evaluation
+runs on the stage's scenario, ranking its agents above the earlier stages'. ``--init-from AGENT``
+starts a new run from an agent's weights and statistics instead.
 
 Example (a residual on the PI under pushes; the shipped agents' exact commands are in
 ``benchmarks/agents/ppo_residual_push/seed_*/command.txt``)::
@@ -41,6 +45,7 @@ import re
 import shlex
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +69,7 @@ from quadtrot_env.train_eval import (
 CHECKPOINTS = "checkpoints"
 CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
+STAGES_FILE = "stages.json"
 
 
 def read_progress(progress_csvs: Path | list[Path]) -> list[dict[str, float]]:
@@ -155,6 +161,9 @@ def main(argv: list[str] | None = None) -> Path:
         if (run_dir / STATS_FILE).is_file():
             print(f"{run_dir} already finished ({STATS_FILE} is there); nothing to resume")
             return run_dir
+        if args.stage_env_kwargs is not None:
+            plan = replace(plan, env_kwargs={**plan.env_kwargs, **args.stage_env_kwargs})
+            _check_env_kwargs(plan.env_id, plan.env_kwargs)
     else:
         plan = RunPlan.from_args(args)
         _check_env_kwargs(plan.env_id, plan.env_kwargs)  # a clear error now, not one from a worker process
@@ -172,9 +181,11 @@ def main(argv: list[str] | None = None) -> Path:
     else:
         with (run_dir / COMMAND_FILE).open("a") as f:
             f.write(f"# resumed at {resumed_at or 0} steps: {_command_line(argv)}\n")
+        if args.stage_env_kwargs is not None:
+            record_stage(run_dir, plan.env_kwargs, resumed_at or 0)
     print(f"run {run_dir.name} -> {run_dir}" + (f" (resumed at {resumed_at or 0} steps)" if args.resume else ""))
     try:
-        elapsed = _learn(plan, model, venv, run_dir, log_dir, args.no_progress)
+        elapsed = _learn(plan, model, venv, run_dir, log_dir, args.no_progress, len(read_stages(run_dir)) - 1)
     except KeyboardInterrupt:
         venv.close()
         raise SystemExit(
@@ -193,6 +204,25 @@ def main(argv: list[str] | None = None) -> Path:
     print(json.dumps({"run": run_dir.name, "dir": str(run_dir), **stats}, indent=2))
     print(f"{RUN_DIR_PREFIX}{run_dir}")
     return run_dir
+
+
+def read_stages(run_dir: Path) -> list[dict[str, Any]]:
+    """A run's curriculum stages (``stages.json``), each ``{"from_env_steps", "env_kwargs"}``, in
+    order; a run never staged has its one stage, from step 0 with its env kwargs."""
+    path = run_dir / STAGES_FILE
+    if path.is_file():
+        return json.loads(path.read_text())
+    kwargs = run_dir / ENV_KWARGS_FILE
+    return [{"from_env_steps": 0, "env_kwargs": json.loads(kwargs.read_text()) if kwargs.is_file() else {}}]
+
+
+def record_stage(run_dir: Path, env_kwargs: dict[str, Any], at_steps: int) -> None:
+    """Start a curriculum stage at ``at_steps``: ``env_kwargs`` from there on, appended to
+    ``stages.json`` and written to ``env_kwargs.json`` (what a later ``--resume`` and the agent use)."""
+    stages = [s for s in read_stages(run_dir) if s["from_env_steps"] < at_steps]
+    stages.append({"from_env_steps": at_steps, "env_kwargs": env_kwargs})
+    (run_dir / STAGES_FILE).write_text(json.dumps(stages, indent=2) + "\n")
+    (run_dir / ENV_KWARGS_FILE).write_text(json.dumps(env_kwargs, indent=2) + "\n")
 
 
 def _sweep(args: argparse.Namespace, argv: list[str]) -> Path:
@@ -306,8 +336,11 @@ def _load_checkpoint(algo: Any, plan: RunPlan, venv: Any, run_dir: Path, steps: 
     return model, venv
 
 
-def _learn(plan: RunPlan, model: Any, venv: Any, run_dir: Path, log_dir: Path, no_progress: bool) -> float:
-    """Train up to the plan's total (counting on from the model's steps); returns the wall time."""
+def _learn(
+    plan: RunPlan, model: Any, venv: Any, run_dir: Path, log_dir: Path, no_progress: bool, stage: int = 0
+) -> float:
+    """Train up to the plan's total (counting on from the model's steps) in curriculum ``stage``;
+    returns the wall time."""
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
 
@@ -321,7 +354,7 @@ def _learn(plan: RunPlan, model: Any, venv: Any, run_dir: Path, log_dir: Path, n
     if plan.eval_freq > 0:
         seeds = eval_seeds(plan.eval_episodes)
         best = run_dir / "best"
-        callbacks.append(make_eval_callback(plan.env_id, plan.env_kwargs, vecnorm, plan.eval_freq, seeds, best))
+        callbacks.append(make_eval_callback(plan.env_id, plan.env_kwargs, vecnorm, plan.eval_freq, seeds, best, stage))
     remaining = plan.total - model.num_timesteps
     start = time.perf_counter()
     if remaining > 0:

@@ -60,28 +60,81 @@ def tracking_score(env: Any, policy: Any, seeds: list[int]) -> dict[str, float]:
     }
 
 
+TROT_EVAL_FRACTION = 0.8
+"""Share of the held-command episodes that must meet every trot floor for an agent to be kept as
+the run's best on ``QuadTrotJoystick-v0`` (the issue "RL that earns its place"'s floor)."""
+TROT_EVAL_DURATION = 9.0
+"""The held-command episodes' length (s): ``bench_gait``'s protocol, 1 s stand-up and 8 s of trot."""
+
+
+def held_command_trots(env_id: str, env_kwargs: dict[str, Any], policy: Any, seeds: list[int]) -> dict[str, float]:
+    """The share of held-command episodes meeting every trot floor
+    (:func:`~quadtrot_env.evaluation.meets_trot_floors`): each of the ladder's commands
+    (:data:`~quadtrot_env.benchmark.suites.COMMANDS`) held for :data:`TROT_EVAL_DURATION` s on flat
+    ground (``env_kwargs`` without its world knobs), one episode per command, seed ``seeds[i]`` for
+    the ``i``-th command (cycled)."""
+    import gymnasium as gym
+
+    from quadtrot_env.benchmark.suites import COMMANDS
+    from quadtrot_env.config import SCENARIO_KNOBS
+    from quadtrot_env.evaluation import episode_metrics, max_stance_slip, meets_trot_floors, run_episode
+
+    flat = {k: v for k, v in env_kwargs.items() if k not in SCENARIO_KNOBS}
+    trots = []
+    for i, command in enumerate(COMMANDS):
+        env = gym.make(env_id, **{**flat, "held_command": list(command), "episode_duration": TROT_EVAL_DURATION})
+        traj = run_episode(env, policy, seeds[i % len(seeds)])
+        env.close()
+        trots.append(meets_trot_floors(episode_metrics(traj), max_stance_slip(traj.gait_period)))
+    return {"trot_fraction": float(np.mean(trots))}
+
+
 @dataclass(frozen=True)
 class EvalTask:
     """What the in-training eval measures for one env id: the score, the key it ranks agents by
-    (lower is better), and the classical reference it compares with (named in the logs)."""
+    (lower is better), the classical reference it compares with (named in the logs), and whether an
+    agent must also trot at held commands (:func:`held_command_trots`) to be kept."""
 
     score: Any  # (env, policy, seeds) -> dict[str, float]
     key: str
     reference: str
+    gait: bool = False
 
     def reference_policy(self, env: Any) -> Any:
         return {"pi": PIAttitudeController, "foot_placement": FootPlacementPI}[self.reference](env)
 
+    def qualifies(self, evaluation: dict[str, float]) -> bool:
+        """Whether an evaluation may be kept as the best: no falls and, on a gait task, every trot
+        floor on at least :data:`TROT_EVAL_FRACTION` of the held-command episodes."""
+        trots = not self.gait or evaluation.get("trot_fraction", 0.0) >= TROT_EVAL_FRACTION - 1e-9
+        return evaluation.get("falls", 1.0) == 0 and trots
+
+    def rank(self, evaluation: dict[str, float]) -> tuple[bool, int, float]:
+        """Orders evaluations, larger is better: qualifying ones first, then the later curriculum
+        stage (a stage changes the scenario, so scores of two stages do not compare), then the
+        lower ranking key."""
+        return self.qualifies(evaluation), int(evaluation.get("stage", 0)), -float(evaluation[self.key])
+
+    def better(self, evaluation: dict[str, float], best: dict[str, float] | None) -> bool:
+        """Whether ``evaluation`` replaces ``best`` (an ``eval.json``): it qualifies and ranks higher."""
+        return self.qualifies(evaluation) and (best is None or self.rank(evaluation) > self.rank(best))
+
 
 EVAL_TASKS: dict[str, EvalTask] = {
     ENV_ID: EvalTask(attitude_score, "rms_attitude_deg", "pi"),
-    JOYSTICK_ENV_ID: EvalTask(tracking_score, "tracking_error_mps", "foot_placement"),
+    JOYSTICK_ENV_ID: EvalTask(tracking_score, "tracking_error_mps", "foot_placement", gait=True),
 }
 """Per env id, the eval of :func:`make_eval_callback`."""
 
 
 def make_eval_callback(
-    env_id: str, env_kwargs: dict[str, Any], vecnorm: Any, freq: int, seeds: list[int], best_dir: Path
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    vecnorm: Any,
+    freq: int,
+    seeds: list[int],
+    best_dir: Path,
+    stage: int = 0,
 ) -> Any:
     """An SB3 callback scoring the agent and a classical reference on the same held-out seeds.
 
@@ -89,8 +142,10 @@ def make_eval_callback(
     FootPlacementPI on ``QuadTrotJoystick-v0``, scored by velocity tracking error) runs on the same
     scenario without the residual (``base_policy="trot"``); its score is computed once. Logged
     under ``eval/``: ``agent_{score}`` and ``{reference}_{score}`` for every score, and
-    ``agent_vs_{reference}`` (ratio of the ranking key). The agent with the lowest key and no falls
-    so far (``best_dir/eval.json`` remembers it across ``--resume``) is saved to ``best_dir``.
+    ``agent_vs_{reference}`` (ratio of the ranking key); on the joystick also
+    ``eval/agent_trot_fraction`` (:func:`held_command_trots`). The agent that
+    :meth:`EvalTask.better` prefers to the best so far (``best_dir/eval.json`` remembers it across
+    ``--resume``; ``stage``: the run's curriculum stage, recorded with it) is saved to ``best_dir``.
     """
     import gymnasium as gym
     from stable_baselines3.common.callbacks import BaseCallback
@@ -104,7 +159,7 @@ def make_eval_callback(
             self.ref_score = task.score(ref_env, task.reference_policy(ref_env), seeds)
             previous = best_dir / "eval.json"
             self.last = self.num_timesteps
-            self.best = json.loads(previous.read_text())[task.key] if previous.is_file() else float("inf")
+            self.best = json.loads(previous.read_text()) if previous.is_file() else None
 
         def _on_step(self) -> bool:
             if self.num_timesteps - self.last < freq:
@@ -116,10 +171,14 @@ def make_eval_callback(
                 self.logger.record(f"eval/agent_{k}", v)
                 self.logger.record(f"eval/{task.reference}_{k}", self.ref_score[k])
             self.logger.record(f"eval/agent_vs_{task.reference}", score[task.key] / self.ref_score[task.key])
-            if score["falls"] == 0 and score[task.key] < self.best:
-                self.best = score[task.key]
+            if task.gait:
+                score |= held_command_trots(env_id, env_kwargs, agent, seeds)
+                self.logger.record("eval/agent_trot_fraction", score["trot_fraction"])
+            evaluation = {"env_steps": self.num_timesteps, "stage": stage, **score}
+            if task.better(evaluation, self.best):
+                self.best = evaluation
                 save_agent(best_dir, self.model, vecnorm, env_kwargs, env_id)
-                (best_dir / "eval.json").write_text(json.dumps({"env_steps": self.num_timesteps, **score}) + "\n")
+                (best_dir / "eval.json").write_text(json.dumps(evaluation) + "\n")
             return True
 
     return ReferenceEval()

@@ -20,7 +20,10 @@ from quadtrot_env.config import (
 )
 
 DEFAULTS = QuadTrotConfig()
-VALID = {f.name: getattr(DEFAULTS, f.name) for f in fields(QuadTrotConfig)} | {"forward_speed": 0.25}
+VALID = {f.name: getattr(DEFAULTS, f.name) for f in fields(QuadTrotConfig)} | {
+    "forward_speed": 0.25,
+    "push_force_min": 0.0,
+}
 
 
 def _outside(bound) -> list[float]:
@@ -39,7 +42,8 @@ def test_every_numeric_field_has_a_bound():
 @pytest.mark.parametrize("name", sorted(FIELD_BOUNDS))
 def test_each_field_rejects_out_of_range_bools_and_strings_naming_field_value_and_range(name):
     bound = FIELD_BOUNDS[name]
-    for value in [*_outside(bound), True, str(VALID[name]), None if name != "forward_speed" else "0.2"]:
+    nullable = name in QuadTrotConfig._NULLABLE  # None means "not given" there
+    for value in [*_outside(bound), True, str(VALID[name]), "0.2" if nullable else None]:
         with pytest.raises(ValueError, match=_message(name, value, bound)):
             QuadTrotConfig(**{name: value})
 

@@ -43,6 +43,7 @@ MODULE_LAYER: dict[str, str] = {
             "__init__",
             "display",
             "env",
+            "episode_draws",
             "evaluation",
             "info",
             "joystick",

@@ -157,9 +157,9 @@ def test_eval_episodes_sets_how_many_held_out_seeds_the_eval_runs(tmp_path, monk
 
     seen = []
 
-    def spy(env_id, env_kwargs, vecnorm, freq, seeds, best_dir):
+    def spy(env_id, env_kwargs, vecnorm, freq, seeds, best_dir, stage):
         seen.append(seeds)
-        return make_eval_callback(env_id, env_kwargs, vecnorm, freq, seeds, best_dir)
+        return make_eval_callback(env_id, env_kwargs, vecnorm, freq, seeds, best_dir, stage)
 
     make_eval_callback = train.make_eval_callback
     monkeypatch.setattr(train, "make_eval_callback", spy)
@@ -223,6 +223,80 @@ def test_tracking_score_reads_the_commands_of_the_episode():
     tracked = tracking_score(env, FootPlacementPI(env), [3])
     loose = tracking_score(env, OpenLoopTrot(env), [3])
     assert tracked["falls"] == 0 and 0 < tracked["tracking_error_mps"] < loose["tracking_error_mps"]
+
+
+def test_a_curriculum_stage_goes_on_from_the_checkpoint_with_its_env_kwargs_recorded(tmp_path):
+    """``--resume RUN --stage-env-kwargs``: the run counts on from its newest checkpoint on the
+    stage's scenario (here 0.5 s episodes instead of 1 s), records it in ``stages.json`` and
+    ``env_kwargs.json``, and a plain ``--resume`` later stays on that stage."""
+    import csv
+
+    from quadtrot_env.train import read_stages
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO)
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
+    args += ["--checkpoint-freq", "256", "--timesteps", "512", "--env-kwargs", json.dumps({"episode_duration": 1.0})]
+    run = train_main(args)
+    for path in [run / "model.zip", run / "training_stats.json", *(run / "checkpoints").glob("*_512_steps*")]:
+        path.unlink()  # stopped after its first checkpoint
+    with pytest.raises(SystemExit, match="--stage-env-kwargs starts a curriculum stage of a run: give the run"):
+        train_main([*args, "--stage-env-kwargs", '{"episode_duration": 0.5}'])
+    with pytest.raises(SystemExit, match=r"--stage-env-kwargs must be a non-empty JSON object; got \[1\]"):
+        train_main(["--resume", str(run), "--stage-env-kwargs", "[1]"])
+    with pytest.raises(ValueError, match="episode_duration"):  # checked before anything is written
+        train_main(["--resume", str(run), "--stage-env-kwargs", '{"episode_duration": -1}'])
+    assert read_stages(run) == [{"from_env_steps": 0, "env_kwargs": {"episode_duration": 1.0}}]
+    assert train_main(["--resume", str(run), "--no-progress", "--stage-env-kwargs", '{"episode_duration": 0.5}']) == run
+    assert read_stages(run) == [
+        {"from_env_steps": 0, "env_kwargs": {"episode_duration": 1.0}},
+        {"from_env_steps": 256, "env_kwargs": {"episode_duration": 0.5}},
+    ]
+    assert json.loads((run / "env_kwargs.json").read_text()) == {"episode_duration": 0.5}
+    assert load_agent(run).env_kwargs == {"episode_duration": 0.5}
+    with (run / "resumed_256_steps" / "progress.csv").open() as f:
+        lengths = [float(r["rollout/ep_len_mean"]) for r in csv.DictReader(f)]
+    # SB3 keeps its window of episode lengths in the checkpoint: the stage's 50-step episodes pull
+    # the mean below the first stage's 100
+    assert 50.0 < lengths[-1] < lengths[0] < 100.0
+    assert json.loads((run / "training_stats.json").read_text())["env_steps"] == 512
+
+
+def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():
+    from quadtrot_env.train_eval import EVAL_TASKS, TROT_EVAL_FRACTION
+
+    joystick, attitude = EVAL_TASKS["QuadTrotJoystick-v0"], EVAL_TASKS["QuadTrot-v0"]
+
+    def ev(score, trot=1.0, falls=0.0, stage=0):
+        return {
+            "tracking_error_mps": score,
+            "rms_attitude_deg": score,
+            "trot_fraction": trot,
+            "falls": falls,
+            "stage": stage,
+        }
+
+    assert (
+        joystick.better(ev(0.2), None) and joystick.better(ev(0.1), ev(0.2)) and not joystick.better(ev(0.3), ev(0.2))
+    )
+    assert not joystick.better(ev(0.1, trot=TROT_EVAL_FRACTION - 0.01), ev(0.2))  # tracks better, trots less
+    assert joystick.better(ev(0.1, trot=TROT_EVAL_FRACTION), ev(0.2))
+    assert not joystick.better(ev(0.1, falls=1.0), ev(0.2))
+    assert joystick.better(ev(0.3), ev(0.2, trot=0.5))  # a trotting agent replaces one that does not
+    assert joystick.better(ev(0.3, stage=1), ev(0.2)) and not joystick.better(ev(0.1), ev(0.2, stage=1))
+    assert attitude.better(ev(0.1, trot=0.0), ev(0.2))  # QuadTrot-v0 ranks by tilt alone
+
+
+def test_held_command_trots_counts_the_episodes_meeting_every_trot_floor():
+    from controllers import FootPlacementPI, OpenLoopTrot
+    from quadtrot_env.benchmark.suites import COMMANDS
+    from quadtrot_env.train_eval import held_command_trots
+
+    env = gym.make("QuadTrotJoystick-v0")
+    placed = held_command_trots("QuadTrotJoystick-v0", {"push_force": 400.0}, FootPlacementPI(env), [1000])
+    loose = held_command_trots("QuadTrotJoystick-v0", {}, OpenLoopTrot(env), [1000])
+    assert placed["trot_fraction"] * len(COMMANDS) == round(placed["trot_fraction"] * len(COMMANDS))
+    assert placed["trot_fraction"] > loose["trot_fraction"]
 
 
 def test_init_from_starts_a_new_run_from_an_agent(ppo_run, tmp_path):
@@ -542,3 +616,7 @@ def test_a_carried_on_seed_folder_ships_the_better_of_its_own_agent_and_best(tmp
     (run / "best" / "model.zip").unlink()  # a copy whose run never beat the shipped agent
     assert best_source(run, "QuadTrotJoystick-v0") == run
     assert best_source(tmp_path / "none", "QuadTrotJoystick-v0") is None
+    agent(run / "best", 0.25)
+    evaluation = json.loads((run / "best" / "eval.json").read_text())
+    (run / "best" / "eval.json").write_text(json.dumps({**evaluation, "stage": 1, "trot_fraction": 1.0}))
+    assert best_source(run, "QuadTrotJoystick-v0") == run / "best"  # a later stage's agent that trots

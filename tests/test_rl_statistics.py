@@ -155,6 +155,40 @@ def test_second_half_change_compares_the_last_iqm_with_the_one_at_half_the_steps
     assert rs.second_half_change(curve[:1]) is None
 
 
+def test_a_curriculum_stage_splits_the_curve_statistics(tmp_path):
+    """Evaluations after a stage start are on a harder scenario: the time to beat reads the first
+    stage's only (its references' scenario) and the second-half change the last stage's only."""
+    import json
+
+    runs = []
+    for k in (1, 2):
+        run = tmp_path / f"seed_{k}"
+        run.mkdir()
+        stages = [{"from_env_steps": 0, "env_kwargs": {}}, {"from_env_steps": 4000, "env_kwargs": {"push_force": 900}}]
+        (run / "stages.json").write_text(json.dumps(stages))
+        runs.append(run)
+    assert rs.stage_starts(runs) == [4000]
+    assert rs.stage_starts([tmp_path / "unstaged"]) == []
+    (runs[1] / "stages.json").write_text(json.dumps([{"from_env_steps": 0, "env_kwargs": {}}]))
+    with pytest.raises(ValueError, match="stages start at different steps"):
+        rs.stage_starts(runs)
+    # stage 1 never gets below 0.5; stage 2 (harder) starts high and improves by a fifth
+    curve = np.array(
+        [
+            [s, s / 100, v]
+            for s, v in zip(range(1000, 9000, 1000), [0.9, 0.7, 0.6, 0.6, 1.2, 1.0, 1.0, 0.8], strict=True)
+        ]
+    )
+    stats = rs.curve_statistics(
+        "QuadTrotJoystick-v0", {"m": [curve, curve]}, {"pi": 0.5, "open-loop": 0.8}, {"m": [4000]}
+    )
+    assert stats["m"]["pi"] is None  # the 0.8 of the harder stage would not count either
+    assert stats["m"]["open-loop"] == {"env_steps": 2000.0, "wall_s": 20.0}
+    assert stats["m"]["second_half_change"] == pytest.approx(0.8 / 1.0 - 1.0)  # half way through 4000-8000
+    assert stats["m"]["stage_starts"] == [4000]
+    assert rs.second_half_change([[1e5, 2.0], [2e5, 1.0]], start=2e5) is None
+
+
 def test_learning_curve_from_a_progress_csv(tmp_path):
     (tmp_path / "progress.csv").write_text(
         "time/total_timesteps,time/time_elapsed,eval/agent_rms_attitude_deg\n1000,10,2.5\n2000,20,\n3000,30,1.5\n"

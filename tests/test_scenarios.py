@@ -59,6 +59,26 @@ def test_push_applies_a_horizontal_force_of_the_set_size():
     assert np.all(forces[:, 2:] == 0)
 
 
+def test_push_force_min_draws_each_push_in_its_range_on_the_same_schedule():
+    """With ``push_force_min`` every push keeps its time and direction (drawn first) and gets a
+    magnitude drawn uniformly in ``[push_force_min, push_force]``; without it every push is
+    ``push_force``."""
+    from quadtrot_env.episode_draws import PushSchedule
+
+    args = (800.0, 0.1, 2.0, 1.0, 201.0)
+    fixed = PushSchedule.sample(np.random.default_rng(4), *args)
+    ranged = PushSchedule.sample(np.random.default_rng(4), *args, force_min=200.0)
+    np.testing.assert_array_equal(fixed.starts, ranged.starts)
+    np.testing.assert_allclose(np.linalg.norm(fixed.forces, axis=1), 800.0)
+    magnitude = np.linalg.norm(ranged.forces, axis=1)
+    assert 200.0 <= magnitude.min() < 300.0 and 700.0 < magnitude.max() <= 800.0  # 100 pushes span the range
+    np.testing.assert_allclose(ranged.forces / magnitude[:, None], fixed.forces / 800.0, atol=1e-12)
+    env = gym.make("QuadTrot-v0", push_force=800.0, push_force_min=200.0, push_interval=0.5).unwrapped
+    env.reset(seed=2)
+    drawn = np.linalg.norm(env.pipeline.push_forces[0, : env.pipeline.push_counts[0]], axis=1)
+    assert np.all((drawn >= 200.0) & (drawn <= 800.0)) and np.ptp(drawn) > 100.0
+
+
 def test_payload_adds_mass_with_an_offset_com_and_valid_inertia():
     flat = gym.make("QuadTrot-v0").unwrapped
     env = gym.make("QuadTrot-v0", scenario="payload").unwrapped
@@ -102,7 +122,7 @@ def test_push_and_payload_probabilities_mix_the_four_cases_per_seed():
 @pytest.mark.parametrize("mass", [0.5, 10.0])
 def test_a_point_mass_adds_by_the_parallel_axis_theorem(mass):
     """Total mass, CoM and the inertia tensor about the new CoM, from the formula (any mass > 0)."""
-    from quadtrot_env.world import BodyInertia
+    from quadtrot_env.episode_draws import BodyInertia
 
     half = np.sqrt(0.5)
     body = BodyInertia(20.0, np.array([0.01, 0.0, 0.05]), np.array([0.2, 0.6, 0.7]), np.array([half, 0, 0, half]))
@@ -236,6 +256,8 @@ def test_yaw_rate_command_turns_the_robot():
         ({"friction": (0.5, 0.2)}, "friction"),
         ({"push_duration": 3.0}, "push_duration"),
         ({"push_probability": 1.5}, r"push_probability must be a finite number in \[0, 1\]; got 1.5"),
+        ({"push_force": 100.0, "push_force_min": 150.0}, r"push_force_min 150.0 must not exceed push_force 100.0"),
+        ({"push_force_min": -1.0}, r"push_force_min must be a finite number in \[0, 2000\] N"),
         ({"payload_probability": -0.1}, r"payload_probability must be a finite number in \[0, 1\]"),
         ({"base_policy": "mpc"}, "base_policy"),
         ({"forward_speed": 0.2, "step_length": 0.1}, "forward_speed"),
