@@ -190,7 +190,7 @@ def markdown(result: dict[str, Any]) -> list[str]:
     for n, f in frontier.items():
         tried = ", ".join(f"{lv['impulse_Ns']:.1f} → {lv['pass']:.2f}" for lv in f["levels"])
         lines.append(f"| {n} | {'≥ ' if f['status'] == 'all_pass' else ''}{f['frontier_Ns']:.1f} | {tried} |")
-    lines += ["", "Command: `python -m benchmarks.joystick_floors`", ""]
+    lines += ["", f"Command: `{result.get('command', 'python -m benchmarks.joystick_floors')}`", ""]
     return lines
 
 
@@ -222,7 +222,22 @@ def readme_summary(result: dict[str, Any]) -> str:
     )
 
 
-def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+RESULT_OPTIONS = ("method", "agent", "held_episodes", "frontier_seeds", "tol")
+"""The options that change the result (the others say where files go and how fast it runs)."""
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command that gives this result: the script with each result option not at its default."""
+    defaults = vars(build_parser().parse_args([]))
+    given = [
+        f"--{name.replace('_', '-')} {getattr(args, name)}"
+        for name in RESULT_OPTIONS
+        if getattr(args, name) != defaults[name]
+    ]
+    return " ".join(["python -m benchmarks.joystick_floors", *given])
+
+
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--method", default=DEFAULT_METHOD, help="a method of rl_statistics_joystick.json")
     parser.add_argument("--agent", help="a seed folder of the method (default: its best seed)")
@@ -234,6 +249,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--run-dir", type=Path, default=RUN_DIR, help="where the episodes are kept (held/, frontier/)")
     parser.add_argument("--resume", action="store_true", help="continue the run in --run-dir")
+    return parser
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.held_episodes < 1 or args.frontier_seeds < 1:
         parser.error(
@@ -275,6 +295,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         "frontier_seeds": args.frontier_seeds,
         "tol": args.tol,
         "statistics_seeds": statistics["held_out_seeds"],
+        "command": command_line(args),
         "floors": floor_checks(statistics, args.method, agent, held, frontier),
         "held_commands": held,
         "push_frontier": frontier,

@@ -105,6 +105,11 @@ def test_a_tiny_run_writes_the_floors_and_resumes(tmp_path, monkeypatch):
     assert set(result["held_commands"]) == {"foot-placement", "pi", "seed_1", "seed_2"}
     text = (tmp_path / "out" / "joystick_floors.md").read_text()
     assert text.startswith("# Joystick floors: m (seed_2) against FootPlacementPI")
+    # the report names the options that changed the result, not where its files went
+    assert (
+        "Command: `python -m benchmarks.joystick_floors --method m --held-episodes 1 --frontier-seeds 1 --tol 1.0`"
+        in text
+    )
     assert sum(c["floor"] in text for c in result["floors"]) == len(result["floors"]) == 7
     kept = [(tmp_path / "run" / part / "episodes.jsonl").read_text() for part in ("held", "frontier")]
     again = jf.main([*argv, "--resume"])

@@ -260,6 +260,12 @@ def test_a_curriculum_stage_goes_on_from_the_checkpoint_with_its_env_kwargs_reco
     # the mean below the first stage's 100
     assert 50.0 < lengths[-1] < lengths[0] < 100.0
     assert json.loads((run / "training_stats.json").read_text())["env_steps"] == 512
+    from benchmarks import ship_agents
+
+    ship_agents.main(["staged", str(run), "--agents", str(tmp_path / "agents")])
+    seed = tmp_path / "agents" / "staged" / "seed_0"  # a run folder that resumes on the last stage
+    assert read_stages(seed) == read_stages(run)
+    assert ship_agents.RunPlan.from_run(seed).env_kwargs == {"episode_duration": 0.5}
 
 
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():
