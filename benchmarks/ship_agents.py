@@ -41,11 +41,10 @@ from quadtrot_env.train import (
     progress_files,
     read_progress,
 )
-from quadtrot_env.train_eval import EVAL_TASKS
+from quadtrot_env.train_eval import EVAL_FILE, EVAL_TASKS
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 BEST = "best"
-EVAL_FILE = "eval.json"
 
 
 def trained(run: Path) -> dict[str, float]:

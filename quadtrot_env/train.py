@@ -14,7 +14,9 @@ Runs are named ``{env}__{algo}__{seed}__{time}``; the run folder holds, as the r
 * every ``--checkpoint-freq`` env steps: ``checkpoints/model_{N}_steps.zip`` with its
   ``model_vecnormalize_{N}_steps.pkl`` and, for SAC, ``model_replay_buffer_{N}_steps.pkl``;
   ``best/`` (the best agent on the held-out seeds);
-* at the end: ``model.zip``, ``vecnormalize.pkl``, ``training_stats.json``, ``training_curve.png``.
+* at the end: ``model.zip``, ``vecnormalize.pkl``, ``training_stats.json``, ``training_curve.png``
+  (a shipped seed folder carried on, whose top holds the shipped agent and its ``eval.json``,
+  saves its final agent to ``final/`` instead).
 
 ``--seeds 1-5`` runs one such run per seed (``--workers N`` at a time, or ``--ray [ADDRESS]`` as
 Ray tasks; :mod:`quadtrot_env.sweep`), each in its own process and folder.
@@ -61,15 +63,14 @@ from quadtrot_env.agents import (
 )
 from quadtrot_env.run_plan import RunPlan, build_parser, check_args, check_sweep_args, parse_args, resume_conflicts
 from quadtrot_env.sweep import RUN_DIR_PREFIX, parse_seeds, run_sweep
-from quadtrot_env.train_eval import (
-    eval_seeds,
-    make_eval_callback,
-)
+from quadtrot_env.train_eval import EVAL_FILE, eval_seeds, make_eval_callback
 
 CHECKPOINTS = "checkpoints"
 CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
 STAGES_FILE = "stages.json"
+FINAL = "final"
+"""Where a carried-on shipped seed folder saves the run's final agent (its top holds the shipped one)."""
 
 
 def read_progress(progress_csvs: Path | list[Path]) -> list[dict[str, float]]:
@@ -193,7 +194,9 @@ def main(argv: list[str] | None = None) -> Path:
             f"(every {plan.checkpoint_freq} steps) with: quadtrot train --resume {run_dir}"
         ) from None
 
-    save_agent(run_dir, model, _vecnorm(venv), plan.env_kwargs, plan.env_id)
+    # a shipped seed folder carried on keeps its shipped agent on top (its eval.json says which)
+    final_dir = run_dir / FINAL if (run_dir / EVAL_FILE).is_file() else run_dir
+    save_agent(final_dir, model, _vecnorm(venv), plan.env_kwargs, plan.env_id)
     stats = {"env_steps": int(model.num_timesteps), "wall_s": elapsed}
     stats["env_steps_per_s"] = (model.num_timesteps - (resumed_at or 0)) / max(elapsed, 1e-9)
     if args.resume:

@@ -16,6 +16,8 @@ from quadtrot_env import ENV_ID, JOYSTICK_ENV_ID
 from quadtrot_env.agents import Agent, save_agent
 from quadtrot_env.evaluation import score_episode
 
+EVAL_FILE = "eval.json"
+"""The evaluation of the agent beside it (in ``best/``, and at the top of a shipped seed folder)."""
 EVAL_FIRST_SEED = 1000
 """The in-training evaluation runs seeds ``1000 … 1000 + --eval-episodes - 1`` (training envs are
 seeded from ``--seed``)."""
@@ -157,7 +159,7 @@ def make_eval_callback(
             self.agent_env = gym.make(env_id, **env_kwargs)
             ref_env = gym.make(env_id, **{**env_kwargs, "base_policy": "trot"})
             self.ref_score = task.score(ref_env, task.reference_policy(ref_env), seeds)
-            previous = best_dir / "eval.json"
+            previous = best_dir / EVAL_FILE
             self.last = self.num_timesteps
             self.best = json.loads(previous.read_text()) if previous.is_file() else None
 
@@ -178,7 +180,7 @@ def make_eval_callback(
             if task.better(evaluation, self.best):
                 self.best = evaluation
                 save_agent(best_dir, self.model, vecnorm, env_kwargs, env_id)
-                (best_dir / "eval.json").write_text(json.dumps(evaluation) + "\n")
+                (best_dir / EVAL_FILE).write_text(json.dumps(evaluation) + "\n")
             return True
 
     return ReferenceEval()

@@ -268,6 +268,24 @@ def test_a_curriculum_stage_goes_on_from_the_checkpoint_with_its_env_kwargs_reco
     assert ship_agents.RunPlan.from_run(seed).env_kwargs == {"episode_duration": 0.5}
 
 
+def test_a_shipped_seed_folder_carried_to_its_total_keeps_its_shipped_agent(tmp_path):
+    """The top of a shipped seed folder is the shipped agent (its ``eval.json`` says which): when
+    ``--resume`` carries the folder to its total, the run's final agent goes to ``final/``."""
+    from benchmarks import ship_agents
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO)
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "128"]
+    args += ["--checkpoint-freq", "256", "--eval-episodes", "1", "--timesteps", "512"]
+    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.0})])
+    ship_agents.main(["m", str(run), "--agents", str(tmp_path / "agents")])
+    seed = tmp_path / "agents" / "m" / "seed_0"
+    shipped = (seed / "model.zip").read_bytes()
+    assert (seed / "eval.json").is_file() and train_main(["--resume", str(seed), "--no-progress"]) == seed
+    assert (seed / "model.zip").read_bytes() == shipped and (seed / "final" / "model.zip").is_file()
+    assert ship_agents.best_source(seed, "QuadTrot-v0") in (seed, seed / "best")
+
+
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():
     from quadtrot_env.train_eval import EVAL_TASKS, TROT_EVAL_FRACTION
 
