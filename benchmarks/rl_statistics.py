@@ -341,13 +341,17 @@ def eval_references(env_id: str, agent: str) -> dict[str, float]:
     read against."""
     import gymnasium as gym
 
+    from quadtrot_env.agents import load_agent
     from quadtrot_env.benchmark import policies
-    from quadtrot_env.train import read_stages
+    from quadtrot_env.train import STAGES_FILE, read_stages
     from quadtrot_env.train_eval import DEFAULT_EVAL_EPISODES, EVAL_TASKS, eval_seeds
 
     task = EVAL_TASKS[env_id]
-    first_stage = read_stages(Path(agent))[0]["env_kwargs"]  # the scenario the curves start on
-    env = gym.make(env_id, **{**first_stage, "base_policy": "trot"})
+    # the scenario the curves start on: a staged run's first stage, else the agent's own (which
+    # load_agent also finds in an rl-zoo3 folder)
+    staged = (Path(agent) / STAGES_FILE).is_file()
+    kwargs = read_stages(Path(agent))[0]["env_kwargs"] if staged else load_agent(agent).env_kwargs
+    env = gym.make(env_id, **{**kwargs, "base_policy": "trot"})
     seeds = eval_seeds(DEFAULT_EVAL_EPISODES)
     try:
         return {c: task.score(env, policies.build(policies.resolve(c), env), seeds)[task.key] for c in CLASSICAL}

@@ -111,9 +111,10 @@ def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
         (staged / CHECKPOINTS).mkdir()
         for path in checkpoint:
             shutil.copy2(path, staged / CHECKPOINTS / path.name)
-    for name in (COMMAND_FILE, HYPERPARAMS_FILE, ENV_KWARGS_FILE, STAGES_FILE):
-        if name != STAGES_FILE or (run / name).is_file():
-            shutil.copy2(run / name, staged / name)
+    for name in (COMMAND_FILE, HYPERPARAMS_FILE, ENV_KWARGS_FILE):
+        shutil.copy2(run / name, staged / name)
+    if (run / STAGES_FILE).is_file():  # a run with curriculum stages
+        shutil.copy2(run / STAGES_FILE, staged / STAGES_FILE)
     for part in progress_files(run):
         target = staged / part.relative_to(run)
         target.parent.mkdir(parents=True, exist_ok=True)
