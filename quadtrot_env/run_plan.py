@@ -300,7 +300,8 @@ def resume_conflicts(argv: list[str], run_dir: Path, run: RunPlan) -> list[str]:
     plan = RunPlan.from_args(asked)
     option_field = {"timesteps": "total", "hyperparams": "hyperparams"} | {f.name: f.name for f in fields(RunPlan)}
     out = []
-    runtime_only = {"resume", "no_progress", "torch_threads", "stage_env_kwargs"}  # not what the run was
+    # not what the run was (--timesteps with --resume raises its total: train.py checks it)
+    runtime_only = {"resume", "no_progress", "torch_threads", "stage_env_kwargs", "timesteps"}
     for dest in sorted(set(given) - runtime_only):
         if dest == "out":
             same = (asked.out / run_dir.name).resolve() == run_dir.resolve()

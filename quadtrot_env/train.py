@@ -29,7 +29,9 @@ Options given with ``--resume`` must agree with the run's (it refuses otherwise)
 ``--stage-env-kwargs JSON``: a curriculum stage, the run going on from its newest checkpoint with
 those env kwargs merged over its own (harder pushes, say). ``stages.json`` records each stage's
 first step and env kwargs, ``env_kwargs.json`` becomes the stage's, and the in-training evaluation
-runs on the stage's scenario, ranking its agents above the earlier stages'. ``--init-from AGENT``
+runs on the stage's scenario, ranking its agents above the earlier stages'; and ``--timesteps N``,
+which carries the run on (finished or not) to a new total above its own, recorded in its
+``hyperparams.yml``. ``--init-from AGENT``
 starts a new run from an agent's weights and statistics instead.
 
 Example (a residual on the PI under pushes; the shipped agents' exact commands are in
@@ -61,7 +63,15 @@ from quadtrot_env.agents import (
     require_rl_extra,
     save_agent,
 )
-from quadtrot_env.run_plan import RunPlan, build_parser, check_args, check_sweep_args, parse_args, resume_conflicts
+from quadtrot_env.run_plan import (
+    RunPlan,
+    build_parser,
+    check_args,
+    check_sweep_args,
+    parse_args,
+    resume_conflicts,
+    round_total,
+)
 from quadtrot_env.sweep import RUN_DIR_PREFIX, parse_seeds, run_sweep
 from quadtrot_env.train_eval import EVAL_FILE, eval_seeds, make_eval_callback
 
@@ -159,7 +169,12 @@ def main(argv: list[str] | None = None) -> Path:
                 f"--resume {run_dir}: refusing options that differ from the run's own: {'; '.join(conflicts)}. "
                 "Drop them to continue the run as it was started."
             )
-        if (run_dir / STATS_FILE).is_file():
+        total = plan.total if args.timesteps is None else _carried_total(plan, run_dir, int(args.timesteps))
+        carried_on, plan = (
+            total > plan.total,
+            replace(plan, total=total, hyperparams={**plan.hyperparams, "n_timesteps": total}),
+        )
+        if not carried_on and (run_dir / STATS_FILE).is_file():
             print(f"{run_dir} already finished ({STATS_FILE} is there); nothing to resume")
             return run_dir
         if args.stage_env_kwargs is not None:
@@ -180,6 +195,8 @@ def main(argv: list[str] | None = None) -> Path:
         (run_dir / ENV_KWARGS_FILE).write_text(json.dumps(plan.env_kwargs, indent=2) + "\n")
         (run_dir / HYPERPARAMS_FILE).write_text(yaml.safe_dump({plan.env_id: plan.hyperparams}, sort_keys=False))
     else:
+        if carried_on:
+            (run_dir / HYPERPARAMS_FILE).write_text(yaml.safe_dump({plan.env_id: plan.hyperparams}, sort_keys=False))
         with (run_dir / COMMAND_FILE).open("a") as f:
             f.write(f"# resumed at {resumed_at or 0} steps: {_command_line(argv)}\n")
         if args.stage_env_kwargs is not None:
@@ -217,6 +234,18 @@ def read_stages(run_dir: Path) -> list[dict[str, Any]]:
         return json.loads(path.read_text())
     kwargs = run_dir / ENV_KWARGS_FILE
     return [{"from_env_steps": 0, "env_kwargs": json.loads(kwargs.read_text()) if kwargs.is_file() else {}}]
+
+
+def _carried_total(plan: RunPlan, run_dir: Path, asked: int) -> int:
+    """The total (whole rounds) of ``--resume RUN --timesteps N``: the run's own (a repeated
+    option), or a higher one that carries the run on. Refuses a lower one, which would stop it short."""
+    total = round_total(plan.algo, plan.hyperparams, plan.n_envs, asked)
+    if total < plan.total:
+        raise SystemExit(
+            f"--resume {run_dir} --timesteps {asked}: the run's total is already {plan.total} env steps; "
+            f"--timesteps with --resume carries a run on, so it must be at least {plan.total}"
+        )
+    return total
 
 
 def record_stage(run_dir: Path, env_kwargs: dict[str, Any], at_steps: int) -> None:

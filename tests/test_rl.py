@@ -268,6 +268,28 @@ def test_a_curriculum_stage_goes_on_from_the_checkpoint_with_its_env_kwargs_reco
     assert ship_agents.RunPlan.from_run(seed).env_kwargs == {"episode_duration": 0.5}
 
 
+def test_timesteps_with_resume_carries_a_finished_run_on_to_a_higher_total(tmp_path):
+    """``--resume RUN --timesteps N`` trains a finished run on from its newest checkpoint to ``N``
+    (recorded in its hyperparams.yml); its own total does nothing more, and a lower one is refused."""
+    import yaml
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO)
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
+    run = train_main(
+        [*args, "--checkpoint-freq", "256", "--timesteps", "256", "--env-kwargs", '{"episode_duration": 1.0}']
+    )
+    with pytest.raises(SystemExit, match="--timesteps 128: the run's total is already 256 env steps"):
+        train_main(["--resume", str(run), "--timesteps", "128"])
+    assert train_main(["--resume", str(run), "--timesteps", "256"]) == run  # its own total: nothing to do
+    assert json.loads((run / "training_stats.json").read_text())["env_steps"] == 256
+    assert train_main(["--resume", str(run), "--no-progress", "--timesteps", "512"]) == run
+    assert json.loads((run / "training_stats.json").read_text())["env_steps"] == 512
+    assert yaml.safe_load((run / "hyperparams.yml").read_text())["QuadTrot-v0"]["n_timesteps"] == 512
+    assert (run / "checkpoints" / "model_512_steps.zip").is_file()
+    assert train_main(["--resume", str(run), "--no-progress"]) == run  # finished again: nothing to do
+
+
 def test_a_shipped_seed_folder_carried_to_its_total_keeps_its_shipped_agent(tmp_path):
     """The top of a shipped seed folder is the shipped agent (its ``eval.json`` says which): when
     ``--resume`` carries the folder to its total, the run's final agent goes to ``final/``."""
@@ -489,8 +511,8 @@ def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
 
     with pytest.raises(SystemExit, match=r"refusing .*--env-kwargs \{\"episode_duration\": 2.0\}"):
         train_main(["--resume", str(run), "--env-kwargs", json.dumps({"episode_duration": 2.0})])
-    with pytest.raises(SystemExit, match=r"refusing .*--timesteps"):
-        train_main(["--resume", str(run), "--timesteps", "5000"])
+    with pytest.raises(SystemExit, match=r"--timesteps 1000: the run's total is already 2400 env steps"):
+        train_main(["--resume", str(run), "--timesteps", "1000"])
     # the original options, repeated, are fine, and so are runtime knobs that do not change the run
     assert train_main([*args, "--resume", str(run), "--torch-threads", "1"]) == run
 
