@@ -186,9 +186,9 @@ def markdown(result: dict[str, Any]) -> list[str]:
             cells.append(f"{c['trots']}/{c['episodes']}" + (f" ({c['falls']})" if c["falls"] else ""))
         lines.append(f"| {command} | " + " | ".join(cells) + " |")
     lines.append("| all | " + " | ".join(f"{100 * held[n]['trot_fraction']:.0f} %" for n in names) + " |")
-    lines += ["", "| policy | push frontier (N·s) | levels tried: impulse → pass fraction |", "|---|---|---|"]
+    lines += ["", "| policy | push frontier (N·s) | levels tried: impulse → survive / pass fraction |", "|---|---|---|"]
     for n, f in frontier.items():
-        tried = ", ".join(f"{lv['impulse_Ns']:.1f} → {lv['pass']:.2f}" for lv in f["levels"])
+        tried = ", ".join(f"{lv['impulse_Ns']:.1f} → {lv['survival']:.2f} / {lv['pass']:.2f}" for lv in f["levels"])
         lines.append(f"| {n} | {'≥ ' if f['status'] == 'all_pass' else ''}{f['frontier_Ns']:.1f} | {tried} |")
     lines += ["", f"Command: `{result.get('command', 'python -m benchmarks.joystick_floors')}`", ""]
     return lines

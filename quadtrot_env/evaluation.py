@@ -441,3 +441,9 @@ def meets_trot_floors(m: dict[str, float], max_slip: float) -> bool:
         and m["diagonal_agreement"] >= TROT_MIN_DIAGONAL_AGREEMENT
         and m["stance_slip_median_mps"] <= max_slip
     )
+
+
+def trots(m: dict[str, float], gait_period: float) -> bool:
+    """:func:`meets_trot_floors` of one episode's metrics on a trot of ``gait_period`` (s), with
+    that cadence's slip floor (:func:`max_stance_slip`)."""
+    return meets_trot_floors(m, max_stance_slip(gait_period))

@@ -136,6 +136,13 @@ def build_parser(defaults: bool = True) -> argparse.ArgumentParser:
         "point on; recorded in the run's stages.json",
     )
     p.add_argument(
+        "--from-agent",
+        action="store_true",
+        default=d(False),
+        help="with --resume and --timesteps: branch the run from its shipped or best agent (PPO), setting "
+        "its later checkpoints and logs aside",
+    )
+    p.add_argument(
         "--torch-threads",
         type=int,
         default=d(1),
@@ -258,6 +265,10 @@ def check_args(args: argparse.Namespace) -> None:
             )
         if not isinstance(args.stage_env_kwargs, dict) or not args.stage_env_kwargs:
             raise SystemExit(f"--stage-env-kwargs must be a non-empty JSON object; got {args.stage_env_kwargs!r}")
+    if args.from_agent and (args.resume is None or args.timesteps is None):
+        raise SystemExit(
+            "--from-agent branches a run from its agent: give the run with --resume RUN_DIR and its new --timesteps"
+        )
     if not 1 <= args.eval_episodes <= MAX_EVAL_EPISODES:
         raise SystemExit(f"--eval-episodes must be in [1, {MAX_EVAL_EPISODES}]; got {args.eval_episodes}")
 
@@ -301,7 +312,7 @@ def resume_conflicts(argv: list[str], run_dir: Path, run: RunPlan) -> list[str]:
     option_field = {"timesteps": "total", "hyperparams": "hyperparams"} | {f.name: f.name for f in fields(RunPlan)}
     out = []
     # not what the run was (--timesteps with --resume raises its total: train.py checks it)
-    runtime_only = {"resume", "no_progress", "torch_threads", "stage_env_kwargs", "timesteps"}
+    runtime_only = {"resume", "no_progress", "torch_threads", "stage_env_kwargs", "timesteps", "from_agent"}
     for dest in sorted(set(given) - runtime_only):
         if dest == "out":
             same = (asked.out / run_dir.name).resolve() == run_dir.resolve()

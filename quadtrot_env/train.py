@@ -47,9 +47,10 @@ import argparse
 import json
 import re
 import shlex
+import shutil
 import sys
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,8 @@ from quadtrot_env.agents import (
     COMMAND_FILE,
     ENV_KWARGS_FILE,
     HYPERPARAMS_FILE,
+    MODEL_FILE,
+    VECNORMALIZE_FILE,
     find_agent_files,
     read_vecnormalize,
     require_rl_extra,
@@ -80,6 +83,8 @@ CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
 STAGES_FILE = "stages.json"
 FINAL = "final"
+BEST = "best"
+BRANCHED_PREFIX = "branched_off_"
 """Where a carried-on shipped seed folder saves the run's final agent (its top holds the shipped one)."""
 
 
@@ -169,17 +174,23 @@ def main(argv: list[str] | None = None) -> Path:
                 f"--resume {run_dir}: refusing options that differ from the run's own: {'; '.join(conflicts)}. "
                 "Drop them to continue the run as it was started."
             )
-        total = plan.total if args.timesteps is None else _carried_total(plan, run_dir, int(args.timesteps))
-        carried_on, plan = (
-            total > plan.total,
-            replace(plan, total=total, hyperparams={**plan.hyperparams, "n_timesteps": total}),
-        )
+        branch = None
+        if args.from_agent:  # checked before anything moves
+            total = round_total(plan.algo, plan.hyperparams, plan.n_envs, int(args.timesteps))
+            branch = branch_point(run_dir, plan, total)
+            plan = replace(plan, env_kwargs=branch.stages[-1]["env_kwargs"])
+        else:
+            total = plan.total if args.timesteps is None else _carried_total(plan, run_dir, int(args.timesteps))
+        carried_on = branch is not None or total > plan.total
+        plan = replace(plan, total=total, hyperparams={**plan.hyperparams, "n_timesteps": total})
         if not carried_on and (run_dir / STATS_FILE).is_file():
             print(f"{run_dir} already finished ({STATS_FILE} is there); nothing to resume")
             return run_dir
         if args.stage_env_kwargs is not None:
             plan = replace(plan, env_kwargs={**plan.env_kwargs, **args.stage_env_kwargs})
             _check_env_kwargs(plan.env_id, plan.env_kwargs)
+        if branch is not None:
+            branch_from_agent(run_dir, branch)
     else:
         plan = RunPlan.from_args(args)
         _check_env_kwargs(plan.env_id, plan.env_kwargs)  # a clear error now, not one from a worker process
@@ -246,6 +257,63 @@ def _carried_total(plan: RunPlan, run_dir: Path, asked: int) -> int:
             f"--timesteps with --resume carries a run on, so it must be at least {plan.total}"
         )
     return total
+
+
+@dataclass(frozen=True)
+class BranchPoint:
+    """Where ``--from-agent`` branches a run: its agent's folder, env steps and the stages before."""
+
+    run_dir: Path
+    source: Path
+    steps: int
+    stages: list[dict[str, Any]]
+
+    @property
+    def aside(self) -> Path:
+        """Where what the run did from the agent's step on goes."""
+        return self.run_dir / f"{BRANCHED_PREFIX}{self.steps}_steps"
+
+
+def branch_point(run_dir: Path, plan: RunPlan, total: int) -> BranchPoint:
+    """The branch of ``--resume RUN --from-agent --timesteps N``: the run's agent with its
+    ``eval.json`` (the top of a shipped seed folder, else ``best/``) and the stages before its step
+    ``S``. Refuses SAC (an agent has no replay buffer), a run without such an agent, a total not
+    above ``S`` and a run already branched at ``S``."""
+    if plan.algo != "ppo":
+        raise SystemExit(f"--from-agent: {plan.algo.upper()} resumes with its replay buffer, which an agent has not")
+    source = run_dir if (run_dir / EVAL_FILE).is_file() and (run_dir / MODEL_FILE).is_file() else run_dir / BEST
+    if not ((source / EVAL_FILE).is_file() and (source / MODEL_FILE).is_file()):
+        raise SystemExit(f"--from-agent: {run_dir} has no agent with its {EVAL_FILE} (at the top or in {BEST}/)")
+    steps = int(json.loads((source / EVAL_FILE).read_text())["env_steps"])
+    branch = BranchPoint(run_dir, source, steps, [s for s in read_stages(run_dir) if s["from_env_steps"] < steps])
+    if total <= steps or branch.aside.exists():
+        why = f"--timesteps {total} is not above the agent's {steps} env steps" if total <= steps else "it exists"
+        raise SystemExit(f"--from-agent: cannot branch {run_dir} at {branch.aside.name}: {why}")
+    return branch
+
+
+def branch_from_agent(run_dir: Path, branch: BranchPoint) -> None:
+    """Make the branch's agent the run's newest checkpoint: every checkpoint, log part, final agent
+    and stage from its step on moves to ``branched_off_{S}_steps/``, and ``env_kwargs.json`` is the
+    agent's stage's again (:func:`branch_point`)."""
+    steps, aside = branch.steps, branch.aside
+    (aside / CHECKPOINTS).mkdir(parents=True)
+    for n in (n for n in checkpoint_steps(run_dir) if n >= steps):
+        for kind, ext in (("", "zip"), ("vecnormalize_", "pkl"), ("replay_buffer_", "pkl")):
+            path = _checkpoint_file(run_dir, n, kind, ext)
+            if path.is_file():
+                path.rename(aside / CHECKPOINTS / path.name)
+    later = [p for p in run_dir.glob("resumed_*_steps") if int(p.name.split("_")[1]) >= steps]
+    for path in [*later, run_dir / FINAL, run_dir / STATS_FILE]:
+        if path.exists():
+            path.rename(aside / path.name)
+    shutil.copyfile(branch.source / MODEL_FILE, _checkpoint_file(run_dir, steps))
+    shutil.copyfile(branch.source / VECNORMALIZE_FILE, _checkpoint_file(run_dir, steps, "vecnormalize_", "pkl"))
+    if (run_dir / STAGES_FILE).is_file():
+        shutil.copyfile(run_dir / STAGES_FILE, aside / STAGES_FILE)
+        (run_dir / STAGES_FILE).write_text(json.dumps(branch.stages, indent=2) + "\n")
+    (run_dir / ENV_KWARGS_FILE).write_text(json.dumps(branch.stages[-1]["env_kwargs"], indent=2) + "\n")
+    print(f"branched {run_dir} at its agent's {steps} env steps; what came later is in {aside}")
 
 
 def record_stage(run_dir: Path, env_kwargs: dict[str, Any], at_steps: int) -> None:
@@ -385,7 +453,7 @@ def _learn(
     callbacks = [checkpoints]
     if plan.eval_freq > 0:
         seeds = eval_seeds(plan.eval_episodes)
-        best = run_dir / "best"
+        best = run_dir / BEST
         callbacks.append(make_eval_callback(plan.env_id, plan.env_kwargs, vecnorm, plan.eval_freq, seeds, best, stage))
     remaining = plan.total - model.num_timesteps
     start = time.perf_counter()

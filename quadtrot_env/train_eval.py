@@ -79,16 +79,16 @@ def held_command_trots(env_id: str, env_kwargs: dict[str, Any], policy: Any, see
 
     from quadtrot_env.benchmark.suites import COMMANDS
     from quadtrot_env.config import SCENARIO_KNOBS
-    from quadtrot_env.evaluation import episode_metrics, max_stance_slip, meets_trot_floors, run_episode
+    from quadtrot_env.evaluation import episode_metrics, run_episode, trots
 
     flat = {k: v for k, v in env_kwargs.items() if k not in SCENARIO_KNOBS}
-    trots = []
+    met = []
     for i, command in enumerate(COMMANDS):
         env = gym.make(env_id, **{**flat, "held_command": list(command), "episode_duration": TROT_EVAL_DURATION})
         traj = run_episode(env, policy, seeds[i % len(seeds)])
         env.close()
-        trots.append(meets_trot_floors(episode_metrics(traj), max_stance_slip(traj.gait_period)))
-    return {"trot_fraction": float(np.mean(trots))}
+        met.append(trots(episode_metrics(traj), traj.gait_period))
+    return {"trot_fraction": float(np.mean(met))}
 
 
 @dataclass(frozen=True)

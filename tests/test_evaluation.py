@@ -195,3 +195,9 @@ def test_the_trot_slip_limit_follows_the_cadence_not_the_forward_speed():
     assert max_stance_slip(gym.make("QuadTrot-v0").unwrapped.gait.period) == TROT_MAX_SLIP_SLOW
     turn = gym.make("QuadTrot-v0", forward_speed=0.0, yaw_rate=1.0).unwrapped.gait
     assert turn.speed == 0.0 and max_stance_slip(turn.period) == TROT_MAX_SLIP_FAST
+    from quadtrot_env.evaluation import trots
+
+    m = {"fell": 0.0, "physics_error": 0.0, "min_swing_lift_mm": 50.0, "min_duty": 0.55, "max_duty": 0.6}
+    m |= {"diagonal_agreement": 0.9, "stance_slip_median_mps": (TROT_MAX_SLIP_SLOW + TROT_MAX_SLIP_FAST) / 2}
+    assert trots(m, turn.period) and not trots(m, gym.make("QuadTrot-v0").unwrapped.gait.period)
+    assert not trots(m | {"max_duty": 0.66}, turn.period)

@@ -308,6 +308,45 @@ def test_a_shipped_seed_folder_carried_to_its_total_keeps_its_shipped_agent(tmp_
     assert ship_agents.best_source(seed, "QuadTrot-v0") in (seed, seed / "best")
 
 
+def test_from_agent_branches_a_shipped_run_at_its_agent_and_sets_the_rest_aside(tmp_path):
+    """``--resume SEED --from-agent --timesteps N``: the run goes on from its shipped agent's step
+    ``S`` (not its newest checkpoint), in a new stage, with what came after ``S`` set aside."""
+    from benchmarks import ship_agents
+    from quadtrot_env.train import read_stages
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO)
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "128"]
+    args += ["--checkpoint-freq", "128", "--eval-episodes", "1", "--timesteps", "512"]
+    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.0})])
+    ship_agents.main(["m", str(run), "--agents", str(tmp_path / "agents")])
+    seed = tmp_path / "agents" / "m" / "seed_0"
+    at = json.loads((seed / "eval.json").read_text())["env_steps"]
+    with pytest.raises(SystemExit, match="--from-agent branches a run from its agent: give the run with --resume"):
+        train_main(["--resume", str(seed), "--from-agent"])
+    with pytest.raises(SystemExit, match=f"--timesteps {at} is not above the agent's {at} env steps"):
+        train_main(["--resume", str(seed), "--from-agent", "--timesteps", str(at)])
+    before = sorted(p.name for p in (seed / "checkpoints").iterdir())
+    stage = ["--stage-env-kwargs", '{"episode_duration": 0.5}']
+    assert (
+        train_main(["--resume", str(seed), "--from-agent", "--timesteps", str(at + 256), *stage, "--no-progress"])
+        == seed
+    )
+    aside = seed / f"branched_off_{at}_steps"
+    assert sorted(p.name for p in (aside / "checkpoints").iterdir()) == [
+        n for n in before if f"_{at}_" in n or "512" in n
+    ]
+    assert json.loads((seed / "training_stats.json").read_text())["env_steps"] == at + 256
+    assert (seed / f"resumed_{at}_steps").is_dir()
+    assert not (aside / "stages.json").exists()  # a one-stage run: no stages to set aside
+    assert read_stages(seed) == [
+        {"from_env_steps": 0, "env_kwargs": {"episode_duration": 1.0}},
+        {"from_env_steps": at, "env_kwargs": {"episode_duration": 0.5}},
+    ]
+    with pytest.raises(SystemExit, match=f"cannot branch .* at branched_off_{at}_steps: it exists"):
+        train_main(["--resume", str(seed), "--from-agent", "--timesteps", str(at + 512)])
+
+
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():
     from quadtrot_env.train_eval import EVAL_TASKS, TROT_EVAL_FRACTION
 

@@ -120,7 +120,7 @@ def _record(episode: Episode, traj: Any, cfg: Any, gait_period: float) -> dict[s
 
 def _floor_metrics(traj: Any, cfg: Any, gait_period: float, metrics: dict[str, float]) -> dict[str, float]:
     """What the floors read on top of ``metrics`` (:func:`~quadtrot_env.evaluation.episode_metrics`)."""
-    from quadtrot_env.evaluation import max_stance_slip, meets_trot_floors
+    from quadtrot_env.evaluation import trots
 
     t, command = traj.time, traj.command
     settled = t >= cfg.stand_duration + SETTLE
@@ -145,7 +145,7 @@ def _floor_metrics(traj: Any, cfg: Any, gait_period: float, metrics: dict[str, f
     else:
         out["speed_along_slope_mps"] = out["mean_yaw_rate_radps"] = math.nan
     out["command_speed_mps"], out["command_yaw_rate_radps"] = float(target[0]), float(target[2])
-    out["trots"] = float(meets_trot_floors(metrics, max_stance_slip(gait_period)))
+    out["trots"] = float(trots(metrics, gait_period))
     return out
 
 
