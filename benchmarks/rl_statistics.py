@@ -286,15 +286,13 @@ def second_half_change(curve: list[list[float]], start: float = 0.0) -> float | 
     return curve[-1][1] / curve[half][1] - 1.0
 
 
-def stage_starts(agents: Sequence[str | Path]) -> list[int]:
-    """The env steps at which the agents' runs began each curriculum stage after the first
-    (``stages.json``; the same for every seed of a method, else a ValueError)."""
+def stage_starts(agents: Sequence[str | Path]) -> list[list[int]]:
+    """Per agent, the env steps at which its run began each curriculum stage after the first
+    (``stages.json``; empty for a run of one stage). Seeds branched at their own agents
+    (``--from-agent``) start their stages at different steps."""
     from quadtrot_env.train import read_stages
 
-    starts = {tuple(s["from_env_steps"] for s in read_stages(Path(a))[1:]) for a in agents}
-    if len(starts) > 1:
-        raise ValueError(f"the seeds' curriculum stages start at different steps: {sorted(starts)}")
-    return list(next(iter(starts), ()))
+    return [[s["from_env_steps"] for s in read_stages(Path(a))[1:]] for a in agents]
 
 
 def method_curves(env_id: str, methods: dict[str, list[str]]) -> dict[str, list[np.ndarray]]:
@@ -309,28 +307,34 @@ def curve_statistics(
     env_id: str,
     curves: dict[str, list[np.ndarray]],
     references: dict[str, float],
-    stages: dict[str, list[int]] | None = None,
+    stages: dict[str, list[list[int]]] | None = None,
 ) -> dict[str, Any]:
     """Per method with logged evaluations (``curves``: :func:`method_curves`), when its IQM first
     passes each classical controller's score on the in-training evaluation's own seeds
-    (``references``, on the first curriculum stage's scenario, so read against that stage's
-    evaluations only), its IQM curve and how much the IQM moved over the second half of its last
-    stage (``stages``: per method, :func:`stage_starts`; none: one stage)."""
+    (``references``, on the first curriculum stage's scenario, so read against each seed's
+    first-stage evaluations only), its IQM curve, and how much each seed's score moved over the
+    second half of its own last stage, with their median (``stages``: per method, each seed's
+    :func:`stage_starts`; none: one stage)."""
     from quadtrot_env.train_eval import EVAL_TASKS
 
     key = EVAL_TASKS[env_id].key
     out = {}
     for name, runs in curves.items():
         if all(len(c) for c in runs):
-            starts = (stages or {}).get(name, [])
-            first = [c[c[:, 0] <= starts[0]] for c in runs] if starts else runs
-            curve = iqm_curve(runs)
+            starts = (stages or {}).get(name) or [[] for _ in runs]
+            first = [c[c[:, 0] <= s[0]] if s else c for c, s in zip(runs, starts, strict=True)]
+            changes = [
+                second_half_change(c[:, [0, 2]].tolist(), s[-1] if s else 0.0)
+                for c, s in zip(runs, starts, strict=True)
+            ]
+            known = [c for c in changes if c is not None]
             out[name] = {
                 "key": key,
                 **{c: time_to_beat(first, ref) for c, ref in references.items()},
-                "iqm_curve": curve,
+                "iqm_curve": iqm_curve(runs),
                 "stage_starts": starts,
-                "second_half_change": second_half_change(curve, starts[-1] if starts else 0.0),
+                "seed_second_half_changes": changes,
+                "second_half_change": float(np.median(known)) if known else None,
             }
     return out
 
@@ -510,15 +514,13 @@ def markdown(result: dict[str, Any], methods: dict[str, list[str]], figures: Seq
             )
             if t.get("second_half_change") is not None:
                 last_steps, last = t["iqm_curve"][-1]
-                starts = t.get("stage_starts") or []
-                half = (
-                    f"the second half of its last curriculum stage (from {starts[-1]:,})"
-                    if starts
-                    else "the second half"
-                )
+                staged = any(t.get("stage_starts") or [])
+                half = "the second half of its last curriculum stage" if staged else "the second half"
+                seeds = ", ".join("-" if c is None else f"{100 * c:+.1f}" for c in t["seed_second_half_changes"])
                 lines.append(
-                    f"| {name}: learning curve | IQM {last:.3f} at {last_steps:,.0f} env steps; "
-                    f"{100 * t['second_half_change']:+.1f} % over {half} |"
+                    f"| {name}: learning curve | IQM {last:.3f} at {last_steps:,.0f} env steps (the last evaluation "
+                    f"every seed logged); each seed's score moved {seeds} % over {half}, median "
+                    f"{100 * t['second_half_change']:+.1f} % |"
                 )
     command = "python -m benchmarks.rl_statistics" + ("" if result["task"] == ENV_ID else f" --env-id {result['task']}")
     lines += ["", *(f"![{f}]({f})" for f in figures), "", f"Produced by `{command}`."]
@@ -594,12 +596,12 @@ def plot_curves(
     curves: dict[str, list[np.ndarray]],
     references: dict[str, float],
     path: Path,
-    stages: dict[str, list[int]] | None = None,
+    stages: dict[str, list[list[int]]] | None = None,
 ) -> None:
     """Each method's in-training evaluations (``curves``: :func:`method_curves`) against env steps
     (its seeds thin, their IQM thick) with each classical controller's score on the same evaluation
     seeds (the first curriculum stage's scenario) as a horizontal line, and a dotted vertical line
-    where a method's next curriculum stage (``stages``) begins, on a harder scenario."""
+    where one of a method's seeds begins its next curriculum stage (``stages``)."""
     import matplotlib.pyplot as plt
 
     from quadtrot_env.train_eval import EVAL_TASKS
@@ -614,8 +616,11 @@ def plot_curves(
         curve = np.array(iqm_curve(runs))
         if len(curve):
             ax.plot(curve[:, 0], curve[:, 1], color=color, lw=2, label=name)
-        for start in (stages or {}).get(name, []):
-            ax.axvline(start, color=color, lw=1, ls=":", label=f"{name}: next curriculum stage")
+        starts = sorted({s for seed in (stages or {}).get(name, []) for s in seed})
+        for i, start in enumerate(starts):
+            ax.axvline(
+                start, color=color, lw=1, ls=":", label=f"{name}: a seed's next curriculum stage" if not i else None
+            )
     for k, (controller, score) in enumerate(references.items()):
         ax.axhline(score, color="k", lw=1, ls=("--", ":", "-.")[k % 3], label=LABELS.get(controller, controller))
     ax.set_xlabel("env steps")

@@ -34,6 +34,7 @@ from quadtrot_env.agents import (
 )
 from quadtrot_env.run_plan import RunPlan
 from quadtrot_env.train import (
+    BRANCHED_PREFIX,
     CHECKPOINT_PREFIX,
     CHECKPOINTS,
     STAGES_FILE,
@@ -47,17 +48,42 @@ AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 BEST = "best"
 
 
+def _wall(parts: list[Path]) -> float:
+    """Wall time (s) of a run's log parts, each part's own clock added up."""
+    return sum(max((r.get("time/time_elapsed", 0.0) for r in read_progress(p)), default=0.0) for p in parts)
+
+
+def _part_start(part: Path) -> int:
+    """The env step a log part starts at: 0 for the run's first, N for ``resumed_N_steps``."""
+    return int(part.parent.name.split("_")[1]) if part.parent.name.startswith("resumed_") else 0
+
+
+def _last_step(part: Path) -> float:
+    return max((r["time/total_timesteps"] for r in read_progress(part)), default=0.0)
+
+
+def set_aside(run: Path) -> list[tuple[int, list[Path]]]:
+    """The branches ``--from-agent`` set aside in ``run``: each one's branch step and log parts."""
+    out = []
+    for aside in sorted(run.glob(f"{BRANCHED_PREFIX}*_steps")):
+        parts = sorted(aside.glob("resumed_*_steps/progress.csv"), key=_part_start)
+        out.append((int(aside.name.removeprefix(BRANCHED_PREFIX).split("_")[0]), parts))
+    return out
+
+
 def trained(run: Path) -> dict[str, float]:
-    """Env steps trained (a finished run's total, else its newest checkpoint's), the last step its
-    logs reach, and wall time (s, every part of the run added up) of a run."""
+    """Env steps trained (a finished run's total, else its newest checkpoint's, plus what each branch
+    set aside by ``--from-agent`` trained past its branch step), the last step the run's logs
+    reach, and wall time (s, every part of the run and of its set-aside branches added up)."""
     parts = progress_files(run)
     rows = read_progress(parts)
-    wall = 0.0
-    for part in parts:
-        logged = read_progress(part)
-        wall += max((r.get("time/time_elapsed", 0.0) for r in logged), default=0.0)
     stats = run / "training_stats.json"
     steps = json.loads(stats.read_text())["env_steps"] if stats.is_file() else max(checkpoint_steps(run), default=0)
+    wall = _wall(parts)
+    for at, aside in set_aside(run):  # each branch's steps past its branch point, in any log part
+        before = [p for p in parts if _part_start(p) < at]
+        steps += max((_last_step(p) for p in [*before, *aside]), default=at) - at
+        wall += _wall(aside)
     return {
         "env_steps": float(steps),
         "logged_env_steps": max((r["time/total_timesteps"] for r in rows), default=0.0),
@@ -115,7 +141,7 @@ def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
         shutil.copy2(run / name, staged / name)
     if (run / STAGES_FILE).is_file():  # a run with curriculum stages
         shutil.copy2(run / STAGES_FILE, staged / STAGES_FILE)
-    for part in progress_files(run):
+    for part in [*progress_files(run), *(p for _, aside in set_aside(run) for p in aside)]:
         target = staged / part.relative_to(run)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(part, target)
@@ -136,7 +162,8 @@ def readme(name: str, env_id: str, rows: list[dict[str, Any]]) -> list[str]:
         "Shipped by `python -m benchmarks.ship_agents`: each seed's `best/` agent (the in-training "
         "evaluation's best with no falls, seeds 1000 on; on the joystick also trotting at held commands) with "
         "its run's `command.txt`, `stages.json` where it has curriculum stages, `hyperparams.yml` "
-        "and progress logs. Wall time is the sum of the run's parts on this project's 2-core machines, "
+        "and progress logs. Env steps and wall time count every part of the run, branches set aside by "
+        "`--from-agent` included; wall time is on this project's 2-core machines, "
         "two to five runs at a time. `checkpoints/` holds each run's newest checkpoint: `quadtrot train --resume` on a copy "
         "of a seed folder carries its run on to the total in its `hyperparams.yml`.",
         "",

@@ -31,8 +31,10 @@ those env kwargs merged over its own (harder pushes, say). ``stages.json`` recor
 first step and env kwargs, ``env_kwargs.json`` becomes the stage's, and the in-training evaluation
 runs on the stage's scenario, ranking its agents above the earlier stages'; and ``--timesteps N``,
 which carries the run on (finished or not) to a new total above its own, recorded in its
-``hyperparams.yml``. ``--init-from AGENT``
-starts a new run from an agent's weights and statistics instead.
+``hyperparams.yml``. ``--from-agent`` (with ``--timesteps``) branches the run at its shipped or
+best agent instead of its newest checkpoint, setting what came later aside in
+``branched_off_{S}_steps/``. ``--init-from AGENT`` starts a new run from an agent's weights and
+statistics instead.
 
 Example (a residual on the PI under pushes; the shipped agents' exact commands are in
 ``benchmarks/agents/ppo_residual_push/seed_*/command.txt``)::
@@ -83,9 +85,11 @@ CHECKPOINT_PREFIX = "model"
 STATS_FILE = "training_stats.json"
 STAGES_FILE = "stages.json"
 FINAL = "final"
-BEST = "best"
-BRANCHED_PREFIX = "branched_off_"
 """Where a carried-on shipped seed folder saves the run's final agent (its top holds the shipped one)."""
+BEST = "best"
+"""The in-training evaluation's best agent (or, in a shipped seed folder, only its ``eval.json``)."""
+BRANCHED_PREFIX = "branched_off_"
+"""``branched_off_{S}_steps/``: what a run did from step S on, set aside by ``--from-agent``."""
 
 
 def read_progress(progress_csvs: Path | list[Path]) -> list[dict[str, float]]:
@@ -190,7 +194,7 @@ def main(argv: list[str] | None = None) -> Path:
             plan = replace(plan, env_kwargs={**plan.env_kwargs, **args.stage_env_kwargs})
             _check_env_kwargs(plan.env_id, plan.env_kwargs)
         if branch is not None:
-            branch_from_agent(run_dir, branch)
+            branch_from_agent(branch)
     else:
         plan = RunPlan.from_args(args)
         _check_env_kwargs(plan.env_id, plan.env_kwargs)  # a clear error now, not one from a worker process
@@ -292,11 +296,11 @@ def branch_point(run_dir: Path, plan: RunPlan, total: int) -> BranchPoint:
     return branch
 
 
-def branch_from_agent(run_dir: Path, branch: BranchPoint) -> None:
+def branch_from_agent(branch: BranchPoint) -> None:
     """Make the branch's agent the run's newest checkpoint: every checkpoint, log part, final agent
     and stage from its step on moves to ``branched_off_{S}_steps/``, and ``env_kwargs.json`` is the
     agent's stage's again (:func:`branch_point`)."""
-    steps, aside = branch.steps, branch.aside
+    run_dir, steps, aside = branch.run_dir, branch.steps, branch.aside
     (aside / CHECKPOINTS).mkdir(parents=True)
     for n in (n for n in checkpoint_steps(run_dir) if n >= steps):
         for kind, ext in (("", "zip"), ("vecnormalize_", "pkl"), ("replay_buffer_", "pkl")):

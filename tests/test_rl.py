@@ -345,6 +345,8 @@ def test_from_agent_branches_a_shipped_run_at_its_agent_and_sets_the_rest_aside(
     ]
     with pytest.raises(SystemExit, match=f"cannot branch .* at branched_off_{at}_steps: it exists"):
         train_main(["--resume", str(seed), "--from-agent", "--timesteps", str(at + 512)])
+    # the steps the set-aside branch trained past its agent count too: 512 - at of them
+    assert ship_agents.trained(seed)["env_steps"] == at + 256 + (512 - at)
 
 
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():

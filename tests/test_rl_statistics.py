@@ -167,11 +167,8 @@ def test_a_curriculum_stage_splits_the_curve_statistics(tmp_path):
         stages = [{"from_env_steps": 0, "env_kwargs": {}}, {"from_env_steps": 4000, "env_kwargs": {"push_force": 900}}]
         (run / "stages.json").write_text(json.dumps(stages))
         runs.append(run)
-    assert rs.stage_starts(runs) == [4000]
-    assert rs.stage_starts([tmp_path / "unstaged"]) == []
-    (runs[1] / "stages.json").write_text(json.dumps([{"from_env_steps": 0, "env_kwargs": {}}]))
-    with pytest.raises(ValueError, match="stages start at different steps"):
-        rs.stage_starts(runs)
+    assert rs.stage_starts(runs) == [[4000], [4000]]
+    assert rs.stage_starts([tmp_path / "unstaged"]) == [[]]
     # stage 1 never gets below 0.5; stage 2 (harder) starts high and improves by a fifth
     curve = np.array(
         [
@@ -180,13 +177,22 @@ def test_a_curriculum_stage_splits_the_curve_statistics(tmp_path):
         ]
     )
     stats = rs.curve_statistics(
-        "QuadTrotJoystick-v0", {"m": [curve, curve]}, {"pi": 0.5, "open-loop": 0.8}, {"m": [4000]}
+        "QuadTrotJoystick-v0", {"m": [curve, curve]}, {"pi": 0.5, "open-loop": 0.8}, {"m": [[4000], [4000]]}
     )
     assert stats["m"]["pi"] is None  # the 0.8 of the harder stage would not count either
     assert stats["m"]["open-loop"] == {"env_steps": 2000.0, "wall_s": 20.0}
     assert stats["m"]["second_half_change"] == pytest.approx(0.8 / 1.0 - 1.0)  # half way through 4000-8000
-    assert stats["m"]["stage_starts"] == [4000]
+    assert stats["m"]["stage_starts"] == [[4000], [4000]]
     assert rs.second_half_change([[1e5, 2.0], [2e5, 1.0]], start=2e5) is None
+    # a seed branched at its own agent: its stage starts at 2000, its first stage is 1000-2000 only,
+    # so a score of 0.65, which both first stages pass at 3000, is never passed on it
+    both = rs.curve_statistics("QuadTrotJoystick-v0", {"m": [curve, curve]}, {"c": 0.65}, {"m": [[4000], [4000]]})
+    assert both["m"]["c"] == {"env_steps": 3000.0, "wall_s": 30.0}
+    stats = rs.curve_statistics("QuadTrotJoystick-v0", {"m": [curve, curve]}, {"c": 0.65}, {"m": [[4000], [2000]]})
+    assert stats["m"]["c"] is None
+    # its second-half change reads 2000-8000 (half way at 5000: 1.2 -> 0.8), the other 4000-8000
+    assert stats["m"]["seed_second_half_changes"] == pytest.approx([0.8 / 1.0 - 1.0, 0.8 / 1.2 - 1.0])
+    assert stats["m"]["second_half_change"] == pytest.approx(np.median([0.8 - 1.0, 0.8 / 1.2 - 1.0]))
 
 
 def test_learning_curve_from_a_progress_csv(tmp_path):

@@ -1,6 +1,6 @@
 QuadTrotJoystick-v0:
   n_envs: 256
-  n_timesteps: 10002432
+  n_timesteps: 10485760
   policy: MlpPolicy
   normalize: dict(norm_obs=True, norm_reward=True, gamma=0.99)
   n_steps: 32
