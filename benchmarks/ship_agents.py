@@ -34,18 +34,19 @@ from quadtrot_env.agents import (
 )
 from quadtrot_env.run_plan import RunPlan
 from quadtrot_env.train import (
-    BRANCHED_PREFIX,
+    BEST,
     CHECKPOINT_PREFIX,
     CHECKPOINTS,
     STAGES_FILE,
     checkpoint_steps,
+    part_start,
     progress_files,
     read_progress,
+    set_aside_branches,
 )
 from quadtrot_env.train_eval import EVAL_FILE, EVAL_TASKS
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
-BEST = "best"
 
 
 def _wall(parts: list[Path]) -> float:
@@ -53,22 +54,8 @@ def _wall(parts: list[Path]) -> float:
     return sum(max((r.get("time/time_elapsed", 0.0) for r in read_progress(p)), default=0.0) for p in parts)
 
 
-def _part_start(part: Path) -> int:
-    """The env step a log part starts at: 0 for the run's first, N for ``resumed_N_steps``."""
-    return int(part.parent.name.split("_")[1]) if part.parent.name.startswith("resumed_") else 0
-
-
 def _last_step(part: Path) -> float:
     return max((r["time/total_timesteps"] for r in read_progress(part)), default=0.0)
-
-
-def set_aside(run: Path) -> list[tuple[int, list[Path]]]:
-    """The branches ``--from-agent`` set aside in ``run``: each one's branch step and log parts."""
-    out = []
-    for aside in sorted(run.glob(f"{BRANCHED_PREFIX}*_steps")):
-        parts = sorted(aside.glob("resumed_*_steps/progress.csv"), key=_part_start)
-        out.append((int(aside.name.removeprefix(BRANCHED_PREFIX).split("_")[0]), parts))
-    return out
 
 
 def trained(run: Path) -> dict[str, float]:
@@ -80,8 +67,8 @@ def trained(run: Path) -> dict[str, float]:
     stats = run / "training_stats.json"
     steps = json.loads(stats.read_text())["env_steps"] if stats.is_file() else max(checkpoint_steps(run), default=0)
     wall = _wall(parts)
-    for at, aside in set_aside(run):  # each branch's steps past its branch point, in any log part
-        before = [p for p in parts if _part_start(p) < at]
+    for at, aside in set_aside_branches(run):  # each branch's steps past its branch point, in any log part
+        before = [p for p in parts if part_start(p) < at]
         steps += max((_last_step(p) for p in [*before, *aside]), default=at) - at
         wall += _wall(aside)
     return {
@@ -141,7 +128,7 @@ def ship(run: Path, dest: Path, env_id: str) -> dict[str, Any]:
         shutil.copy2(run / name, staged / name)
     if (run / STAGES_FILE).is_file():  # a run with curriculum stages
         shutil.copy2(run / STAGES_FILE, staged / STAGES_FILE)
-    for part in [*progress_files(run), *(p for _, aside in set_aside(run) for p in aside)]:
+    for part in [*progress_files(run), *(p for _, aside in set_aside_branches(run) for p in aside)]:
         target = staged / part.relative_to(run)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(part, target)

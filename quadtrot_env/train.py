@@ -114,7 +114,7 @@ def read_progress(progress_csvs: Path | list[Path]) -> list[dict[str, float]]:
 
 def progress_files(run_dir: Path) -> list[Path]:
     """A run's ``progress.csv`` and its continuations', in order."""
-    parts = [run_dir / "progress.csv", *sorted(run_dir.glob("resumed_*_steps/progress.csv"), key=_resumed_at)]
+    parts = [run_dir / "progress.csv", *sorted(run_dir.glob("resumed_*_steps/progress.csv"), key=part_start)]
     return [p for p in parts if p.is_file()]
 
 
@@ -278,6 +278,15 @@ class BranchPoint:
         return self.run_dir / f"{BRANCHED_PREFIX}{self.steps}_steps"
 
 
+def set_aside_branches(run_dir: Path) -> list[tuple[int, list[Path]]]:
+    """The branches ``--from-agent`` set aside in ``run_dir``: each one's step S and its log parts."""
+    out = []
+    for aside in sorted(run_dir.glob(f"{BRANCHED_PREFIX}*_steps")):
+        parts = sorted(aside.glob("resumed_*_steps/progress.csv"), key=part_start)
+        out.append((int(aside.name.removeprefix(BRANCHED_PREFIX).split("_")[0]), parts))
+    return out
+
+
 def branch_point(run_dir: Path, plan: RunPlan, total: int) -> BranchPoint:
     """The branch of ``--resume RUN --from-agent --timesteps N``: the run's agent with its
     ``eval.json`` (the top of a shipped seed folder, else ``best/``) and the stages before its step
@@ -307,7 +316,7 @@ def branch_from_agent(branch: BranchPoint) -> None:
             path = _checkpoint_file(run_dir, n, kind, ext)
             if path.is_file():
                 path.rename(aside / CHECKPOINTS / path.name)
-    later = [p for p in run_dir.glob("resumed_*_steps") if int(p.name.split("_")[1]) >= steps]
+    later = [p for p in run_dir.glob("resumed_*_steps") if part_start(p / "progress.csv") >= steps]
     for path in [*later, run_dir / FINAL, run_dir / STATS_FILE]:
         if path.exists():
             path.rename(aside / path.name)
@@ -350,8 +359,10 @@ def _new_run_dir(out: Path, name: str) -> Path:
     return run_dir
 
 
-def _resumed_at(progress: Path) -> int:
-    return int(progress.parent.name.split("_")[1])
+def part_start(progress: Path) -> int:
+    """The env step a log part (a ``progress.csv``) starts at: N in ``resumed_N_steps/``, else 0."""
+    folder = progress.parent.name
+    return int(folder.split("_")[1]) if folder.startswith("resumed_") else 0
 
 
 def _command_line(argv: list[str]) -> str:

@@ -290,18 +290,26 @@ def test_timesteps_with_resume_carries_a_finished_run_on_to_a_higher_total(tmp_p
     assert train_main(["--resume", str(run), "--no-progress"]) == run  # finished again: nothing to do
 
 
-def test_a_shipped_seed_folder_carried_to_its_total_keeps_its_shipped_agent(tmp_path):
-    """The top of a shipped seed folder is the shipped agent (its ``eval.json`` says which): when
-    ``--resume`` carries the folder to its total, the run's final agent goes to ``final/``."""
+def _shipped_tiny_run(tmp_path: Path, checkpoint_freq: int) -> Path:
+    """A 512-step tiny PPO run (1 s episodes, an eval every 128 steps) shipped as method ``m``: its
+    seed folder."""
     from benchmarks import ship_agents
 
     hp = tmp_path / "ppo.yml"
     hp.write_text(TINY_PPO)
     args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "128"]
-    args += ["--checkpoint-freq", "256", "--eval-episodes", "1", "--timesteps", "512"]
+    args += ["--checkpoint-freq", str(checkpoint_freq), "--eval-episodes", "1", "--timesteps", "512"]
     run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.0})])
     ship_agents.main(["m", str(run), "--agents", str(tmp_path / "agents")])
-    seed = tmp_path / "agents" / "m" / "seed_0"
+    return tmp_path / "agents" / "m" / "seed_0"
+
+
+def test_a_shipped_seed_folder_carried_to_its_total_keeps_its_shipped_agent(tmp_path):
+    """The top of a shipped seed folder is the shipped agent (its ``eval.json`` says which): when
+    ``--resume`` carries the folder to its total, the run's final agent goes to ``final/``."""
+    from benchmarks import ship_agents
+
+    seed = _shipped_tiny_run(tmp_path, checkpoint_freq=256)
     shipped = (seed / "model.zip").read_bytes()
     assert (seed / "eval.json").is_file() and train_main(["--resume", str(seed), "--no-progress"]) == seed
     assert (seed / "model.zip").read_bytes() == shipped and (seed / "final" / "model.zip").is_file()
@@ -314,13 +322,7 @@ def test_from_agent_branches_a_shipped_run_at_its_agent_and_sets_the_rest_aside(
     from benchmarks import ship_agents
     from quadtrot_env.train import read_stages
 
-    hp = tmp_path / "ppo.yml"
-    hp.write_text(TINY_PPO)
-    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "128"]
-    args += ["--checkpoint-freq", "128", "--eval-episodes", "1", "--timesteps", "512"]
-    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 1.0})])
-    ship_agents.main(["m", str(run), "--agents", str(tmp_path / "agents")])
-    seed = tmp_path / "agents" / "m" / "seed_0"
+    seed = _shipped_tiny_run(tmp_path, checkpoint_freq=128)
     at = json.loads((seed / "eval.json").read_text())["env_steps"]
     with pytest.raises(SystemExit, match="--from-agent branches a run from its agent: give the run with --resume"):
         train_main(["--resume", str(seed), "--from-agent"])
