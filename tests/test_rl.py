@@ -536,9 +536,17 @@ def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
     args = ["--algo", "sac", "--hyperparams", str(hp), "--out", str(tmp_path / "runs"), "--no-progress"]
     args += ["--eval-freq", "0", "--checkpoint-freq", "400", "--env-kwargs", json.dumps({"episode_duration": 1.0})]
     proc = subprocess.Popen([sys.executable, "-m", "quadtrot_env.cli", "train", *args], stdout=subprocess.DEVNULL)
+
+    def whole(stats: Path) -> bool:  # SB3 writes a checkpoint's VecNormalize statistics last
+        try:
+            load_from_pkl(stats)
+        except Exception:  # a file cut off anywhere: EOFError, UnpicklingError, ...
+            return False
+        return True
+
     deadline = time.monotonic() + 120
-    try:
-        while not list(tmp_path.glob("runs/*/checkpoints/model_vecnormalize_800_steps.pkl")):
+    try:  # kill once the second checkpoint is whole (its statistics file appears before it is written)
+        while not any(whole(p) for p in tmp_path.glob("runs/*/checkpoints/model_vecnormalize_800_steps.pkl")):
             assert proc.poll() is None and time.monotonic() < deadline, "training ended before its second checkpoint"
             time.sleep(0.05)
     finally:
@@ -548,9 +556,10 @@ def test_a_run_killed_with_sigkill_resumes_from_its_latest_checkpoint(tmp_path):
     for name in ("command.txt", "env_kwargs.json", "hyperparams.yml"):  # written before the first step
         assert (run / name).is_file(), name
     assert not (run / "model.zip").exists()
-    # the latest whole checkpoint (SB3 writes the VecNormalize statistics last; the kill can land
-    # while a later model zip is half written, and resuming skips that one)
-    killed_at = max(int(p.name.split("_")[2]) for p in (run / "checkpoints").glob("model_vecnormalize_*_steps.pkl"))
+    # the latest whole checkpoint (the kill can land while a later one is half written, and
+    # resuming skips that one)
+    stats_files = (run / "checkpoints").glob("model_vecnormalize_*_steps.pkl")
+    killed_at = max(int(p.name.split("_")[2]) for p in stats_files if whole(p))
 
     with pytest.raises(SystemExit, match=r"refusing .*--env-kwargs \{\"episode_duration\": 2.0\}"):
         train_main(["--resume", str(run), "--env-kwargs", json.dumps({"episode_duration": 2.0})])
