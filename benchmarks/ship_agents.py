@@ -67,8 +67,11 @@ def trained(run: Path) -> dict[str, float]:
     stats = run / "training_stats.json"
     steps = json.loads(stats.read_text())["env_steps"] if stats.is_file() else max(checkpoint_steps(run), default=0)
     wall = _wall(parts)
+    counted: set[int] = set()
     for at, aside in set_aside_branches(run):  # each branch's steps past its branch point, in any log part
-        before = [p for p in parts if part_start(p) < at]
+        # a part begun before S ran on into the first branch set aside at S; a later try from S resumed at S
+        before = [p for p in parts if part_start(p) < at] if at not in counted else []
+        counted.add(at)
         steps += max((_last_step(p) for p in [*before, *aside]), default=at) - at
         wall += _wall(aside)
     return {

@@ -6,7 +6,7 @@ robot measures: the IMU (gravity direction, gyro), joint encoders, foot contacts
 the observation. It never reads the simulator's base state. Everything is in the PI's action space:
 foot offsets of at most ``max_foot_offset`` per axis, clipped.
 
-**Leg odometry** (:mod:`controllers.odometry`, ``velocity_filter``, ``ramp_periods``, ``max_accel``).
+**Leg odometry** (:mod:`quadtrot_env.odometry`, ``velocity_filter``, ``ramp_periods``, ``max_accel``).
 The base velocity comes from the stance legs, ``v = -mean(J(q)·q̇ + ω × p)`` over the feet both in
 contact and fully loaded by the plan, levelled by the IMU, turned onto the commanded heading and
 low-passed. The error is taken against the *planned* body velocity, the command plus the sway
@@ -55,13 +55,13 @@ import gymnasium as gym
 import numpy as np
 
 from controllers import terrain
-from controllers.odometry import contact_mean, foot_velocities, heading_frame
 from controllers.pi_attitude import PI_STATE, PIAttitudeController, PIConfig, _blend
 from controllers.push_recovery import RECOVERY_STATE, PushRecovery, PushRecoveryConfig, RecoveryStatus, RecoveryStep
 from controllers.state import StateLayout
 from quadtrot_env import constants as C
 from quadtrot_env.gait import TrotGait
 from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.odometry import contact_mean, foot_velocities, heading_frame
 from quadtrot_env.rotations import gravity_to_roll_pitch
 from quadtrot_env.validation import Bound, check_fields, check_flags
 
@@ -238,7 +238,7 @@ class FootPlacementPI(PIAttitudeController):
     def _legs(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         """What this step's odometry, push detector and slope estimate read, computed once: joint
         angles ``q (n, 4, 3)``, the feet by forward kinematics ``(n, 4, 3)`` (m, {B}), the IMU's
-        roll and pitch ``(n, 2)`` and each foot's odometry (:func:`~controllers.odometry.foot_velocities`,
+        roll and pitch ``(n, 2)`` and each foot's odometry (:func:`~quadtrot_env.odometry.foot_velocities`,
         ``(n, 4, 3)``, m/s, {B})."""
         n = len(obs)
         q = obs[:, OBS_SLICES["joint_pos"]].reshape(n, C.N_LEGS, 3)

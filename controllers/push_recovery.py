@@ -75,12 +75,12 @@ from typing import Any
 
 import numpy as np
 
-from controllers.odometry import heading_frame
 from controllers.pi_attitude import _blend
 from controllers.state import StateLayout
 from quadtrot_env import constants as C
 from quadtrot_env.gait import FootPlanner
 from quadtrot_env.observation import OBS_SLICES
+from quadtrot_env.odometry import heading_frame
 from quadtrot_env.validation import Bound, check_fields
 
 RECOVERY_STATE = StateLayout(

@@ -21,7 +21,6 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.display import has_display, require_display
 from quadtrot_env.info import reset_info, step_info
 from quadtrot_env.model import default_scene_path
-from quadtrot_env.observation import OBSERVATION_STRUCTURE
 from quadtrot_env.physics import DataPhysics
 from quadtrot_env.pipeline import MAX_ANGULAR_RATE, MAX_COMMAND, MAX_PLAN_TABLE_STEPS, StepPipeline, TrotSetup
 from quadtrot_env.tables import COUNTERS, OUTCOME
@@ -89,6 +88,11 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     | 34:38  | foot_contact  | 1 if the foot touches the floor, LF..RH                  | -     |
     | 38:50  | last_action   | the previous (clipped) action, the agent's own           | -     |
     | 50:53  | command       | commanded (forward, lateral, yaw rate); 0 while standing | m/s, rad/s |
+
+    With ``observe_velocity=True`` it is ``(55,)``: ``53:55 velocity_estimate``, the base's
+    (forward, lateral) velocity along the commanded heading from leg odometry (joints, IMU and
+    contact sensors, low-passed over 0.15 s: :class:`~quadtrot_env.odometry.VelocityEstimator`, what
+    FootPlacementPI measures), m/s, clipped at ±5. The first 53 entries are unchanged.
 
     ## Rewards
     ``reward = Σ_k scale_k · term_k`` with :class:`~quadtrot_env.config.RewardScales` and
@@ -208,7 +212,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       the pushes and the payload to a share of the episodes, drawn per reset; the legged reward
       terms (vertical velocity, roll/pitch rate, feet air time, clearance, slip, termination),
       weight 0 by default; ``push_force_min`` (``None`` by default: every push ``push_force``)
-      draws each push's magnitude in ``[push_force_min, push_force]``.
+      draws each push's magnitude in ``[push_force_min, push_force]``; ``observe_velocity``
+      (``False`` by default) appends the leg-odometry velocity estimate to the observation.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}
@@ -253,7 +258,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
             self.mujoco_renderer.camera_id = None
         self.action_space = setup.action_space
         self.observation_space = setup.observation_space
-        self.observation_structure = dict(OBSERVATION_STRUCTURE)
+        self.observation_structure = dict(setup.observation_layout.sizes)
         self.kinematics, self.gait, self.planner = setup.kinematics, setup.gait, setup.planner
         self.nominal_feet, self.home_feet = setup.nominal_feet, setup.home_feet
         self.pipeline = StepPipeline(setup, DataPhysics(self.model, self.data))
@@ -333,7 +338,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
         self.pipeline.reset(self.pipeline.all_rows, self._rngs)
         if self.world.terrain is not None:
             self._upload_terrain()
-        return self.pipeline.obs[0].copy()
+        return self.pipeline.observation[0].copy()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64)
@@ -346,7 +351,7 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
         info = step_info(p, self._geom_xpos[self._foot_geoms], 0)
         if self.render_mode == "human":
             self.render()
-        return p.obs[0].copy(), float(p.reward[0]), terminated, truncated, info
+        return p.observation[0].copy(), float(p.reward[0]), terminated, truncated, info
 
     def _get_reset_info(self) -> dict[str, Any]:
         return reset_info(self.pipeline, 0)

@@ -35,6 +35,17 @@ OBS_SLICES = OBSERVATION.slices
 
 OBS_SIZE = OBSERVATION.size
 
+VELOCITY_ESTIMATE_SIZE = 2
+"""``observe_velocity``'s field after ``command``: the leg-odometry velocity (forward, lateral; m/s)."""
+
+
+def observation_layout(observe_velocity: bool) -> Layout:
+    """The fields of an env's observation: :data:`OBSERVATION`, then ``velocity_estimate`` when it
+    observes the velocity (:class:`~quadtrot_env.odometry.VelocityEstimator`)."""
+    if not observe_velocity:
+        return OBSERVATION
+    return Layout({**OBSERVATION.sizes, "velocity_estimate": VELOCITY_ESTIMATE_SIZE})
+
 
 def observed_clock(t: ArrayLike, stand_duration: float, period: float) -> tuple[np.ndarray, np.ndarray]:
     """The observation's ``phase`` ``(..., 2)`` (sin, cos of 2π·phase) and ``stand_progress``

@@ -30,12 +30,15 @@ from quadtrot_env.base_policy import make_base_policy
 from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait, linear_stride, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
-from quadtrot_env.observation import OBSERVATION
+from quadtrot_env.observation import OBSERVATION, observation_layout
+from quadtrot_env.odometry import VelocityEstimator
 from quadtrot_env.tables import COUNTERS, FOOT, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 from quadtrot_env.world import World, imu_delay
 
 MAX_ANGULAR_RATE = 100.0
 """Bound (rad/s) of the gyro and joint-velocity observations; larger readings are clipped."""
+MAX_ESTIMATED_SPEED = 5.0
+"""Bound (m/s) of the ``velocity_estimate`` observation (a fall's wild readings are clipped)."""
 MAX_COMMAND = (1.0, 1.0, 2.0)
 """Bounds of the command observation: forward (m/s), lateral (m/s), yaw rate (rad/s)."""
 MAX_PLAN_TABLE_STEPS = 60_000
@@ -87,6 +90,7 @@ class TrotSetup:
         self.plan_swing = np.ascontiguousarray(plan.swing, dtype=bool)  # (steps, 4)
         sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
         self.turn_sigma = np.ascontiguousarray(np.where((t >= cfg.stand_duration)[:, None], sigma, 0.0))  # (steps, 4)
+        self.observation_layout = observation_layout(cfg.observe_velocity)
         self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
         self.params = self._params()
@@ -171,9 +175,11 @@ class TrotSetup:
             "foot_contact": ([0.0] * 4, [1.0] * 4),
             "last_action": ([-1.0] * 12, [1.0] * 12),
             "command": ([-c for c in MAX_COMMAND], list(MAX_COMMAND)),
+            "velocity_estimate": ([-MAX_ESTIMATED_SPEED] * 2, [MAX_ESTIMATED_SPEED] * 2),
         }
-        low = np.concatenate([np.asarray(bounds[k][0], dtype=np.float64) for k in OBSERVATION])
-        high = np.concatenate([np.asarray(bounds[k][1], dtype=np.float64) for k in OBSERVATION])
+        fields = self.observation_layout
+        low = np.concatenate([np.asarray(bounds[k][0], dtype=np.float64) for k in fields])
+        high = np.concatenate([np.asarray(bounds[k][1], dtype=np.float64) for k in fields])
         return spaces.Box(low, high, dtype=np.float64)
 
     def _params(self) -> np.ndarray:
@@ -229,8 +235,12 @@ class StepPipeline:
         self.index = world.ids.index
         self.actuators = world.ids.actuators
         self._act_sel = _as_slice(self.actuators)
-        self.low, self.high = setup.observation_space.low, setup.observation_space.high
-        self.obs = np.zeros((n, OBSERVATION.size))
+        core = OBSERVATION.size  # what the step kernels write; observe_velocity appends to it
+        self.low, self.high = setup.observation_space.low[:core], setup.observation_space.high[:core]
+        self.obs = np.zeros((n, core))
+        self.velocity = VelocityEstimator(setup.kinematics, n, setup.dt) if cfg.observe_velocity else None
+        self.observation = self.obs if self.velocity is None else np.zeros((n, setup.observation_layout.size))
+        """What the env returns: ``obs``, with the velocity estimate after it under ``observe_velocity``."""
         self.action = np.zeros((n, C.N_JOINTS))  # this step's clipped residual action
         self.last_action = np.zeros((n, C.N_JOINTS))
         self.targets = np.zeros((n, C.N_LEGS, 3))
@@ -346,6 +356,17 @@ class StepPipeline:
             self.foot_force,
             self.outcome,
         )
+        if self.velocity is not None:
+            self.velocity.reset(ids)
+            self._observe_velocity(ids)
+
+    def _observe_velocity(self, rows: np.ndarray) -> None:
+        """``observation`` of robots ``rows``: ``obs`` and the updated velocity estimate, clipped."""
+        self.velocity.update(self.obs, rows)
+        core = self.obs.shape[1]
+        self.observation[rows, :core] = self.obs[rows]
+        bound = MAX_ESTIMATED_SPEED
+        self.observation[rows, core:] = np.clip(self.velocity.value[rows], -bound, bound)
 
     def _draw_noise(self, i: int, rng: np.random.Generator) -> None:
         """Draw robot ``i``'s next IMU noise readings (standard normals, one row per reading)."""
@@ -439,6 +460,8 @@ class StepPipeline:
             self.v_command,
             self.outcome,
         )
+        if self.velocity is not None:
+            self._observe_velocity(r)
         # once a step, every robot: the gait reward and info read it
         if not step_math.planned_swing(setup.plan_swing, self.counters, self.swing, self.swing_f):
             self.swing[:] = self.planned_swing()
@@ -496,7 +519,9 @@ class StepPipeline:
 
     def _reference_actions(self) -> np.ndarray:
         """The reference controller's actions for the last observations, ``(n, 12)`` float64."""
-        action, self._reference_state = self.reference.predict(self.obs, self._reference_state, self._reference_fresh)
+        action, self._reference_state = self.reference.predict(
+            self.observation, self._reference_state, self._reference_fresh
+        )
         self._reference_fresh[:] = False
         return np.asarray(action, dtype=np.float64)
 

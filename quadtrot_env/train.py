@@ -271,17 +271,25 @@ class BranchPoint:
     source: Path
     steps: int
     stages: list[dict[str, Any]]
+    aside: Path
+    """Where what the run did from the agent's step on goes (:func:`aside_folder`)."""
 
-    @property
-    def aside(self) -> Path:
-        """Where what the run did from the agent's step on goes."""
-        return self.run_dir / f"{BRANCHED_PREFIX}{self.steps}_steps"
+
+def aside_folder(run_dir: Path, steps: int) -> Path:
+    """``branched_off_{S}_steps/``, or ``…_steps_2/``, ``_3/``… for a run branched at ``S`` again
+    (a second stage tried from the same agent): no branch overwrites another."""
+    base = run_dir / f"{BRANCHED_PREFIX}{steps}_steps"
+    k = 2
+    folder = base
+    while folder.exists():
+        folder, k = base.with_name(f"{base.name}_{k}"), k + 1
+    return folder
 
 
 def set_aside_branches(run_dir: Path) -> list[tuple[int, list[Path]]]:
     """The branches ``--from-agent`` set aside in ``run_dir``: each one's step S and its log parts."""
     out = []
-    for aside in sorted(run_dir.glob(f"{BRANCHED_PREFIX}*_steps")):
+    for aside in sorted(p for p in run_dir.glob(f"{BRANCHED_PREFIX}*") if p.is_dir()):
         parts = sorted(aside.glob("resumed_*_steps/progress.csv"), key=part_start)
         out.append((int(aside.name.removeprefix(BRANCHED_PREFIX).split("_")[0]), parts))
     return out
@@ -290,19 +298,20 @@ def set_aside_branches(run_dir: Path) -> list[tuple[int, list[Path]]]:
 def branch_point(run_dir: Path, plan: RunPlan, total: int) -> BranchPoint:
     """The branch of ``--resume RUN --from-agent --timesteps N``: the run's agent with its
     ``eval.json`` (the top of a shipped seed folder, else ``best/``) and the stages before its step
-    ``S``. Refuses SAC (an agent has no replay buffer), a run without such an agent, a total not
-    above ``S`` and a run already branched at ``S``."""
+    ``S``. Refuses SAC (an agent has no replay buffer), a run without such an agent and a total not
+    above ``S``."""
     if plan.algo != "ppo":
         raise SystemExit(f"--from-agent: {plan.algo.upper()} resumes with its replay buffer, which an agent has not")
     source = run_dir if (run_dir / EVAL_FILE).is_file() and (run_dir / MODEL_FILE).is_file() else run_dir / BEST
     if not ((source / EVAL_FILE).is_file() and (source / MODEL_FILE).is_file()):
         raise SystemExit(f"--from-agent: {run_dir} has no agent with its {EVAL_FILE} (at the top or in {BEST}/)")
     steps = int(json.loads((source / EVAL_FILE).read_text())["env_steps"])
-    branch = BranchPoint(run_dir, source, steps, [s for s in read_stages(run_dir) if s["from_env_steps"] < steps])
-    if total <= steps or branch.aside.exists():
-        why = f"--timesteps {total} is not above the agent's {steps} env steps" if total <= steps else "it exists"
-        raise SystemExit(f"--from-agent: cannot branch {run_dir} at {branch.aside.name}: {why}")
-    return branch
+    if total <= steps:
+        raise SystemExit(
+            f"--from-agent: cannot branch {run_dir}: --timesteps {total} is not above the agent's {steps} env steps"
+        )
+    stages = [s for s in read_stages(run_dir) if s["from_env_steps"] < steps]
+    return BranchPoint(run_dir, source, steps, stages, aside_folder(run_dir, steps))
 
 
 def branch_from_agent(branch: BranchPoint) -> None:

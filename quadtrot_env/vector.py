@@ -210,7 +210,7 @@ class QuadTrotVectorEnv(VectorEnv):
         self._autoreset[ids] = False
         self._was_reset = True
         infos = self._reset_infos(mask)
-        return self.pipeline.obs.copy(), infos
+        return self.pipeline.observation.copy(), infos
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._check_open()
@@ -247,7 +247,7 @@ class QuadTrotVectorEnv(VectorEnv):
                 self._reset_in_step(done, infos)
         else:
             self._autoreset = done
-        return p.obs.copy(), rewards_, terminated, truncated, infos
+        return p.observation.copy(), rewards_, terminated, truncated, infos
 
     def _reset_in_step(self, done: np.ndarray, infos: dict[str, Any]) -> None:
         """Same-step autoreset of the ``done`` robots: their last observation and info go to
@@ -256,7 +256,7 @@ class QuadTrotVectorEnv(VectorEnv):
         ids = np.flatnonzero(done)
         final_obs = np.full(self.num_envs, None, dtype=object)
         for i in ids:
-            final_obs[i] = p.obs[i].copy()
+            final_obs[i] = p.observation[i].copy()
         final_info = {k: (v & done if k.startswith("_") else v.copy()) for k, v in infos.items()}
         self._reset_rows(ids)
         for key in list(infos):

@@ -12,10 +12,10 @@ import pytest
 
 import quadtrot_env
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig, PushRecoveryConfig
-from controllers.odometry import contact_mean, foot_velocities, heading_frame
 from quadtrot_env import rewards
 from quadtrot_env.gait import cadence_period, command_speed, gait_for_command, linear_stride
 from quadtrot_env.joystick import CommandSampler
+from quadtrot_env.odometry import contact_mean, foot_velocities, heading_frame
 
 
 def _run(env: gym.Env, policy, seed: int, settle: float = 2.5) -> tuple[np.ndarray, bool, list[dict]]:
@@ -219,6 +219,52 @@ def test_odometry_tracks_the_true_velocity_of_a_fast_trot():
     assert np.all(bias < 0.05), bias  # m/s, from joint encoders, gyro, IMU and contacts only
 
 
+def _observed(env: gym.Env, seed: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Observations ``(steps + 1, size)`` under zero actions from ``reset(seed)``, and the true
+    (forward, lateral) velocity along the heading ``(steps, 2)`` after each step."""
+    obs, _ = env.reset(seed=seed)
+    seen, true = [obs], []
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(np.zeros(12))
+        seen.append(obs)
+        true.append((info["forward_velocity"], info["lateral_velocity"]))
+        assert not (terminated or truncated)
+    return np.array(seen), np.array(true)
+
+
+@pytest.mark.parametrize("command", [(0.3, 0.0, 0.0), (-0.3, 0.0, 0.0), (0.5, 0.3, 0.0)])
+def test_observe_velocity_appends_the_odometry_estimate_and_changes_nothing_else(command):
+    kwargs = {"base_policy": "pi", "held_command": list(command), "episode_duration": 5.0}
+    plain = gym.make("QuadTrotJoystick-v0", **kwargs)
+    env = gym.make("QuadTrotJoystick-v0", observe_velocity=True, **kwargs)
+    size = plain.observation_space.shape[0]
+    assert env.observation_space.shape == (size + 2,)
+    assert list(env.unwrapped.observation_structure)[-2:] == ["command", "velocity_estimate"]
+    base, _ = _observed(plain, 3, 450)
+    seen, true = _observed(env, 3, 450)
+    np.testing.assert_array_equal(seen[:, :size], base)  # the same episode, bit for bit
+    assert np.all(seen[0, size:] == 0.0)  # a new episode starts standing still
+    late = slice(250, None)  # after 1 s of stand-up and 1.5 s of trot
+    bias = np.abs(seen[1:][late, size:].mean(axis=0) - true[late].mean(axis=0))
+    assert np.all(bias < 0.05), bias  # m/s, from joint encoders, gyro, IMU and contacts only
+
+
+def test_the_vector_env_observes_the_velocity_as_its_single_envs_do():
+    kwargs = {"base_policy": "pi", "held_command": [0.3, 0.0, 0.0], "episode_duration": 2.0, "observe_velocity": True}
+    vec = gym.make_vec("QuadTrotJoystick-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
+    obs, _ = vec.reset(seed=8)
+    for _ in range(150):
+        obs, *_ = vec.step(np.zeros((2, 12)))
+    for i in range(2):
+        single, _ = _observed(gym.make("QuadTrotJoystick-v0", **kwargs), 8 + i, 150)
+        np.testing.assert_array_equal(obs[i], single[-1])
+
+
+def test_observe_velocity_must_be_a_flag():
+    with pytest.raises(ValueError, match="observe_velocity must be True or False; got 'yes'"):
+        gym.make("QuadTrot-v0", observe_velocity="yes")
+
+
 # --- foot placement ------------------------------------------------------------------------
 
 
@@ -405,7 +451,7 @@ def test_stance_feet_roll_partly_and_slip_partly():
     pure slip (0) and pure rolling (1) at slow and fast trots alike."""
     import mujoco
 
-    from controllers.odometry import ROLLING_FRACTION
+    from quadtrot_env.odometry import ROLLING_FRACTION
 
     fractions = []
     for speed in (0.3, 1.0):

@@ -29,6 +29,7 @@ MODULE_LAYER: dict[str, str] = {
             "kinematics",
             "layout",
             "observation",
+            "odometry",
             "rewards",
             "rotations",
             "step_math",

@@ -345,10 +345,15 @@ def test_from_agent_branches_a_shipped_run_at_its_agent_and_sets_the_rest_aside(
         {"from_env_steps": 0, "env_kwargs": {"episode_duration": 1.0}},
         {"from_env_steps": at, "env_kwargs": {"episode_duration": 0.5}},
     ]
-    with pytest.raises(SystemExit, match=f"cannot branch .* at branched_off_{at}_steps: it exists"):
-        train_main(["--resume", str(seed), "--from-agent", "--timesteps", str(at + 512)])
     # the steps the set-aside branch trained past its agent count too: 512 - at of them
     assert ship_agents.trained(seed)["env_steps"] == at + 256 + (512 - at)
+    # another stage tried from the same agent sets the first try aside beside the earlier branch
+    again = ["--resume", str(seed), "--from-agent", "--timesteps", str(at + 128), "--no-progress"]
+    assert train_main([*again, "--stage-env-kwargs", '{"episode_duration": 0.75}']) == seed
+    second = seed / f"branched_off_{at}_steps_2"
+    assert (second / f"resumed_{at}_steps").is_dir() and (aside / "checkpoints").is_dir()
+    assert read_stages(seed)[-1] == {"from_env_steps": at, "env_kwargs": {"episode_duration": 0.75}}
+    assert ship_agents.trained(seed)["env_steps"] == at + 128 + 256 + (512 - at)
 
 
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():
