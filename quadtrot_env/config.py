@@ -246,10 +246,11 @@ class QuadTrotConfig:
             :mod:`quadtrot_env.base_policy`: ``"pi"`` (registered by ``import controllers``) adds
             the action to the PI reference controller's, run inside the env: a residual on the
             classical loop; ``"foot-placement"`` (also registered there) to FootPlacementPI's.
-        observe_velocity: append the leg-odometry estimate of the base's velocity along the
-            commanded heading (forward, lateral; m/s; :class:`~quadtrot_env.odometry.VelocityEstimator`,
-            from the joints, IMU and contact sensors, as FootPlacementPI measures it) to the
-            observation, which then has ``velocity_estimate`` after ``command``.
+        observe_odometry: append leg odometry (:class:`~quadtrot_env.odometry.Odometry`, from the
+            joints, IMU and contact sensors, as FootPlacementPI measures it) to the observation:
+            ``velocity_estimate``, the base's velocity along the commanded heading (forward,
+            lateral; m/s), and ``distance_error``, its integral minus the command's since the
+            command changed (m), after ``command``.
     """
 
     _NULLABLE = ("forward_speed", "friction", "push_force_min")
@@ -295,7 +296,7 @@ class QuadTrotConfig:
     domain_randomization: bool = False
     randomization: DomainRandomization = field(default_factory=DomainRandomization)
     base_policy: str = "trot"
-    observe_velocity: bool = False
+    observe_odometry: bool = False
 
     def __post_init__(self) -> None:
         check_fields(self, "", FIELD_BOUNDS, RANGE_BOUNDS)
@@ -318,9 +319,9 @@ class QuadTrotConfig:
         if not isinstance(self.domain_randomization, (bool, np.bool_)):
             raise ValueError(f"domain_randomization must be True or False; got {self.domain_randomization!r}")
         object.__setattr__(self, "domain_randomization", bool(self.domain_randomization))
-        if not isinstance(self.observe_velocity, (bool, np.bool_)):
-            raise ValueError(f"observe_velocity must be True or False; got {self.observe_velocity!r}")
-        object.__setattr__(self, "observe_velocity", bool(self.observe_velocity))
+        if not isinstance(self.observe_odometry, (bool, np.bool_)):
+            raise ValueError(f"observe_odometry must be True or False; got {self.observe_odometry!r}")
+        object.__setattr__(self, "observe_odometry", bool(self.observe_odometry))
         if not isinstance(self.reward_scales, RewardScales):
             raise TypeError(f"reward_scales must be a RewardScales; got {type(self.reward_scales).__name__}")
         if not isinstance(self.randomization, DomainRandomization):

@@ -89,10 +89,14 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
     | 38:50  | last_action   | the previous (clipped) action, the agent's own           | -     |
     | 50:53  | command       | commanded (forward, lateral, yaw rate); 0 while standing | m/s, rad/s |
 
-    With ``observe_velocity=True`` it is ``(55,)``: ``53:55 velocity_estimate``, the base's
-    (forward, lateral) velocity along the commanded heading from leg odometry (joints, IMU and
-    contact sensors, low-passed over 0.15 s: :class:`~quadtrot_env.odometry.VelocityEstimator`, what
-    FootPlacementPI measures), m/s, clipped at ±5. The first 53 entries are unchanged.
+    With ``observe_odometry=True`` it is ``(57,)``, leg odometry after the command
+    (:class:`~quadtrot_env.odometry.Odometry`: from the joints, IMU and contact sensors, what
+    FootPlacementPI measures); the first 53 entries are unchanged:
+
+    | slice  | name              | meaning                                                       | unit |
+    |--------|-------------------|---------------------------------------------------------------|------|
+    | 53:55  | velocity_estimate | base velocity along the commanded heading (forward, lateral), low-passed over 0.15 s, clipped at ±5 | m/s |
+    | 55:57  | distance_error    | ``∫ (velocity_estimate - command) dt`` since the command changed, clipped at ±1 | m |
 
     ## Rewards
     ``reward = Σ_k scale_k · term_k`` with :class:`~quadtrot_env.config.RewardScales` and
@@ -212,8 +216,8 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       the pushes and the payload to a share of the episodes, drawn per reset; the legged reward
       terms (vertical velocity, roll/pitch rate, feet air time, clearance, slip, termination),
       weight 0 by default; ``push_force_min`` (``None`` by default: every push ``push_force``)
-      draws each push's magnitude in ``[push_force_min, push_force]``; ``observe_velocity``
-      (``False`` by default) appends the leg-odometry velocity estimate to the observation.
+      draws each push's magnitude in ``[push_force_min, push_force]``; ``observe_odometry``
+      (``False`` by default) appends leg odometry (velocity and distance error) to the observation.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 100}

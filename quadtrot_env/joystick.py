@@ -237,10 +237,11 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
     As ``QuadTrot-v0``. The observation carries what a policy needs to follow the joystick: the
     current command (``command``, slice 50:53, 0 while standing up) and the gait phase (``phase``,
     slice 31:33, ``sin, cos`` of ``2π·(t - stand_duration) / T0`` at the joystick's single period),
-    besides the attitude, gyro, joints, contacts and last action. With ``observe_velocity=True`` it
-    also has the leg-odometry velocity estimate (``velocity_estimate``, slice 53:55; m/s along the
-    commanded heading), so that a policy can see how far its speed is off the command, as
-    FootPlacementPI's stride integral does.
+    besides the attitude, gyro, joints, contacts and last action. With ``observe_odometry=True`` it
+    also has leg odometry (slice 53:57): the velocity estimate along the commanded heading and its
+    integrated error to the command since the command changed, so that a policy can see how far
+    its speed is off the command and how much distance it has to make up, as FootPlacementPI's
+    stride integral does.
 
     ## Residual modes
     ``base_policy`` picks what the action adds to: ``"trot"`` (default) the plain trot with the

@@ -35,16 +35,15 @@ OBS_SLICES = OBSERVATION.slices
 
 OBS_SIZE = OBSERVATION.size
 
-VELOCITY_ESTIMATE_SIZE = 2
-"""``observe_velocity``'s field after ``command``: the leg-odometry velocity (forward, lateral; m/s)."""
+ODOMETRY = {"velocity_estimate": 2, "distance_error": 2}
+"""``observe_odometry``'s fields after ``command``: the leg-odometry velocity (forward, lateral;
+m/s) and its integrated error to the command (m; :class:`~quadtrot_env.odometry.Odometry`)."""
 
 
-def observation_layout(observe_velocity: bool) -> Layout:
-    """The fields of an env's observation: :data:`OBSERVATION`, then ``velocity_estimate`` when it
-    observes the velocity (:class:`~quadtrot_env.odometry.VelocityEstimator`)."""
-    if not observe_velocity:
-        return OBSERVATION
-    return Layout({**OBSERVATION.sizes, "velocity_estimate": VELOCITY_ESTIMATE_SIZE})
+def observation_layout(observe_odometry: bool) -> Layout:
+    """The fields of an env's observation: :data:`OBSERVATION`, then :data:`ODOMETRY` when it
+    observes the odometry."""
+    return Layout({**OBSERVATION.sizes, **ODOMETRY}) if observe_odometry else OBSERVATION
 
 
 def observed_clock(t: ArrayLike, stand_duration: float, period: float) -> tuple[np.ndarray, np.ndarray]:

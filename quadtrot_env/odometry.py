@@ -14,9 +14,10 @@ contact point; ``tests/test_commands.py`` measures it). :data:`ROLLING_FRACTION`
 calibration within that range, as one would calibrate a real robot's odometry on a treadmill; the
 estimate's remaining error, a few cm/s, is bounded by a test against the true velocity.
 
-:class:`VelocityEstimator` low-passes the estimate along the commanded heading, as
-FootPlacementPI does: ``observe_velocity=True`` appends it to the env's observation, so that a
-policy sees its speed from the same sensors the classical controller reads.
+:class:`Odometry` low-passes the estimate along the commanded heading, as FootPlacementPI does,
+and integrates its error to the command: ``observe_odometry=True`` appends both to the env's
+observation, so that a policy reads its speed and how far it has fallen behind (or run ahead of)
+the command from the same sensors the classical controller reads.
 
 All arrays are batched over robots ``n``; legs in the order LF, RF, LH, RH; SI units.
 """
@@ -33,9 +34,12 @@ from quadtrot_env.rotations import gravity_to_roll_pitch, turn_back
 ROLLING_FRACTION = 0.5
 """Fraction of pure rolling a stance foot does (see the module doc)."""
 VELOCITY_FILTER = 0.15
-"""Time constant (s) of :class:`VelocityEstimator`'s low-pass: about a third of the joystick's
+"""Time constant (s) of :class:`Odometry`'s velocity low-pass: about a third of the joystick's
 0.45 s trot period, so the estimate follows a push within a step yet averages over the stance
 feet's switching (FootPlacementPI's default ``velocity_filter``)."""
+MAX_DISTANCE_ERROR = 1.0
+"""Bound (m) of :class:`Odometry`'s distance error: the integral stops there (anti-windup, as
+FootPlacementPI clips its stride integral); a 120 N·s push moves the robot about half of it."""
 
 
 def foot_velocities(
@@ -83,21 +87,27 @@ def heading_frame(velocity: np.ndarray, roll_pitch: np.ndarray, heading_error: n
     return np.stack([c * level[..., 0] - s * level[..., 1], s * level[..., 0] + c * level[..., 1]], axis=-1)
 
 
-class VelocityEstimator:
-    """Per robot, the leg-odometry velocity along the commanded heading ``value (n, 2)`` (forward,
-    lateral; m/s), low-passed with :data:`VELOCITY_FILTER`: each step averages the feet the contact
-    sensors report down (:func:`foot_velocities`, :func:`contact_mean`, :func:`heading_frame`) and
-    moves the estimate ``dt / VELOCITY_FILTER`` of the way to it; with no foot down it holds."""
+class Odometry:
+    """Per robot, from leg odometry along the commanded heading (forward, lateral):
+
+    * ``velocity (n, 2)`` (m/s), low-passed with :data:`VELOCITY_FILTER`: each step averages the
+      feet the contact sensors report down (:func:`foot_velocities`, :func:`contact_mean`,
+      :func:`heading_frame`) and moves the estimate ``dt / VELOCITY_FILTER`` of the way to it; with
+      no foot down it holds;
+    * ``distance_error (n, 2)`` (m), ``∫ (velocity - command) dt`` since the command (the
+      observation's) last changed: how far the robot is ahead of where the command would have
+      taken it, clipped at ±:data:`MAX_DISTANCE_ERROR`; what an integral controller acts on.
+    """
 
     def __init__(self, kinematics: RobotKinematics, n: int, dt: float, time_constant: float = VELOCITY_FILTER) -> None:
         if not time_constant > 0.0:
             raise ValueError(f"time_constant must be > 0 s; got {time_constant!r}")
-        self.kinematics, self.alpha = kinematics, min(dt / time_constant, 1.0)
-        self.value = np.zeros((n, 2))
+        self.kinematics, self.dt, self.alpha = kinematics, dt, min(dt / time_constant, 1.0)
+        self.velocity, self.distance_error, self.command = np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2))
 
     def reset(self, ids: np.ndarray) -> None:
         """Robots ``ids`` start a new episode standing still."""
-        self.value[ids] = 0.0
+        self.velocity[ids] = self.distance_error[ids] = self.command[ids] = 0.0
 
     def update(self, obs: np.ndarray, rows: np.ndarray) -> None:
         """Take in the observations ``obs (n, OBS_SIZE)`` of robots ``rows``."""
@@ -108,5 +118,10 @@ class VelocityEstimator:
         per_foot = foot_velocities(self.kinematics, q, qd, o[:, OBS_SLICES["gyro"]], gravity)
         v_body, valid = contact_mean(per_foot, o[:, OBS_SLICES["foot_contact"]] > 0.5)
         measured = heading_frame(v_body, gravity_to_roll_pitch(gravity), o[:, OBS_SLICES["heading_error"]][:, 0])
-        v = self.value[rows]
-        self.value[rows] = np.where(valid[:, None], v + self.alpha * (measured - v), v)
+        v = self.velocity[rows]
+        v = self.velocity[rows] = np.where(valid[:, None], v + self.alpha * (measured - v), v)
+        command = o[:, OBS_SLICES["command"]][:, :2]
+        kept = np.all(command == self.command[rows], axis=1)[:, None]
+        error = np.where(kept, self.distance_error[rows], 0.0) + self.dt * (v - command)
+        self.distance_error[rows] = np.clip(error, -MAX_DISTANCE_ERROR, MAX_DISTANCE_ERROR)
+        self.command[rows] = command

@@ -31,7 +31,7 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait, linear_stride, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
 from quadtrot_env.observation import OBSERVATION, observation_layout
-from quadtrot_env.odometry import VelocityEstimator
+from quadtrot_env.odometry import MAX_DISTANCE_ERROR, Odometry
 from quadtrot_env.tables import COUNTERS, FOOT, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 from quadtrot_env.world import World, imu_delay
 
@@ -90,7 +90,7 @@ class TrotSetup:
         self.plan_swing = np.ascontiguousarray(plan.swing, dtype=bool)  # (steps, 4)
         sigma = self.gait.stride_fraction(np.maximum(t - cfg.stand_duration, 0.0))
         self.turn_sigma = np.ascontiguousarray(np.where((t >= cfg.stand_duration)[:, None], sigma, 0.0))  # (steps, 4)
-        self.observation_layout = observation_layout(cfg.observe_velocity)
+        self.observation_layout = observation_layout(cfg.observe_odometry)
         self.observation_space = self._observation_space()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(C.N_JOINTS,), dtype=np.float32)
         self.params = self._params()
@@ -176,6 +176,7 @@ class TrotSetup:
             "last_action": ([-1.0] * 12, [1.0] * 12),
             "command": ([-c for c in MAX_COMMAND], list(MAX_COMMAND)),
             "velocity_estimate": ([-MAX_ESTIMATED_SPEED] * 2, [MAX_ESTIMATED_SPEED] * 2),
+            "distance_error": ([-MAX_DISTANCE_ERROR] * 2, [MAX_DISTANCE_ERROR] * 2),
         }
         fields = self.observation_layout
         low = np.concatenate([np.asarray(bounds[k][0], dtype=np.float64) for k in fields])
@@ -235,12 +236,12 @@ class StepPipeline:
         self.index = world.ids.index
         self.actuators = world.ids.actuators
         self._act_sel = _as_slice(self.actuators)
-        core = OBSERVATION.size  # what the step kernels write; observe_velocity appends to it
+        core = OBSERVATION.size  # what the step kernels write; observe_odometry appends to it
         self.low, self.high = setup.observation_space.low[:core], setup.observation_space.high[:core]
         self.obs = np.zeros((n, core))
-        self.velocity = VelocityEstimator(setup.kinematics, n, setup.dt) if cfg.observe_velocity else None
-        self.observation = self.obs if self.velocity is None else np.zeros((n, setup.observation_layout.size))
-        """What the env returns: ``obs``, with the velocity estimate after it under ``observe_velocity``."""
+        self.odometry = Odometry(setup.kinematics, n, setup.dt) if cfg.observe_odometry else None
+        self.observation = self.obs if self.odometry is None else np.zeros((n, setup.observation_layout.size))
+        """What the env returns: ``obs``, with the odometry after it under ``observe_odometry``."""
         self.action = np.zeros((n, C.N_JOINTS))  # this step's clipped residual action
         self.last_action = np.zeros((n, C.N_JOINTS))
         self.targets = np.zeros((n, C.N_LEGS, 3))
@@ -356,17 +357,19 @@ class StepPipeline:
             self.foot_force,
             self.outcome,
         )
-        if self.velocity is not None:
-            self.velocity.reset(ids)
-            self._observe_velocity(ids)
+        if self.odometry is not None:
+            self.odometry.reset(ids)
+            self._observe_odometry(ids)
 
-    def _observe_velocity(self, rows: np.ndarray) -> None:
-        """``observation`` of robots ``rows``: ``obs`` and the updated velocity estimate, clipped."""
-        self.velocity.update(self.obs, rows)
-        core = self.obs.shape[1]
+    def _observe_odometry(self, rows: np.ndarray) -> None:
+        """``observation`` of robots ``rows``: ``obs``, then the updated odometry (its velocity clipped)."""
+        odometry, core = self.odometry, self.obs.shape[1]
+        odometry.update(self.obs, rows)
         self.observation[rows, :core] = self.obs[rows]
-        bound = MAX_ESTIMATED_SPEED
-        self.observation[rows, core:] = np.clip(self.velocity.value[rows], -bound, bound)
+        self.observation[rows, core : core + 2] = np.clip(
+            odometry.velocity[rows], -MAX_ESTIMATED_SPEED, MAX_ESTIMATED_SPEED
+        )
+        self.observation[rows, core + 2 :] = odometry.distance_error[rows]
 
     def _draw_noise(self, i: int, rng: np.random.Generator) -> None:
         """Draw robot ``i``'s next IMU noise readings (standard normals, one row per reading)."""
@@ -460,8 +463,8 @@ class StepPipeline:
             self.v_command,
             self.outcome,
         )
-        if self.velocity is not None:
-            self._observe_velocity(r)
+        if self.odometry is not None:
+            self._observe_odometry(r)
         # once a step, every robot: the gait reward and info read it
         if not step_math.planned_swing(setup.plan_swing, self.counters, self.swing, self.swing_f):
             self.swing[:] = self.planned_swing()

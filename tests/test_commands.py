@@ -233,24 +233,29 @@ def _observed(env: gym.Env, seed: int, steps: int) -> tuple[np.ndarray, np.ndarr
 
 
 @pytest.mark.parametrize("command", [(0.3, 0.0, 0.0), (-0.3, 0.0, 0.0), (0.5, 0.3, 0.0)])
-def test_observe_velocity_appends_the_odometry_estimate_and_changes_nothing_else(command):
+def test_observe_odometry_appends_velocity_and_distance_error_and_changes_nothing_else(command):
     kwargs = {"base_policy": "pi", "held_command": list(command), "episode_duration": 5.0}
     plain = gym.make("QuadTrotJoystick-v0", **kwargs)
-    env = gym.make("QuadTrotJoystick-v0", observe_velocity=True, **kwargs)
+    env = gym.make("QuadTrotJoystick-v0", observe_odometry=True, **kwargs)
     size = plain.observation_space.shape[0]
-    assert env.observation_space.shape == (size + 2,)
-    assert list(env.unwrapped.observation_structure)[-2:] == ["command", "velocity_estimate"]
+    assert env.observation_space.shape == (size + 4,)
+    assert list(env.unwrapped.observation_structure)[-3:] == ["command", "velocity_estimate", "distance_error"]
     base, _ = _observed(plain, 3, 450)
     seen, true = _observed(env, 3, 450)
     np.testing.assert_array_equal(seen[:, :size], base)  # the same episode, bit for bit
     assert np.all(seen[0, size:] == 0.0)  # a new episode starts standing still
+    velocity, distance = seen[1:, size : size + 2], seen[1:, size + 2 :]
     late = slice(250, None)  # after 1 s of stand-up and 1.5 s of trot
-    bias = np.abs(seen[1:][late, size:].mean(axis=0) - true[late].mean(axis=0))
+    bias = np.abs(velocity[late].mean(axis=0) - true[late].mean(axis=0))
     assert np.all(bias < 0.05), bias  # m/s, from joint encoders, gyro, IMU and contacts only
+    # the distance error integrates the estimate's error to the command from the trot's first step
+    trot = round(env.unwrapped.config.stand_duration / env.unwrapped.dt)
+    expected = np.cumsum(velocity[trot - 1 :] - command[:2], axis=0) * env.unwrapped.dt
+    np.testing.assert_allclose(distance[trot - 1 :], np.clip(expected, -1.0, 1.0), atol=1e-12)
 
 
-def test_the_vector_env_observes_the_velocity_as_its_single_envs_do():
-    kwargs = {"base_policy": "pi", "held_command": [0.3, 0.0, 0.0], "episode_duration": 2.0, "observe_velocity": True}
+def test_the_vector_env_observes_the_odometry_as_its_single_envs_do():
+    kwargs = {"base_policy": "pi", "held_command": [0.3, 0.0, 0.0], "episode_duration": 2.0, "observe_odometry": True}
     vec = gym.make_vec("QuadTrotJoystick-v0", num_envs=2, vectorization_mode="vector_entry_point", **kwargs)
     obs, _ = vec.reset(seed=8)
     for _ in range(150):
@@ -260,9 +265,9 @@ def test_the_vector_env_observes_the_velocity_as_its_single_envs_do():
         np.testing.assert_array_equal(obs[i], single[-1])
 
 
-def test_observe_velocity_must_be_a_flag():
-    with pytest.raises(ValueError, match="observe_velocity must be True or False; got 'yes'"):
-        gym.make("QuadTrot-v0", observe_velocity="yes")
+def test_observe_odometry_must_be_a_flag():
+    with pytest.raises(ValueError, match="observe_odometry must be True or False; got 'yes'"):
+        gym.make("QuadTrot-v0", observe_odometry="yes")
 
 
 # --- foot placement ------------------------------------------------------------------------
