@@ -211,6 +211,7 @@ def time_step_parts(env: gym.Env, calls: int = 20_000) -> dict[str, float]:
             p.contact,
             p.swing_f,
             p.feet,
+            p.distance,
             setup.params,
             setup.reward_scales,
             p.outcome,

@@ -59,6 +59,7 @@ class RewardScales:
     feet_clearance: float = 0.0
     feet_slip: float = 0.0
     termination: float = 0.0
+    distance_tracking: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(self, "reward_scales.", {f.name: REWARD_SCALE_BOUND for f in fields(self)}, {})

@@ -123,8 +123,11 @@ class QuadTrotEnv(MujocoEnv, EzPickle):
       contact·|v_xy,foot|²`` (foot-sphere bottoms above the slope plane, m; horizontal foot
       velocities over the control step, m/s)
     * termination: ``-1`` at a fall (not at the time limit)
+    * distance_tracking: ``exp(-‖e‖² / σ²)``, ``σ = 0.25 m``, with ``e = ∫ (v_xy - c_xy) dt`` since
+      the command last changed (the true velocity along the heading; clipped at ±1 m): paid for
+      making up the distance a push or a stumble cost, as the push frontier's mean-speed test asks
 
-    These last six are weight 0 here (the joystick task's legged terms; see
+    These last seven are weight 0 here (the joystick task's legged terms; see
     :class:`~quadtrot_env.joystick.QuadTrotJoystickEnv`). Each scaled term is in ``info["reward_<name>"]``.
 
     ## Episode end

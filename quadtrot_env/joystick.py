@@ -275,7 +275,7 @@ class QuadTrotJoystickEnv(QuadTrotEnv):
     | feet_clearance    | ``-Σ_feet abs(z_foot - h)·√‖v_xy,foot‖``                    | m·√(m/s) | 4.0    | Playground −2.0           |
     | feet_slip         | ``-Σ_feet contact·‖v_xy,foot‖²``                            | m²/s²    | 0.2    | Playground −0.1           |
     | termination       | ``-1`` at a fall (not at the time limit)                    | -        | 4.0    | Playground −1.0           |
-    | forward_velocity, lateral_drift, heading, gait | as ``QuadTrot-v0``             |          | 0      | -                         |
+    | forward_velocity, lateral_drift, heading, gait, distance_tracking | as ``QuadTrot-v0`` | | 0 | -                      |
 
     ``t_air``: a foot's time aloft before its touchdown at this step (whole steps, the touchdown's
     counted, as legged_gym counts); ``t₀ = 0.5·(Ts - τ)``, half the plan's airborne time (0.10 s

@@ -49,6 +49,7 @@ IMU_NOISE_CHUNK = 4096
 _C_STEP, _C_DELAY, _C_SPLIT = COUNTERS.index("step"), COUNTERS.index("imu_delay"), COUNTERS.index("imu_split")
 _C_READINGS, _C_NOISE_ROW = COUNTERS.index("imu_readings"), COUNTERS.index("noise_row")
 _O = {name: OUTCOME.index(name) for name in OUTCOME}
+_M_PLANAR = [MOTION.index("forward_velocity"), MOTION.index("lateral_velocity")]
 _IMU_QUAT, _IMU_GYRO = IMU_READING["quat"], IMU_READING["gyro"]
 
 
@@ -254,6 +255,9 @@ class StepPipeline:
         self.swing = np.zeros((n, C.N_LEGS), dtype=bool)  # the plan has the foot in the air (this step)
         self.swing_f = np.zeros((n, C.N_LEGS))  # the same as 1.0/0.0, for the gait reward
         self.v_command = np.zeros((n, 3))  # the command being tracked (0 while standing)
+        self.distance = np.zeros((n, 2))  # true ∫ (v - command) dt since the command changed (m)
+        self.track_distance = cfg.reward_scales.distance_tracking != 0.0  # else it stays 0, unread
+        self.distance_command = np.zeros((n, 2))  # the command that integral is against
         self.feet = np.zeros((n, C.N_LEGS, FOOT.size))
         self.air_time = np.zeros((n, C.N_LEGS))  # each foot's time aloft so far (s), 0 on the ground
         self.last_feet = np.zeros((n, C.N_LEGS, 3))  # foot-sphere centres a control step ago (m, world)
@@ -330,6 +334,7 @@ class StepPipeline:
         self.last_feet[ids] = ph.geom_xpos[ids[:, None], self.foot_geoms]
         self.air_time[ids] = 0.0
         self.feet[ids] = 0.0
+        self.distance[ids] = self.distance_command[ids] = 0.0
         self._reference_fresh[ids] = True
         self._update_split_groups()
         step_math.observe_reset(
@@ -360,6 +365,16 @@ class StepPipeline:
         if self.odometry is not None:
             self.odometry.reset(ids)
             self._observe_odometry(ids)
+
+    def _integrate_distance(self, rows: np.ndarray) -> None:
+        """The true distance error of robots ``rows`` (the ``distance_tracking`` reward's): the
+        integral of their velocity minus the command along the heading, from 0 when the command
+        changes, clipped at ±MAX_DISTANCE_ERROR as the observed one is."""
+        command = self.v_command[rows, :2]
+        kept = np.all(command == self.distance_command[rows], axis=1)[:, None]
+        error = np.where(kept, self.distance[rows], 0.0) + self.setup.dt * (self.motion[rows][:, _M_PLANAR] - command)
+        self.distance[rows] = np.clip(error, -MAX_DISTANCE_ERROR, MAX_DISTANCE_ERROR)
+        self.distance_command[rows] = command
 
     def _observe_odometry(self, rows: np.ndarray) -> None:
         """``observation`` of robots ``rows``: ``obs``, then the updated odometry (its velocity clipped)."""
@@ -465,6 +480,8 @@ class StepPipeline:
         )
         if self.odometry is not None:
             self._observe_odometry(r)
+        if self.track_distance:
+            self._integrate_distance(r)
         # once a step, every robot: the gait reward and info read it
         if not step_math.planned_swing(setup.plan_swing, self.counters, self.swing, self.swing_f):
             self.swing[:] = self.planned_swing()
@@ -483,6 +500,7 @@ class StepPipeline:
             self.contact,
             self.swing_f,
             self.feet,
+            self.distance,
             setup.params,
             setup.reward_scales,
             self.outcome,

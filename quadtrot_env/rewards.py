@@ -33,6 +33,10 @@ MIN_TRACKING_SPEED = 0.1
 MIN_TRACKING_YAW_RATE = 0.2
 """Yaw-rate command (rad/s) below which the yaw-tracking width stops shrinking (σ ≥ 0.1 rad/s)."""
 
+DISTANCE_SIGMA = 0.25
+"""Width (m) of the distance-tracking kernel: a quarter metre behind (or ahead of) the command's
+path costs 63 % of the term, about what a 60 N·s push costs a robot that only matches speed."""
+
 AIR_TIME_TARGET_FRACTION = 0.5
 """``feet_air_time``'s target as a share of the plan's airborne time per swing (``Ts - τ``): a
 touchdown after less than half the planned swing (a scuff, a stumble) costs reward, one after the
@@ -53,6 +57,7 @@ _R_GAIT = REWARD_TERMS.index("gait")
 _R_VERTICAL, _R_RP_RATE = REWARD_TERMS.index("vertical_velocity"), REWARD_TERMS.index("roll_pitch_rate")
 _R_AIR, _R_CLEARANCE = REWARD_TERMS.index("feet_air_time"), REWARD_TERMS.index("feet_clearance")
 _R_SLIP, _R_TERMINATION = REWARD_TERMS.index("feet_slip"), REWARD_TERMS.index("termination")
+_R_DISTANCE = REWARD_TERMS.index("distance_tracking")
 _M_ROLL, _M_PITCH, _M_HEADING = (MOTION.index(k) for k in ("roll", "pitch", "heading_error"))
 _M_FORWARD, _M_LATERAL, _M_HEIGHT = (MOTION.index(k) for k in ("forward_velocity", "lateral_velocity", "height_error"))
 _M_YAW_RATE, _M_VERTICAL = MOTION.index("yaw_rate"), MOTION.index("vertical_velocity")
@@ -202,6 +207,14 @@ def feet_slip(contact: np.ndarray, speed: np.ndarray) -> float:
 
 
 @njit(cache=True)
+def distance_tracking(distance: np.ndarray) -> float:
+    """``exp(-|e|² / σ²)``, ``σ = 0.25 m``, of the distance error ``e (2,)`` (m): the integral of
+    the true velocity minus the command along the heading since the command changed (clipped at
+    ±1 m), so that a robot pushed off the command's path is paid to make the distance up."""
+    return math.exp(-(distance[0] * distance[0] + distance[1] * distance[1]) / (DISTANCE_SIGMA * DISTANCE_SIGMA))
+
+
+@njit(cache=True)
 def termination(fell: bool) -> float:
     """``-1`` at the step that ends the episode in a fall (not at a truncation), else 0."""
     return -1.0 if fell else 0.0
@@ -217,6 +230,7 @@ def scaled_terms(
     contact: np.ndarray,
     swing: np.ndarray,
     feet: np.ndarray,
+    distance: np.ndarray,
     fell: bool,
     params: np.ndarray,
     scales: np.ndarray,
@@ -229,7 +243,8 @@ def scaled_terms(
     velocity in m/s, roll and pitch rates in rad/s); ``command`` the command being tracked
     (:data:`~quadtrot_env.tables.COMMAND`; 0 while standing up); ``contact`` the feet on the
     ground and ``swing`` the feet the plan has in the air (``(4,)``, 1/0); ``feet (4, FOOT)`` the
-    feet's motion (:data:`~quadtrot_env.tables.FOOT`); ``fell`` whether the step ended in a fall;
+    feet's motion (:data:`~quadtrot_env.tables.FOOT`); ``distance (2,)`` the true distance error
+    (m, :func:`distance_tracking`); ``fell`` whether the step ended in a fall;
     ``params`` the :data:`~quadtrot_env.tables.PARAMS` (air-time target, clearance height);
     ``scales`` is :func:`scale_vector` of the scales.
     """
@@ -253,6 +268,7 @@ def scaled_terms(
     out[_R_CLEARANCE] = feet_clearance(feet[:, _F_CLEARANCE], feet[:, _F_SPEED], params[_P_CLEARANCE])
     out[_R_SLIP] = feet_slip(contact, feet[:, _F_SPEED])
     out[_R_TERMINATION] = termination(fell)
+    out[_R_DISTANCE] = distance_tracking(distance)
     total = 0.0
     for k in range(out.shape[0]):
         out[k] *= scales[k]
@@ -271,6 +287,7 @@ def reward_terms(
     contact: np.ndarray,
     swing: np.ndarray,
     feet: np.ndarray,
+    distance: np.ndarray,
     params: np.ndarray,
     scales: np.ndarray,
     outcome: np.ndarray,
@@ -279,14 +296,14 @@ def reward_terms(
     reward: np.ndarray,
 ) -> None:
     """:func:`scaled_terms` for each listed robot (arrays ``(n, ...)``, ``v_command (n, 3)``; ``actuator_force (n, nu)``
-    read at ``actuators``; ``contact``, ``swing (n, 4)``; ``feet (n, 4, FOOT)``; the fall from ``outcome``), into
+    read at ``actuators``; ``contact``, ``swing (n, 4)``; ``feet (n, 4, FOOT)``; ``distance (n, 2)``; the fall from ``outcome``), into
     ``terms (n, R)`` and ``reward (n,)``; every term is 0 after a physics divergence."""
     force = np.empty(actuators.shape[0])
     for r in rows:
         for j in range(actuators.shape[0]):
             force[j] = actuator_force[r, actuators[j]]
         total = scaled_terms(
-            motion[r], v_command[r], a[r], last_action[r], force, contact[r], swing[r], feet[r],
+            motion[r], v_command[r], a[r], last_action[r], force, contact[r], swing[r], feet[r], distance[r],
             outcome[r, _O_FELL] != 0, params, scales, terms[r],
         )  # fmt: skip
         if outcome[r, _O_ERROR]:

@@ -34,7 +34,8 @@ def _documented_terms(
     roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, a, a_prev, tau, contact, swing, feet
 ) -> dict[str, float]:
     """``feet``: the base's ``v_z``, ``ω_x``, ``ω_y`` and per foot (lists of 4) ``clearance``,
-    ``speed``, ``first_contact``, ``air_time``, plus ``target``, ``height`` and ``fell``."""
+    ``speed``, ``first_contact``, ``air_time``, plus ``target``, ``height``, ``fell`` and the
+    distance error ``distance`` (m, forward and lateral)."""
     c_fwd, c_lat, c_yaw = cmd
     f = feet
     moving = any(c != 0.0 for c in cmd)
@@ -63,6 +64,7 @@ def _documented_terms(
         ),
         "feet_slip": -sum(v**2 for v, c in zip(f["speed"], contact, strict=True) if c > 0.5),
         "termination": -1.0 if f["fell"] else 0.0,
+        "distance_tracking": math.exp(-(f["distance"][0] ** 2 + f["distance"][1] ** 2) / 0.25**2),
     }
 
 
@@ -107,6 +109,7 @@ def test_each_term_is_its_formula_on_hand_made_states(roll, pitch, heading, v_fw
         "target": 0.1,
         "height": 0.04,
         "fell": fell,
+        "distance": list(rng.normal(0, 0.3, 2)),
     }
     motion = np.zeros(MOTION.size)
     for name, value in zip(
@@ -122,7 +125,15 @@ def test_each_term_is_its_formula_on_hand_made_states(roll, pitch, heading, v_fw
     out = np.empty(len(REWARD_TERMS.names))
     args = (a, a_prev, tau, contact, swing)
     total = rewards.scaled_terms(
-        motion, np.array(cmd), *args, _feet_array(feet), fell, _params(0.1, 0.04), rewards.scale_vector(scales), out
+        motion,
+        np.array(cmd),
+        *args,
+        _feet_array(feet),
+        np.array(feet["distance"]),
+        fell,
+        _params(0.1, 0.04),
+        rewards.scale_vector(scales),
+        out,
     )
     expected = _documented_terms(roll, pitch, heading, v_fwd, v_lat, dz, yaw_rate, cmd, *args, feet)
     for name in REWARD_TERMS.names:
@@ -160,7 +171,7 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
     radius, dt, slope = u.model.geom_size[geoms, 0], u.dt, math.tan(math.radians(cfg.slope_deg))
     last_feet, aloft = u.data.geom_xpos[geoms].copy(), np.zeros(4)  # aloft: time in the air so far
     target = 0.5 * u.gait.air_duration  # the documented air-time target: half the planned swing
-    touchdowns = 0
+    touchdowns, distance, last_cmd = 0, np.zeros(2), (0.0, 0.0)
     for k in range(160):
         a = rng.uniform(-0.3, 0.3, 12)
         _, reward, terminated, truncated, info = env.step(a)
@@ -173,6 +184,9 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
         v_fwd, v_lat = c * d.qvel[0] + s * d.qvel[1], -s * d.qvel[0] + c * d.qvel[1]
         forward = u.gait.speed if cfg.forward_speed is None else cfg.forward_speed
         cmd = (forward, cfg.lateral_speed, cfg.yaw_rate) if trotting else (0.0, 0.0, 0.0)
+        if cmd[:2] != last_cmd:  # the distance error starts over with each command
+            distance, last_cmd = np.zeros(2), cmd[:2]
+        distance = np.clip(distance + dt * (np.array([v_fwd, v_lat]) - cmd[:2]), -1.0, 1.0)
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, d.qpos[3:7])
         yaw_rate = float(R.reshape(3, 3)[2] @ d.qvel[3:6])  # free-joint ω is in the body frame
@@ -192,6 +206,7 @@ def test_the_env_rewards_its_true_state_by_the_formulas(kwargs):
             "target": target,
             "height": cfg.step_height,
             "fell": False,
+            "distance": list(distance),
         }
         touchdowns += int(landed.sum()) if trotting else 0
         aloft = np.where(contact > 0.5, 0.0, aloft + dt)

@@ -72,6 +72,7 @@ def test_compiled_kernels_match_their_python_source():
             (rng.uniform(size=4) > 0.5).astype(float),
             (rng.uniform(size=4) > 0.5).astype(float),
             np.c_[rng.uniform(-0.01, 0.06, 4), rng.uniform(0, 1, 4), [1.0, 0.0, 0.0, 1.0], [0.3, 0.0, 0.0, 0.05]],
+            rng.normal(size=2) * 0.3,
             bool(rng.uniform() > 0.5),
             params,
         )
@@ -124,6 +125,7 @@ def test_reward_terms_come_out_in_named_order():
     command = np.array([0.1, 0.05, -0.3])
     clearance, speed = rng.uniform(-0.01, 0.06, 4), rng.uniform(0, 1, 4)
     first, air = np.array([1.0, 0.0, 0.0, 1.0]), np.array([0.3, 0.0, 0.0, 0.05])
+    distance = np.array([0.2, -0.1])
     feet = np.zeros((4, FOOT.size))
     for name, column in (("clearance", clearance), ("speed", speed), ("first_contact", first), ("air_time", air)):
         feet[:, FOOT.index(name)] = column
@@ -146,13 +148,16 @@ def test_reward_terms_come_out_in_named_order():
         "feet_clearance": rewards.feet_clearance(clearance, speed, 0.04),
         "feet_slip": rewards.feet_slip(contact, speed),
         "termination": rewards.termination(True),
+        "distance_tracking": rewards.distance_tracking(distance),
     }
     assert set(expected) == set(rewards.TERM_NAMES) == set(REWARD_TERMS)
     scales = np.arange(1.0, 1.0 + len(rewards.TERM_NAMES))
     out = np.empty(len(rewards.TERM_NAMES))
     params = np.zeros(PARAMS.size)
     params[PARAMS["air_time_target"]], params[PARAMS["clearance_height"]] = 0.1, 0.04
-    total = rewards.scaled_terms(motion, command, a, a_prev, tau, contact, swing, feet, True, params, scales, out)
+    total = rewards.scaled_terms(
+        motion, command, a, a_prev, tau, contact, swing, feet, distance, True, params, scales, out
+    )
     for k, name in enumerate(rewards.TERM_NAMES):
         assert out[REWARD_TERMS.index(name)] == out[k] == pytest.approx(scales[k] * expected[name], rel=1e-12), name
     assert total == pytest.approx(out.sum(), rel=1e-12)
