@@ -51,10 +51,11 @@ import re
 import shlex
 import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import controllers  # noqa: F401  (registers base_policy="pi" for the envs built here)
 from quadtrot_env.agents import (
@@ -79,6 +80,9 @@ from quadtrot_env.run_plan import (
 )
 from quadtrot_env.sweep import RUN_DIR_PREFIX, parse_seeds, run_sweep
 from quadtrot_env.train_eval import EVAL_FILE, eval_seeds, make_eval_callback
+
+if TYPE_CHECKING:
+    from quadtrot_env.layout import Layout
 
 CHECKPOINTS = "checkpoints"
 CHECKPOINT_PREFIX = "model"
@@ -194,7 +198,11 @@ def main(argv: list[str] | None = None) -> Path:
             plan = replace(plan, env_kwargs={**plan.env_kwargs, **args.stage_env_kwargs})
             _check_env_kwargs(plan.env_id, plan.env_kwargs)
         if branch is not None:
-            branch_from_agent(branch)
+            widening = _observation_change(branch, plan)  # refused before anything moves
+            with tempfile.TemporaryDirectory() as folder:
+                if widening is not None:  # widened to the side first: a failure leaves the run as it was
+                    branch = replace(branch, source=_widened(branch, plan, *widening, Path(folder)))
+                branch_from_agent(branch)
     else:
         plan = RunPlan.from_args(args)
         _check_env_kwargs(plan.env_id, plan.env_kwargs)  # a clear error now, not one from a worker process
@@ -336,6 +344,40 @@ def branch_from_agent(branch: BranchPoint) -> None:
         (run_dir / STAGES_FILE).write_text(json.dumps(branch.stages, indent=2) + "\n")
     (run_dir / ENV_KWARGS_FILE).write_text(json.dumps(branch.stages[-1]["env_kwargs"], indent=2) + "\n")
     print(f"branched {run_dir} at its agent's {steps} env steps; what came later is in {aside}")
+
+
+def _observation_change(branch: BranchPoint, plan: RunPlan) -> tuple[Layout, Layout] | None:
+    """``(old, new)`` observation layouts where the branch's stage observes more than its agent did
+    (an error where it is not the old observation with fields appended), else ``None``."""
+    from quadtrot_env.observation import observation_layout
+    from quadtrot_env.widen import check_prefix
+
+    old = observation_layout(bool(branch.stages[-1]["env_kwargs"].get("observe_odometry", False)))
+    new = observation_layout(bool(plan.env_kwargs.get("observe_odometry", False)))
+    if old.sizes == new.sizes:
+        return None
+    try:
+        check_prefix(old, new)
+    except ValueError as exc:
+        raise SystemExit(f"--from-agent {branch.run_dir}: {exc}") from None
+    return old, new
+
+
+def _widened(branch: BranchPoint, plan: RunPlan, old: Layout, new: Layout, folder: Path) -> Path:
+    """A copy in ``folder`` of the branch's agent widened for the stage's observation
+    (:mod:`quadtrot_env.widen`), its new fields measured in an env of its own (the run's env keeps
+    its seeding)."""
+    from quadtrot_env.widen import widen_checkpoint
+
+    for name in (MODEL_FILE, VECNORMALIZE_FILE):
+        shutil.copyfile(branch.source / name, folder / name)
+    venv = _make_venv(plan)
+    try:
+        widen_checkpoint(folder / MODEL_FILE, folder / VECNORMALIZE_FILE, venv)
+    finally:
+        venv.close()
+    print(f"widened the agent at {branch.steps} env steps from {old.size} to {new.size} observations")
+    return folder
 
 
 def record_stage(run_dir: Path, env_kwargs: dict[str, Any], at_steps: int) -> None:

@@ -72,6 +72,7 @@ MODULE_LAYER: dict[str, str] = {
             "sweep",
             "train",
             "train_eval",
+            "widen",
             "zoo",
         ),
         "application",

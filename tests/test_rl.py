@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -215,6 +216,25 @@ def test_a_joystick_run_trains_evaluates_on_tracking_and_loads_into_its_own_env(
     assert '"env_id": "QuadTrotJoystick-v0"' in capsys.readouterr().out
 
 
+def test_an_agent_that_observes_odometry_trains_and_keeps_its_observation_in_the_benchmark(tmp_path, capsys):
+    """``observe_odometry`` is the agent's own: the benchmark accepts its 57 observations and makes
+    every cell's env with it, and ``quadtrot evaluate`` runs it."""
+    from quadtrot_env.benchmark import policies as specs
+
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO.replace("QuadTrot-v0:", "QuadTrotJoystick-v0:"))
+    args = ["--env-id", "QuadTrotJoystick-v0", "--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress"]
+    args += ["--eval-freq", "256", "--eval-episodes", "1", "--timesteps", "256"]
+    kwargs = {"episode_duration": 1.0, "base_policy": "pi", "observe_odometry": True}
+    run = train_main([*args, "--env-kwargs", json.dumps(kwargs)])
+    assert load_agent(run).model.observation_space.shape == (57,)
+    spec = specs.resolve(str(run))
+    assert specs._own_settings(spec)["observe_odometry"] is True
+    capsys.readouterr()
+    assert main(["evaluate", "--policy", str(run), "--episodes", "1"]) == 0
+    assert '"env_id": "QuadTrotJoystick-v0"' in capsys.readouterr().out
+
+
 def test_tracking_score_reads_the_commands_of_the_episode():
     from controllers import FootPlacementPI, OpenLoopTrot
     from quadtrot_env.train_eval import tracking_score
@@ -354,6 +374,54 @@ def test_from_agent_branches_a_shipped_run_at_its_agent_and_sets_the_rest_aside(
     assert (second / f"resumed_{at}_steps").is_dir() and (aside / "checkpoints").is_dir()
     assert read_stages(seed)[-1] == {"from_env_steps": at, "env_kwargs": {"episode_duration": 0.75}}
     assert ship_agents.trained(seed)["env_steps"] == at + 128 + 256 + (512 - at)
+
+
+def test_from_agent_into_a_wider_observation_widens_the_agent_which_acts_as_before(tmp_path):
+    """A stage that turns ``observe_odometry`` on widens the branch's agent: zero weights and Adam
+    moments for the new inputs (the same actions on the old fields), the new fields' statistics
+    measured on its rollouts; the branch trains and its agent loads with 57 observations."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    from quadtrot_env.agents import read_vecnormalize
+    from quadtrot_env.observation import OBSERVATION, observation_layout
+    from quadtrot_env.sb3 import BatchVecEnv
+    from quadtrot_env.widen import check_prefix, widen_checkpoint
+
+    seed = _shipped_tiny_run(tmp_path, checkpoint_freq=256)
+    wide = tmp_path / "wide"
+    wide.mkdir()
+    trained = seed / "checkpoints"  # the run's newest checkpoint: Adam has moments by then
+    shutil.copyfile(trained / "model_512_steps.zip", wide / "model.zip")
+    shutil.copyfile(trained / "model_vecnormalize_512_steps.pkl", wide / "vecnormalize.pkl")
+    venv = BatchVecEnv(4, {"episode_duration": 1.0, "observe_odometry": True})
+    venv.seed(3)
+    widen_checkpoint(wide / "model.zip", wide / "vecnormalize.pkl", venv, warmup_steps=20)
+    old, new = PPO.load(trained / "model_512_steps.zip", device="cpu"), PPO.load(wide / "model.zip", device="cpu")
+    old_norm = read_vecnormalize(trained / "model_vecnormalize_512_steps.pkl")
+    new_norm = read_vecnormalize(wide / "vecnormalize.pkl")
+    assert new.observation_space.shape == (57,) and new_norm.obs_rms.mean.shape == (57,)
+    np.testing.assert_array_equal(new_norm.obs_rms.mean[:53], old_norm.obs_rms.mean)
+    assert np.all(new_norm.obs_rms.var[53:] != 1.0)  # measured, not left at their initial (0, 1)
+    obs = venv.reset()
+    for _ in range(10):
+        a_old, _ = old.predict(old_norm.normalize_obs(obs[:, :53]), deterministic=True)
+        a_new, _ = new.predict(new_norm.normalize_obs(obs), deterministic=True)
+        np.testing.assert_allclose(a_new, a_old, rtol=0, atol=1e-6)
+        obs, _, _, _ = venv.step(a_new)
+    venv.close()
+    _, params, _ = load_from_zip_file(wide / "model.zip", device="cpu")
+    first = params["policy"]["mlp_extractor.policy_net.0.weight"]
+    assert first.shape[1] == 57 and not first[:, 53:].any()
+    moments = params["policy.optimizer"]["state"][1]  # the state of parameter 1, that weight
+    assert moments["exp_avg"].shape == first.shape and not moments["exp_avg_sq"][:, 53:].any()
+    with pytest.raises(ValueError, match="the new observation must be the old one with fields appended"):
+        check_prefix(observation_layout(True), OBSERVATION)
+
+    at = json.loads((seed / "eval.json").read_text())["env_steps"]
+    stage = ["--stage-env-kwargs", '{"observe_odometry": true}']
+    train_main(["--resume", str(seed), "--from-agent", "--timesteps", str(at + 256), *stage, "--no-progress"])
+    assert load_agent(seed / "final").model.observation_space.shape == (57,)
 
 
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():

@@ -38,8 +38,9 @@ import numpy as np
 
 LADDER = ("open-loop", "pi", "foot-placement")
 """The classical ladder, easiest first, by CLI name."""
-AGENT_OWN_KNOBS = ("base_policy", "reward_scales", "frame_skip", "max_foot_offset")
-"""The agent's training settings kept under every cell (what it acts through); the cell sets the rest."""
+AGENT_OWN_KNOBS = ("base_policy", "reward_scales", "frame_skip", "max_foot_offset", "observe_odometry")
+"""The agent's training settings kept under every cell (what it acts through and observes); the cell
+sets the rest."""
 KINDS = ("classical", "agent", "onnx", "factory")
 
 
@@ -151,9 +152,15 @@ def _agent(target: str) -> Any:
     return load_agent(target)
 
 
+def _observation_size(env_kwargs: dict[str, Any]) -> int:
+    """The observation size of the env an agent (or its export) was trained in."""
+    from quadtrot_env.observation import observation_layout
+
+    return observation_layout(bool(env_kwargs.get("observe_odometry", False))).size
+
+
 def _check_agent(spec: PolicySpec) -> None:
     from quadtrot_env.agents import AGENT_ENV_IDS, missing_rl_extra
-    from quadtrot_env.observation import OBS_SIZE
 
     missing = missing_rl_extra()
     if missing:
@@ -163,10 +170,11 @@ def _check_agent(spec: PolicySpec) -> None:
         raise ValueError(f"policy {spec.target!r}: an agent for {agent.env_id!r}; the benchmark runs {AGENT_ENV_IDS}")
     obs = getattr(agent.model, "observation_space", None)
     act = getattr(agent.model, "action_space", None)
-    if getattr(obs, "shape", None) != (OBS_SIZE,) or getattr(act, "shape", None) != (12,):
+    size = _observation_size(agent.env_kwargs)
+    if getattr(obs, "shape", None) != (size,) or getattr(act, "shape", None) != (12,):
         raise ValueError(
             f"policy {spec.target!r}: an agent for another env (observations {getattr(obs, 'shape', None)}, "
-            f"actions {getattr(act, 'shape', None)}; QuadTrot-v0 has ({OBS_SIZE},) and (12,))"
+            f"actions {getattr(act, 'shape', None)}; its env kwargs give ({size},) and (12,))"
         )
 
 
@@ -179,7 +187,6 @@ def _onnx(target: str) -> Any:
 
 def _check_onnx(spec: PolicySpec) -> None:
     from quadtrot_env.agents import AGENT_ENV_IDS
-    from quadtrot_env.observation import OBS_SIZE
 
     try:
         policy = _onnx(spec.target)
@@ -187,9 +194,9 @@ def _check_onnx(spec: PolicySpec) -> None:
         raise ValueError(f"policy {spec.target!r}: {exc}") from None
     if policy.env_id not in AGENT_ENV_IDS:
         raise ValueError(f"policy {spec.target!r}: exported for {policy.env_id!r}; the benchmark runs {AGENT_ENV_IDS}")
-    shape = policy.session.get_inputs()[0].shape
-    if shape[-1] != OBS_SIZE:
-        raise ValueError(f"policy {spec.target!r}: observations of {shape[-1]}; QuadTrot-v0 has {OBS_SIZE}")
+    shape, size = policy.session.get_inputs()[0].shape, _observation_size(policy.env_kwargs)
+    if shape[-1] != size:
+        raise ValueError(f"policy {spec.target!r}: observations of {shape[-1]}; its env kwargs give {size}")
 
 
 def _own_settings(spec: PolicySpec) -> dict[str, Any]:
