@@ -23,8 +23,9 @@ DESCRIPTION = (
     "checkpoints, held-out evaluation against the classical reference, and --resume."
 )
 """``quadtrot train --help``'s description."""
-RUN_KEYS = ("n_envs", "n_timesteps", "env_kwargs")
-"""Entries of a hyperparams.yml that describe the run rather than the algorithm's constructor."""
+RUN_KEYS = ("n_envs", "n_timesteps", "env_kwargs", "stagger_starts")
+"""Entries of a hyperparams.yml that describe the run rather than the algorithm's constructor
+(``stagger_starts``: :class:`~quadtrot_env.sb3.BatchVecEnv`'s, off where absent)."""
 VEC_BACKENDS = ("auto", "batch", "subproc")
 """``--vec`` choices; ``batch`` is the default, the faster (``benchmarks/bench_training.py``), and
 ``auto`` a name for it (runs started with it resume)."""
@@ -190,6 +191,7 @@ class RunPlan:
         total = round_total(args.algo, raw, n_envs, asked)
         env_kwargs = {**(raw.get("env_kwargs") or {}), **args.env_kwargs}
         hp = {**raw, "n_envs": n_envs, "n_timesteps": total}
+        _check_stagger(hp, args.vec)
         return cls(args.algo, args.seed, n_envs, total, hp, env_kwargs, *_freqs(args), vec=args.vec, env_id=args.env_id)
 
     @classmethod
@@ -221,6 +223,11 @@ class RunPlan:
         return hp
 
     @property
+    def stagger_starts(self) -> bool:
+        """Whether the batch cuts each robot's first episode at a random step (``BatchVecEnv``)."""
+        return bool(self.hyperparams.get("stagger_starts", False))
+
+    @property
     def policy(self) -> str:
         return str(self.hyperparams.get("policy", "MlpPolicy"))
 
@@ -229,6 +236,15 @@ class RunPlan:
         """VecNormalize's arguments, or ``None`` without normalisation."""
         value = parse_hyperparams(self.hyperparams, HYPERPARAMS_FILE).get("normalize", False)
         return (value if isinstance(value, dict) else {}) if value else None
+
+
+def _check_stagger(hyperparams: dict[str, Any], vec: str) -> None:
+    """``stagger_starts`` is a bool, and only the batch (which resets one robot alone) has it."""
+    value = hyperparams.get("stagger_starts", False)
+    if not isinstance(value, bool):
+        raise SystemExit(f"--hyperparams: stagger_starts must be true or false; got {value!r}")
+    if value and vec == "subproc":
+        raise SystemExit("--hyperparams: stagger_starts needs --vec batch (SB3's SubprocVecEnv cannot reset one env)")
 
 
 def round_total(algo: str, hyperparams: dict[str, Any], n_envs: int, asked: int) -> int:

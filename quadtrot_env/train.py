@@ -435,7 +435,8 @@ def _make_venv(plan: RunPlan) -> Any:
     if plan.backend == "batch":
         from quadtrot_env.sb3 import BatchVecEnv
 
-        venv = VecMonitor(BatchVecEnv(plan.n_envs, plan.env_kwargs, env_id=plan.env_id))
+        batch = BatchVecEnv(plan.n_envs, plan.env_kwargs, env_id=plan.env_id, stagger_starts=plan.stagger_starts)
+        venv = VecMonitor(batch)
         venv.seed(plan.seed)
         return venv
     vec_cls = SubprocVecEnv if plan.n_envs > 1 else DummyVecEnv

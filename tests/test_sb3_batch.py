@@ -156,3 +156,90 @@ def test_step_timer_adds_up_the_wrapped_steps_and_changes_nothing():
     outer.step(np.zeros((2, 12), np.float32))
     assert outer.steps == outer.venv.venv.steps == 1 and outer.step_s >= outer.venv.venv.step_s > 0
     outer.close()
+
+
+def _episode_lengths(batch: BatchVecEnv, steps: int) -> tuple[list[list[int]], list[np.ndarray]]:
+    """Per robot, the lengths of the episodes it ended in ``steps`` zero-action steps, and every
+    step's observations."""
+    lengths: list[list[int]] = [[] for _ in range(batch.num_envs)]
+    age = np.zeros(batch.num_envs, dtype=int)
+    seen = [batch.reset()]
+    for _ in range(steps):
+        obs, _, dones, infos = batch.step(np.zeros((batch.num_envs, 12), np.float32))
+        age += 1
+        for i in np.flatnonzero(dones):
+            assert infos[i]["TimeLimit.truncated"] and infos[i]["terminal_observation"].shape == obs[i].shape
+            lengths[i].append(int(age[i]))
+            age[i] = 0
+        seen.append(obs)
+    return lengths, seen
+
+
+def test_stagger_starts_cuts_each_first_episode_once_at_a_seeded_step_and_changes_nothing_before():
+    kwargs = {"episode_duration": 0.4}
+    plain = BatchVecEnv(8, kwargs)
+    full = plain.venv.max_episode_steps
+    runs = []
+    for _ in range(2):
+        staggered = BatchVecEnv(8, kwargs, stagger_starts=True)
+        staggered.seed(3)
+        runs.append(_episode_lengths(staggered, 3 * full))
+        staggered.close()
+    plain.seed(3)
+    plain_lengths, plain_seen = _episode_lengths(plain, 3 * full)
+    (lengths, seen), (lengths_again, seen_again) = runs
+    assert lengths == lengths_again and all(np.array_equal(a, b) for a, b in zip(seen, seen_again, strict=True))
+    assert all(p == [full, full, full] for p in plain_lengths)
+    first = [robot[0] for robot in lengths]
+    assert all(1 <= n <= full for n in first) and len(set(first)) >= 4  # spread over the episode
+    assert all(robot[1:] and set(robot[1:]) == {full} for robot in lengths)  # later episodes are whole
+    for i, cut in enumerate(first):  # up to its cut a robot walks the plain env's episode, bit for bit
+        np.testing.assert_array_equal(np.array([s[i] for s in seen[:cut]]), np.array([s[i] for s in plain_seen[:cut]]))
+    plain.close()
+
+
+@pytest.mark.parametrize(
+    ("value", "vec", "message"),
+    [("1", "batch", "stagger_starts must be true or false; got 1"), ("true", "subproc", "needs --vec batch")],
+)
+def test_a_run_refuses_a_stagger_starts_it_cannot_honour(tmp_path, value, vec, message):
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO + f"  stagger_starts: {value}\n")
+    with pytest.raises(SystemExit, match=message):
+        train_main(["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--vec", vec])
+    assert not any(p.is_dir() for p in tmp_path.iterdir())  # refused before a run folder was made
+
+
+def test_train_with_stagger_starts_records_it_and_cuts_the_first_episodes(tmp_path):
+    hp = tmp_path / "ppo.yml"
+    hp.write_text(TINY_PPO + "  stagger_starts: true\n")
+    args = ["--hyperparams", str(hp), "--out", str(tmp_path), "--no-progress", "--eval-freq", "0"]
+    run = train_main([*args, "--env-kwargs", json.dumps({"episode_duration": 0.64})])
+    assert "stagger_starts: true" in (run / "hyperparams.yml").read_text()
+    rows = (run / "progress.csv").read_text().splitlines()
+    header, first = rows[0].split(","), rows[1].split(",")
+    length = float(first[header.index("rollout/ep_len_mean")])
+    assert 0 < length < 64  # the first episodes end before the 0.64 s (64 steps) they would run
+
+
+def test_kl_spikes_places_rollouts_on_the_synchronised_episodes_and_counts_the_spikes(tmp_path):
+    from benchmarks import kl_spikes
+
+    # 2,000-step episodes, a 100-step stand-up, 32-step rollouts: rollouts 0-3 and the one over
+    # the episode's end (62: steps 1,984-2,015) are at a stand-up; 4 (128-159) and 61 are not
+    assert [kl_spikes.at_stand_up(k, 32, 2000, 100) for k in (0, 3, 4, 61, 62, 63)] == [1, 1, 0, 0, 1, 1]
+    seed = tmp_path / "method" / "seed_1"
+    (seed / "resumed_64_steps").mkdir(parents=True)
+    (seed / "env_id.txt").write_text("QuadTrot-v0\n")
+    (seed / "env_kwargs.json").write_text(json.dumps({"episode_duration": 0.64}))  # 64 steps, stand-up 100
+    (seed / "hyperparams.yml").write_text(TINY_PPO)
+    rows = "time/total_timesteps,train/approx_kl\n4,\n8,2.0\n12,0.01\n"  # first row: no update yet
+    for part in (seed, seed / "resumed_64_steps"):
+        (part / "progress.csv").write_text(rows)
+    counts = kl_spikes.count(tmp_path, threshold=1.0)
+    # a stand-up longer than the episode: every rollout is at one
+    assert counts == {"method": {"updates": 4, "at_stand_up": 4, "spikes": 2, "spikes_at_stand_up": 2}}
+    (seed / "env_kwargs.json").write_text(json.dumps({"episode_duration": 3.2, "stand_duration": 0.32}))
+    (seed / "progress.csv").write_text("train/approx_kl\n0.5\n3.0\n")  # rollout 1 (32-63) is past the stand-up
+    counts = kl_spikes.count(tmp_path, threshold=1.0)["method"]
+    assert counts == {"updates": 4, "at_stand_up": 2, "spikes": 2, "spikes_at_stand_up": 1}
