@@ -13,8 +13,9 @@ of the part. A rollout is *at a stand-up* when it overlaps the first ``stand_dur
 episode (the episode length and stand-up from the run's env kwargs, the rollout length from its
 ``hyperparams.yml``). Reported: the updates with ``approx_kl`` above ``--threshold`` (SB3's
 estimate; PPO's usual early-stopping target is 0.01-0.05), at stand-ups and elsewhere, against
-the share of rollouts that are at a stand-up. ``BatchVecEnv(stagger_starts=True)`` spreads the
-robots over their episodes, as legged_gym does.
+the share of rollouts that are at a stand-up, and how many of them are at a part's first stand-up.
+``BatchVecEnv(stagger_starts=True)`` spreads the robots over their episodes after that first one,
+as legged_gym does; the first rollout of a start or ``--resume`` still holds every robot's stand-up.
 
 Writes ``benchmarks/results/kl_spikes.{json,md}``.
 """
@@ -38,6 +39,9 @@ from quadtrot_env.zoo import load_yaml
 
 AGENT_ROOT = Path(__file__).resolve().parent / "agents"
 NAME = "kl_spikes"
+KEYS = ("updates", "at_stand_up", "spikes", "spikes_at_stand_up", "spikes_at_first_stand_up")
+"""What :func:`count` counts per method; the last is the spikes on the rollouts of a log part's
+first stand-up, which every start and ``--resume`` has, staggered or not."""
 
 
 def run_shape(seed_dir: Path) -> tuple[int, int, int] | None:
@@ -72,9 +76,7 @@ def count(agents: Path, threshold: float) -> dict[str, Any]:
         shape = run_shape(seed_dir)
         if shape is None:
             continue
-        c = methods.setdefault(
-            seed_dir.parent.name, dict.fromkeys(("updates", "at_stand_up", "spikes", "spikes_at_stand_up"), 0)
-        )
+        c = methods.setdefault(seed_dir.parent.name, dict.fromkeys(KEYS, 0))
         for part in sorted(seed_dir.glob("**/progress.csv")):
             for k, kl in enumerate(part_kls(part)):
                 here = at_stand_up(k, *shape)
@@ -82,6 +84,7 @@ def count(agents: Path, threshold: float) -> dict[str, Any]:
                 c["at_stand_up"] += here
                 c["spikes"] += kl > threshold
                 c["spikes_at_stand_up"] += here and kl > threshold
+                c["spikes_at_first_stand_up"] += k * shape[0] < shape[2] and kl > threshold
     return {name: c for name, c in methods.items() if c["updates"]}  # a method whose logs have no updates
 
 
@@ -93,12 +96,15 @@ def markdown(result: dict[str, Any]) -> list[str]:
         f"`train/approx_kl` > {result['threshold']:g}; a rollout is at a stand-up when it overlaps the first "
         "`stand_duration` of the robots' synchronised episodes (module doc).",
         "",
-        "| method | updates | rollouts at a stand-up | spikes | spikes at a stand-up |",
-        "|---|---|---|---|---|",
+        "| method | updates | rollouts at a stand-up | spikes | spikes at a stand-up | of them at a part's first |",
+        "|---|---|---|---|---|---|",
     ]
     for name, c in result["methods"].items():
         share = c["at_stand_up"] / max(c["updates"], 1)
-        lines.append(f"| {name} | {c['updates']:,} | {share:.1%} | {c['spikes']} | {c['spikes_at_stand_up']} |")
+        lines.append(
+            f"| {name} | {c['updates']:,} | {share:.1%} | {c['spikes']} | {c['spikes_at_stand_up']} | "
+            f"{c['spikes_at_first_stand_up']} |"
+        )
     return lines
 
 

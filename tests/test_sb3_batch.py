@@ -238,8 +238,16 @@ def test_kl_spikes_places_rollouts_on_the_synchronised_episodes_and_counts_the_s
         (part / "progress.csv").write_text(rows)
     counts = kl_spikes.count(tmp_path, threshold=1.0)
     # a stand-up longer than the episode: every rollout is at one
-    assert counts == {"method": {"updates": 4, "at_stand_up": 4, "spikes": 2, "spikes_at_stand_up": 2}}
+    assert counts == {
+        "method": {"updates": 4, "at_stand_up": 4, "spikes": 2, "spikes_at_stand_up": 2, "spikes_at_first_stand_up": 2}
+    }
     (seed / "env_kwargs.json").write_text(json.dumps({"episode_duration": 3.2, "stand_duration": 0.32}))
     (seed / "progress.csv").write_text("train/approx_kl\n0.5\n3.0\n")  # rollout 1 (32-63) is past the stand-up
     counts = kl_spikes.count(tmp_path, threshold=1.0)["method"]
-    assert counts == {"updates": 4, "at_stand_up": 2, "spikes": 2, "spikes_at_stand_up": 1}
+    assert counts == {
+        "updates": 4,
+        "at_stand_up": 2,
+        "spikes": 2,
+        "spikes_at_stand_up": 1,
+        "spikes_at_first_stand_up": 1,
+    }
