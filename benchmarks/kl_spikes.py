@@ -1,6 +1,6 @@
 """Where PPO's oversized updates happen in the shipped agents' training: at the robots' stand-up.
 
-Usage: python -m benchmarks.kl_spikes [--agents benchmarks/agents] [--threshold 1.0]
+Usage: python -m benchmarks.kl_spikes [--agents benchmarks/agents] [--pattern '*/seed_*'] [--threshold 1.0]
 
 Every PPO run of the native batch starts all its robots at once, at each start and each
 ``--resume``, and they stay in step: an episode ends for all of them at the same control step
@@ -11,7 +11,9 @@ with all robots reset, and its ``k``-th logged ``train/approx_kl`` is the update
 (SB3 logs an update at the next rollout's dump), which covers control steps ``[k·n, (k + 1)·n)``
 of the part. A rollout is *at a stand-up* when it overlaps the first ``stand_duration`` of an
 episode (the episode length and stand-up from the run's env kwargs, the rollout length from its
-``hyperparams.yml``). Reported: the updates with ``approx_kl`` above ``--threshold`` (SB3's
+``hyperparams.yml``); in a run with ``stagger_starts`` only the first stand-up of a part is
+shared. ``--agents DIR --pattern '*/*'`` reads any run folders, one method per folder above them.
+Reported: the updates with ``approx_kl`` above ``--threshold`` (SB3's
 estimate; PPO's usual early-stopping target is 0.01-0.05), at stand-ups and elsewhere, against
 the share of rollouts that are at a stand-up, and how many of them are at a part's first stand-up.
 ``BatchVecEnv(stagger_starts=True)`` spreads the robots over their episodes after that first one,
@@ -44,21 +46,30 @@ KEYS = ("updates", "at_stand_up", "spikes", "spikes_at_stand_up", "spikes_at_fir
 first stand-up, which every start and ``--resume`` has, staggered or not."""
 
 
-def run_shape(seed_dir: Path) -> tuple[int, int, int] | None:
-    """``(n_steps, episode_steps, stand_steps)`` of a shipped PPO seed, ``None`` for another algorithm."""
+def run_shape(seed_dir: Path) -> tuple[int, int, int, bool] | None:
+    """``(n_steps, episode_steps, stand_steps, stagger_starts)`` of a PPO run folder, ``None`` for
+    another algorithm."""
     env_id = (seed_dir / ENV_ID_FILE).read_text().strip()
     (hyperparams,) = load_yaml(seed_dir / HYPERPARAMS_FILE).values()
-    if "n_steps" not in hyperparams or hyperparams.get("stagger_starts", False):
+    if "n_steps" not in hyperparams:
         return None
     env = gym.make(env_id, **json.loads((seed_dir / ENV_KWARGS_FILE).read_text()))
     config, dt = env.unwrapped.config, env.unwrapped.dt
     env.close()
     episode = math.ceil(config.episode_duration / dt - 1e-6)
-    return int(hyperparams["n_steps"]), episode, round(config.stand_duration / dt)
+    return (
+        int(hyperparams["n_steps"]),
+        episode,
+        round(config.stand_duration / dt),
+        bool(hyperparams.get("stagger_starts")),
+    )
 
 
-def at_stand_up(k: int, n_steps: int, episode: int, stand: int) -> bool:
-    """Whether rollout ``k`` of a part (control steps ``[k·n, (k + 1)·n)``) overlaps a stand-up."""
+def at_stand_up(k: int, n_steps: int, episode: int, stand: int, staggered: bool = False) -> bool:
+    """Whether rollout ``k`` of a part (control steps ``[k·n, (k + 1)·n)``) overlaps a stand-up the
+    robots share: every episode's, or with ``stagger_starts`` the part's first only."""
+    if staggered:
+        return k * n_steps < stand
     start = (k * n_steps) % episode
     return start < stand or start + n_steps > episode
 
@@ -69,10 +80,10 @@ def part_kls(progress: Path) -> list[float]:
         return [float(r["train/approx_kl"]) for r in csv.DictReader(f) if r.get("train/approx_kl")]
 
 
-def count(agents: Path, threshold: float) -> dict[str, Any]:
+def count(agents: Path, threshold: float, pattern: str = "*/seed_*") -> dict[str, Any]:
     """Per method, the updates and their spikes at stand-ups and elsewhere (see the module doc)."""
     methods: dict[str, dict[str, int]] = {}
-    for seed_dir in sorted(agents.glob("*/seed_*")):
+    for seed_dir in sorted(d for d in agents.glob(pattern) if (d / HYPERPARAMS_FILE).is_file()):
         shape = run_shape(seed_dir)
         if shape is None:
             continue
@@ -111,12 +122,17 @@ def markdown(result: dict[str, Any]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--agents", type=Path, default=AGENT_ROOT)
+    parser.add_argument("--pattern", default="*/seed_*", help="run folders under --agents, one method per parent")
     parser.add_argument("--threshold", type=float, default=1.0)
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     if not args.threshold > 0:
         parser.error(f"--threshold must be > 0; got {args.threshold}")
-    result = {"threshold": args.threshold, "methods": count(args.agents, args.threshold), "machine": machine()}
+    result = {
+        "threshold": args.threshold,
+        "methods": count(args.agents, args.threshold, args.pattern),
+        "machine": machine(),
+    }
     write_results(NAME, result, markdown(result), args.out)
     return result
 

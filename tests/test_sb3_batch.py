@@ -228,6 +228,8 @@ def test_kl_spikes_places_rollouts_on_the_synchronised_episodes_and_counts_the_s
     # 2,000-step episodes, a 100-step stand-up, 32-step rollouts: rollouts 0-3 and the one over
     # the episode's end (62: steps 1,984-2,015) are at a stand-up; 4 (128-159) and 61 are not
     assert [kl_spikes.at_stand_up(k, 32, 2000, 100) for k in (0, 3, 4, 61, 62, 63)] == [1, 1, 0, 0, 1, 1]
+    staggered = [kl_spikes.at_stand_up(k, 32, 2000, 100, staggered=True) for k in (0, 3, 4, 61, 62, 63)]
+    assert staggered == [1, 1, 0, 0, 0, 0]  # with stagger_starts only the part's first stand-up is shared
     seed = tmp_path / "method" / "seed_1"
     (seed / "resumed_64_steps").mkdir(parents=True)
     (seed / "env_id.txt").write_text("QuadTrot-v0\n")
