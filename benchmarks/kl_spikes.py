@@ -95,7 +95,8 @@ def count(agents: Path, threshold: float, pattern: str = "*/seed_*") -> dict[str
                 c["at_stand_up"] += here
                 c["spikes"] += kl > threshold
                 c["spikes_at_stand_up"] += here and kl > threshold
-                c["spikes_at_first_stand_up"] += k * shape[0] < shape[2] and kl > threshold
+                first = at_stand_up(k, *shape[:3], staggered=True)  # the part's own start, shared in any run
+                c["spikes_at_first_stand_up"] += first and kl > threshold
     return {name: c for name, c in methods.items() if c["updates"]}  # a method whose logs have no updates
 
 

@@ -87,6 +87,16 @@ def heading_frame(velocity: np.ndarray, roll_pitch: np.ndarray, heading_error: n
     return np.stack([c * level[..., 0] - s * level[..., 1], s * level[..., 0] + c * level[..., 1]], axis=-1)
 
 
+def integrate_distance(
+    error: np.ndarray, last_command: np.ndarray, velocity: np.ndarray, command: np.ndarray, dt: float
+) -> np.ndarray:
+    """A distance error ``(n, 2)`` (m) one control step on: ``error + dt·(velocity - command)``,
+    from 0 for robots whose ``command`` is not ``last_command`` (it changed), clipped at
+    ±:data:`MAX_DISTANCE_ERROR` (velocities and commands ``(n, 2)``, m/s)."""
+    kept = np.all(command == last_command, axis=1)[:, None]
+    return np.clip(np.where(kept, error, 0.0) + dt * (velocity - command), -MAX_DISTANCE_ERROR, MAX_DISTANCE_ERROR)
+
+
 class Odometry:
     """Per robot, from leg odometry along the commanded heading (forward, lateral):
 
@@ -121,7 +131,7 @@ class Odometry:
         v = self.velocity[rows]
         v = self.velocity[rows] = np.where(valid[:, None], v + self.alpha * (measured - v), v)
         command = o[:, OBS_SLICES["command"]][:, :2]
-        kept = np.all(command == self.command[rows], axis=1)[:, None]
-        error = np.where(kept, self.distance_error[rows], 0.0) + self.dt * (v - command)
-        self.distance_error[rows] = np.clip(error, -MAX_DISTANCE_ERROR, MAX_DISTANCE_ERROR)
+        self.distance_error[rows] = integrate_distance(
+            self.distance_error[rows], self.command[rows], v, command, self.dt
+        )
         self.command[rows] = command

@@ -31,7 +31,7 @@ from quadtrot_env.config import QuadTrotConfig
 from quadtrot_env.gait import FootPlanner, TrotGait, linear_stride, turn_directions, turning_stride
 from quadtrot_env.kinematics import RobotKinematics, solve_rows
 from quadtrot_env.observation import OBSERVATION, observation_layout
-from quadtrot_env.odometry import MAX_DISTANCE_ERROR, Odometry
+from quadtrot_env.odometry import MAX_DISTANCE_ERROR, Odometry, integrate_distance
 from quadtrot_env.tables import COUNTERS, FOOT, IMU_READING, MODEL_INDEX, MOTION, OUTCOME, PARAMS, REWARD_TERMS
 from quadtrot_env.world import World, imu_delay
 
@@ -370,10 +370,10 @@ class StepPipeline:
         """The true distance error of robots ``rows`` (the ``distance_tracking`` reward's): the
         integral of their velocity minus the command along the heading, from 0 when the command
         changes, clipped at ±MAX_DISTANCE_ERROR as the observed one is."""
-        command = self.v_command[rows, :2]
-        kept = np.all(command == self.distance_command[rows], axis=1)[:, None]
-        error = np.where(kept, self.distance[rows], 0.0) + self.setup.dt * (self.motion[rows][:, _M_PLANAR] - command)
-        self.distance[rows] = np.clip(error, -MAX_DISTANCE_ERROR, MAX_DISTANCE_ERROR)
+        command, velocity = self.v_command[rows, :2], self.motion[rows][:, _M_PLANAR]
+        self.distance[rows] = integrate_distance(
+            self.distance[rows], self.distance_command[rows], velocity, command, self.setup.dt
+        )
         self.distance_command[rows] = command
 
     def _observe_odometry(self, rows: np.ndarray) -> None:
