@@ -25,7 +25,11 @@ from quadtrot_env.agents import read_vecnormalize
 from quadtrot_env.layout import Layout
 
 WARMUP_STEPS = 100
-"""Control steps per robot (5 s at 20 Hz) of the rollouts that measure the new fields' statistics."""
+"""Control steps per robot of the rollouts that measure the new fields' statistics. At the envs'
+100 Hz this is 1 s from a reset: the stand-up alone, where the odometry reads about 0, so the
+measured variances (about 1e-5) are far below the trot's (0.01-0.15) and the widened agent starts
+its stage with those inputs normalised about 100× too large, clipped at VecNormalize's ±10.
+Measuring over the trot instead is left open (docs/training.md, the odometry branch)."""
 
 
 def check_prefix(old: Layout, new: Layout) -> None:
