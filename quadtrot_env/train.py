@@ -365,13 +365,13 @@ def _observation_change(branch: BranchPoint, plan: RunPlan) -> tuple[Layout, Lay
 
 def _widened(branch: BranchPoint, plan: RunPlan, old: Layout, new: Layout, folder: Path) -> Path:
     """A copy in ``folder`` of the branch's agent widened for the stage's observation
-    (:mod:`quadtrot_env.widen`), its new fields measured in an env of its own (the run's env keeps
-    its seeding)."""
-    from quadtrot_env.widen import widen_checkpoint
+    (:mod:`quadtrot_env.widen`), its new fields measured over one episode of ``WARMUP_ROBOTS`` robots
+    in an env of its own (the run's env keeps its seeding)."""
+    from quadtrot_env.widen import WARMUP_ROBOTS, widen_checkpoint
 
     for name in (MODEL_FILE, VECNORMALIZE_FILE):
         shutil.copyfile(branch.source / name, folder / name)
-    venv = _make_venv(plan)
+    venv = _make_venv(replace(plan, n_envs=min(plan.n_envs, WARMUP_ROBOTS)))
     try:
         widen_checkpoint(folder / MODEL_FILE, folder / VECNORMALIZE_FILE, venv)
     finally:

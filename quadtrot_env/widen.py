@@ -8,8 +8,9 @@ was never trained on. Rather than train from scratch, the agent is widened (net2
   training gives the new inputs weight (their gradient is not zero: it is the layer's error times
   the input);
 - the new fields' normalisation statistics are measured on the agent's own rollouts in the new env
-  (``WARMUP_STEPS`` per robot) before it trains: VecNormalize's running count is the agent's, millions
-  of samples, so statistics left at (0, 1) would never move.
+  before it trains, over one whole episode per robot (stand-up, trot and every command change: the
+  stream VecNormalize sees in training): VecNormalize's running count is the agent's, millions of
+  samples, so statistics left at (0, 1), or measured on the stand-up alone, would barely move.
 
 The old observation must be a prefix of the new one, field by field (:func:`check_prefix`).
 """
@@ -24,12 +25,9 @@ import numpy as np
 from quadtrot_env.agents import read_vecnormalize
 from quadtrot_env.layout import Layout
 
-WARMUP_STEPS = 100
-"""Control steps per robot of the rollouts that measure the new fields' statistics. At the envs'
-100 Hz this is 1 s from a reset: the stand-up alone, where the odometry reads about 0, so the
-measured variances (about 1e-5) are far below the trot's (0.01-0.15) and the widened agent starts
-its stage with those inputs normalised about 100× too large, clipped at VecNormalize's ±10.
-Measuring over the trot instead is left open (docs/training.md, the odometry branch)."""
+WARMUP_ROBOTS = 64
+"""Robots of the env that measures the new fields' statistics: 64 whole episodes (128,000 samples of
+the 20 s joystick episode) pin a mean and variance down, at a quarter of a 256-robot run's cost."""
 
 
 def check_prefix(old: Layout, new: Layout) -> None:
@@ -86,15 +84,22 @@ def measure_new_fields(model_path: Path, vecnorm: Any, venv: Any, old_size: int,
     return stats.mean, stats.var
 
 
-def widen_checkpoint(model_path: Path, vecnorm_path: Path, venv: Any, warmup_steps: int = WARMUP_STEPS) -> None:
+def episode_steps(venv: Any) -> int:
+    """Control steps of one whole episode of ``venv`` (an SB3 vector env of quadtrot envs)."""
+    return int(venv.get_attr("max_episode_steps")[0])
+
+
+def widen_checkpoint(model_path: Path, vecnorm_path: Path, venv: Any, warmup_steps: int | None = None) -> None:
     """Rewrite a PPO checkpoint (``model_path`` and its VecNormalize ``vecnorm_path``) in place for
-    ``venv``'s wider observation (an unnormalised vector env of the new env kwargs)."""
+    ``venv``'s wider observation (an unnormalised vector env of the new env kwargs), the new fields'
+    statistics measured over ``warmup_steps`` control steps per robot (default: one whole episode)."""
     from stable_baselines3.common.save_util import load_from_zip_file, save_to_zip_file
 
     data, params, variables = load_from_zip_file(model_path, device="cpu")
     old_size, new_size = data["observation_space"].shape[0], venv.observation_space.shape[0]
     vecnorm = read_vecnormalize(vecnorm_path)
-    mean, var = measure_new_fields(model_path, vecnorm, venv, old_size, warmup_steps)
+    steps = episode_steps(venv) if warmup_steps is None else warmup_steps
+    mean, var = measure_new_fields(model_path, vecnorm, venv, old_size, steps)
     rms = vecnorm.obs_rms
     rms.mean, rms.var = np.concatenate([rms.mean, mean]), np.concatenate([rms.var, var])
     vecnorm.observation_space = venv.observation_space

@@ -424,6 +424,39 @@ def test_from_agent_into_a_wider_observation_widens_the_agent_which_acts_as_befo
     assert load_agent(seed / "final").model.observation_space.shape == (57,)
 
 
+def test_the_widening_measures_the_new_fields_over_a_whole_episode_not_the_stand_up(tmp_path):
+    """The new fields' normalisation is the training stream's: measured over one whole episode per
+    robot, its variance is the episode's, not the 1 s stand-up's (where the odometry reads ~0)."""
+    from stable_baselines3 import PPO
+
+    from quadtrot_env.agents import read_vecnormalize
+    from quadtrot_env.sb3 import BatchVecEnv
+    from quadtrot_env.widen import episode_steps, widen_checkpoint
+
+    seed = _shipped_tiny_run(tmp_path, checkpoint_freq=256)
+    trained = seed / "checkpoints"
+    shutil.copyfile(trained / "model_512_steps.zip", tmp_path / "model.zip")
+    shutil.copyfile(trained / "model_vecnormalize_512_steps.pkl", tmp_path / "vecnormalize.pkl")
+    venv = BatchVecEnv(4, {"episode_duration": 3.0, "observe_odometry": True})  # 1 s stand-up, 2 s trot
+    venv.seed(5)
+    assert episode_steps(venv) == 300
+    widen_checkpoint(tmp_path / "model.zip", tmp_path / "vecnormalize.pkl", venv)
+    measured = read_vecnormalize(tmp_path / "vecnormalize.pkl").obs_rms.var[53:]
+    old = PPO.load(trained / "model_512_steps.zip", device="cpu")
+    old_norm = read_vecnormalize(trained / "model_vecnormalize_512_steps.pkl")
+    venv.seed(5)
+    obs, rows = venv.reset(), []
+    for _ in range(300):  # the same episodes again: the widened agent acts as the old one
+        rows.append(obs[:, 53:])
+        action, _ = old.predict(old_norm.normalize_obs(obs[:, :53]), deterministic=True)
+        obs, _, _, _ = venv.step(action)
+    venv.close()
+    rows = np.stack(rows)
+    np.testing.assert_allclose(measured, rows.reshape(-1, 4).var(axis=0), rtol=1e-3)
+    stand_up = rows[:100].reshape(-1, 4).var(axis=0)
+    assert np.all(measured > 5 * stand_up)  # the stand-up alone would over-scale them
+
+
 def test_the_in_training_eval_keeps_agents_that_trot_and_ranks_later_stages_first():
     from quadtrot_env.train_eval import EVAL_TASKS, TROT_EVAL_FRACTION
 
