@@ -1,6 +1,7 @@
 """The classical ladder on the omnidirectional commands, pushes and slopes (issue 12's floors).
 
 Usage: python -m benchmarks.bench_ladder [--seeds 10] [--first-seed 4000] [--workers 2] [--parts commands push slope]
+[--policies ...] [--foot-placement JSON --name NAME]
 
 Policies: ``OpenLoopTrot`` → ``PIAttitudeController`` (the reference) → ``FootPlacementPI``, each
 with SB3's ``predict``, on the same seeds (4000 on by default: never tuned on). Everything is
@@ -20,18 +21,21 @@ measured from the simulator state in ``info``:
 * **slope**: ±10° at 0.3 m/s (9 s). Progress along the slope = mean horizontal forward velocity
   over ``t ≥ stand + 2 s`` divided by ``cos(slope)``. Floor: ≥ 80 % of the command, no fall.
 
-Writes ``benchmarks/results/ladder.{json,md}``.
+Writes ``benchmarks/results/ladder.{json,md}``; ``--foot-placement JSON`` runs FootPlacementPI with
+those :class:`~controllers.FootPlacementConfig` fields changed and writes
+``benchmarks/results/archive/{NAME}.{json,md}``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from typing import Any
 
 import numpy as np
 
-from benchmarks.common import machine, meets_trot_floors, write_results
+from benchmarks.common import ARCHIVE, RESULTS, machine, meets_trot_floors, write_results
 from quadtrot_env.benchmark import policies
 from quadtrot_env.benchmark.episodes import (
     MAX_RMS_TILT_DEG,
@@ -59,16 +63,22 @@ PARTS = {
 }
 
 
-def ladder_episode(kwargs: dict[str, Any], policy: str, seed: int, key: str = "") -> Episode:
-    """One episode of ``policy`` (a key of :data:`POLICIES`) on a case, keeping its trajectory."""
-    spec = policies.resolve(POLICIES[policy])
+def ladder_episode(
+    kwargs: dict[str, Any], policy: str, seed: int, key: str = "", changes: dict[str, Any] | None = None
+) -> Episode:
+    """One episode of ``policy`` (a key of :data:`POLICIES`) on a case, keeping its trajectory;
+    ``changes``: FootPlacementConfig fields changed for the foot-placement policy."""
+    config = changes if policy == "foot_placement" else None
+    spec = policies.classical(POLICIES[policy], config, name=policy)
     return Episode(key, spec, case_name(kwargs), "QuadTrot-v0", kwargs, seed, "survive", trajectory=True)
 
 
-def episodes(parts: list[str], names: list[str], seeds: list[int]) -> list[Episode]:
+def episodes(
+    parts: list[str], names: list[str], seeds: list[int], changes: dict[str, Any] | None = None
+) -> list[Episode]:
     """Every (part, case, policy, seed) episode, keyed ``part|case|policy|seed``."""
     return [
-        ladder_episode(kwargs, p, s, f"{part}|{i}|{p}|{s}")
+        ladder_episode(kwargs, p, s, f"{part}|{i}|{p}|{s}", changes)
         for part in parts
         for i, kwargs in enumerate(PARTS[part])
         for p in names
@@ -146,18 +156,22 @@ def case_name(kwargs: dict[str, Any]) -> str:
     return "push 600 N x 0.1 s every 2 s"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--first-seed", type=int, default=4000)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--parts", nargs="+", choices=sorted(PARTS), default=list(PARTS))
     parser.add_argument("--policies", nargs="+", choices=sorted(POLICIES), default=list(POLICIES))
-    args = parser.parse_args()
+    parser.add_argument("--foot-placement", type=json.loads, default={}, help="FootPlacementConfig fields to change")
+    parser.add_argument("--name", default=None, help="results file name (needed with --foot-placement)")
+    args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1; got {args.seeds}")
+    if args.foot_placement and not args.name:
+        parser.error("--foot-placement needs --name (its results go to benchmarks/results/archive/NAME.*)")
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    todo = episodes(args.parts, args.policies, seeds)
+    todo = episodes(args.parts, args.policies, seeds, args.foot_placement)
     records = run_episodes(todo, args.workers, "ladder")
     table: dict[str, dict[str, Any]] = {}
     for e, record in zip(todo, records, strict=True):
@@ -184,10 +198,14 @@ def main() -> None:
             ):
                 row[p][f"{k}_mean"] = float(np.mean([e[k] for e in eps]))
     result = {"machine": machine(), "seeds": seeds, "policies": args.policies, "table": table}
+    variant = ""
+    if args.foot_placement:
+        result["foot_placement"] = args.foot_placement
+        variant = f" --foot-placement '{json.dumps(args.foot_placement)}' --name {args.name}"
     md = [
         "# Classical ladder: commands, pushes, slopes",
         "",
-        f"`python -m benchmarks.bench_ladder`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
+        f"`python -m benchmarks.bench_ladder{variant}`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
         "the floor; in brackets the mean measure (commands: mean (vx, vy, ωz), the larger RMS tilt, episodes meeting "
         "the trot floors and the lowest share of time the diagonal pairs agree; slope: progress / command; push: falls).",
         "",
@@ -210,7 +228,7 @@ def main() -> None:
                 extra = f"{r['falls']} falls"
             cells.append(f"{r['meets_floor']} [{extra}]")
         md.append(f"| {name} | " + " | ".join(cells) + " |")
-    write_results("ladder", result, md)
+    write_results(args.name or "ladder", result, md, ARCHIVE if args.foot_placement else RESULTS)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ foot offsets of at most ``max_foot_offset`` per axis, clipped.
 **Leg odometry** (:mod:`quadtrot_env.odometry`, ``velocity_filter``, ``ramp_periods``, ``max_accel``).
 The base velocity comes from the stance legs, ``v = -mean(J(q)·q̇ + ω × p)`` over the feet both in
 contact and fully loaded by the plan, levelled by the IMU, turned onto the commanded heading and
-low-passed. The error is taken against the *planned* body velocity, the command plus the sway
+low-passed (``velocity_window = 0``) or averaged over the last ``velocity_window`` gait periods
+(the stride-averaged velocity: a mean over whole periods passes none of the trot's own sway and bob,
+at any harmonic of the gait, which the low-pass lets through on slow trots). The error is taken against the *planned* body velocity, the command plus the sway
 plan's own weave, so the deliberate sway is not read as a tracking error, and it fades in over the
 first ``ramp_periods`` gait periods of the trot, while the body speeds up from standing. The
 controller's own stride starts at zero and blends up to the command over ``|v_cmd| / max_accel``:
@@ -79,6 +81,7 @@ PLACEMENT_STATE = StateLayout(
 
 PLACEMENT_BOUNDS: dict[str, Bound] = {
     "velocity_filter": Bound(0.0, 100.0, "s", open_low=True),
+    "velocity_window": Bound(0.0, 10.0),
     "stride_kp": Bound(0.0, 100.0),
     "stride_ki": Bound(0.0, 1000.0, "1/s"),
     "gain_period": Bound(0.0, 100.0, "s"),
@@ -104,6 +107,7 @@ class FootPlacementConfig:
 
     pi: PIConfig = field(default_factory=PIConfig)
     velocity_filter: float = 0.15
+    velocity_window: float = 0.0
     stride_kp: float = 0.2
     stride_ki: float = 1.0
     gain_period: float = 0.6
@@ -149,7 +153,9 @@ class FootPlacementPI(PIAttitudeController):
         config: gains (:class:`FootPlacementConfig`).
 
     ``predict`` follows SB3 like the PI's; the state's fields (:attr:`layout`) are the PI's, then
-    :data:`PLACEMENT_STATE`, then the recovery's (:data:`~controllers.push_recovery.RECOVERY_STATE`).
+    :data:`PLACEMENT_STATE`, then the recovery's (:data:`~controllers.push_recovery.RECOVERY_STATE`),
+    then, with ``velocity_window > 0``, the stride average's ring of samples (``velocity_window``,
+    :attr:`window_steps` × 2) and their count (``velocity_samples``).
     :meth:`recovery_status` reads the push recovery of a state.
     """
 
@@ -165,6 +171,12 @@ class FootPlacementPI(PIAttitudeController):
         cfg = self.placement_config
         scale = min(1.0, cfg.gain_period / self.gait.period) ** 2
         self._stride_kp, self._stride_ki = cfg.stride_kp * scale, cfg.stride_ki * scale
+        self.window_steps = round(cfg.velocity_window * self.gait.period / self.dt)
+        if self.window_steps:  # the stride average's samples, a ring per robot, after the class's fields
+            self.layout = type(self).layout + StateLayout(
+                {"velocity_window": (self.window_steps, 2), "velocity_samples": ()}
+            )
+            self.state_size = self.layout.size
         self.recovery = PushRecovery(cfg.recovery, self)
 
     def recovery_status(self, state: np.ndarray) -> RecoveryStatus:
@@ -290,12 +302,36 @@ class FootPlacementPI(PIAttitudeController):
         filtered estimate."""
         v_body, valid = contact_mean(legs["foot_velocity"], legs["contact"])
         measured = heading_frame(v_body, legs["tilt"], obs[:, OBS_SLICES["heading_error"]][:, 0])
-        alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
-        velocity = self.layout.get(state, "velocity")
-        velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)
+        if self.window_steps:
+            weave = legs["sway_rate"]
+            velocity = self._stride_average(state, measured - weave, valid, trotting) + weave
+        else:
+            alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
+            velocity = self.layout.get(state, "velocity")
+            velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)
         self.layout.set(state, "velocity", velocity)
         planned = command + legs["sway_rate"]
         return np.where(trotting[:, None], planned - velocity, 0.0)
+
+    def _stride_average(
+        self, state: np.ndarray, sample: np.ndarray, valid: np.ndarray, trotting: np.ndarray
+    ) -> np.ndarray:
+        """Mean ``(n, 2)`` (m/s) of the last :attr:`window_steps` velocity samples ``(n, 2)`` of each
+        trotting robot, from its first step of trot on; a step without a ``valid`` sample (no foot
+        fully loaded) repeats the one before. Updates the ring in ``state``."""
+        ring, n_ring = self.layout.get(state, "velocity_window").copy(), self.window_steps
+        count = np.where(trotting, self.layout.get(state, "velocity_samples"), 0.0).astype(np.int64)
+        rows = np.arange(len(state))
+        held = np.where(count[:, None] > 0, ring[rows, (count - 1) % n_ring], np.nan)
+        sample = np.where(valid[:, None], sample, held)
+        write = trotting & np.isfinite(sample).all(axis=-1)  # nothing to hold before the first sample
+        ring[rows[write], count[write] % n_ring] = sample[write]
+        count = count + write
+        ring[count == 0] = 0.0
+        self.layout.set(state, "velocity_window", ring)
+        self.layout.set(state, "velocity_samples", count.astype(np.float64))
+        filled = np.minimum(count, n_ring)[:, None]
+        return np.where(filled > 0, ring.sum(axis=1) / np.maximum(filled, 1), 0.0)
 
     def _feet_down(self, obs: np.ndarray, t: np.ndarray, on_quick_trot: np.ndarray | None) -> np.ndarray:
         """Feet ``(n, 4)`` both sensed in contact and fully loaded by the plan (the quick trot's on

@@ -108,3 +108,13 @@ def test_the_ladder_reads_the_command_and_slope_the_env_sets(kwargs: dict[str, A
     assert np.array_equal(bench_ladder.command_of(kwargs, record), core.setup.command)
     assert kwargs.get("slope_deg", 0.0) == core.config.slope_deg
     env.close()
+
+
+def test_a_ladder_variant_changes_the_foot_placement_policy_only_and_needs_a_name() -> None:
+    todo = bench_ladder.episodes(["commands"], ["pi", "foot_placement"], [1], {"velocity_window": 1.0})
+    configs = {e.key.split("|")[2]: dict(e.policy.config) for e in todo}
+    assert configs == {"pi": {}, "foot_placement": {"velocity_window": 1.0}}
+    with pytest.raises(ValueError, match="velocity_window"):
+        bench_ladder.episodes(["commands"], ["foot_placement"], [1], {"velocity_window": -1.0})
+    with pytest.raises(SystemExit):
+        bench_ladder.main(["--foot-placement", '{"velocity_window": 1.0}'])

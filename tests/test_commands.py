@@ -13,6 +13,7 @@ import pytest
 import quadtrot_env
 from controllers import FootPlacementConfig, FootPlacementPI, PIAttitudeController, PIConfig, PushRecoveryConfig
 from quadtrot_env import rewards
+from quadtrot_env.evaluation import episode_metrics, run_episode, trots
 from quadtrot_env.gait import cadence_period, command_speed, gait_for_command, linear_stride
 from quadtrot_env.joystick import CommandSampler
 from quadtrot_env.odometry import contact_mean, foot_velocities, heading_frame
@@ -293,6 +294,36 @@ def test_stride_feedback_is_what_makes_the_backward_walk_track():
     off, fell_off, _ = _run(env, FootPlacementPI(env, FootPlacementConfig(stride_ki=0.0)), seed=32)
     assert not (fell_on or fell_off)
     assert abs(on[0] + 0.3) <= 0.05 < abs(off[0] + 0.3)
+
+
+def test_the_stride_average_is_the_mean_of_the_last_gait_period_of_samples():
+    env = gym.make("QuadTrot-v0")
+    policy = FootPlacementPI(env, FootPlacementConfig(velocity_window=1.0))
+    n = policy.window_steps
+    assert n == round(policy.gait.period / policy.dt) and policy.state_size == FootPlacementPI.state_size + 2 * n + 1
+    state = policy.initial_state(2)
+    rng = np.random.default_rng(0)
+    samples = rng.normal(size=(n + 7, 2, 2))
+    yes, both = np.ones(2, dtype=bool), np.array([True, False])
+    for k, sample in enumerate(samples):
+        out = policy._stride_average(state, sample, yes, both)
+        assert np.allclose(out[0], samples[max(0, k + 1 - n) : k + 1, 0].mean(axis=0))
+        assert np.all(out[1] == 0.0)  # not trotting: no samples kept
+    held = policy._stride_average(state, np.full((2, 2), np.nan), np.zeros(2, dtype=bool), both)
+    window = np.vstack([samples[-n + 1 :, 0], samples[-1:, 0]])  # a step without a sample repeats the last one
+    assert np.allclose(held[0], window.mean(axis=0))
+    assert np.all(policy._stride_average(state, samples[0], yes, np.zeros(2, dtype=bool)) == 0.0)
+
+
+def test_the_stride_average_keeps_the_paper_s_trot_a_trot_where_the_low_pass_does_not():
+    """On the paper's 2 s trot the low-passed odometry still swings with the gait, and the stride
+    and landing corrections it drives pull the pairs apart; averaged over whole periods it does not."""
+    env = gym.make("QuadTrot-v0", forward_speed=0.1, lateral_speed=0.0, episode_duration=10.0)
+    low_pass = episode_metrics(run_episode(env, FootPlacementPI(env), seed=26))
+    averaged = episode_metrics(run_episode(env, FootPlacementPI(env, FootPlacementConfig(velocity_window=1.0)), 26))
+    assert trots(averaged, 2.0) and averaged["diagonal_agreement"] >= 0.9
+    assert not trots(low_pass, 2.0)
+    assert averaged["rms_attitude_deg"] < low_pass["rms_attitude_deg"]
 
 
 def test_foot_placement_config_rejects_bad_gains():

@@ -201,3 +201,21 @@ def test_the_trot_slip_limit_follows_the_cadence_not_the_forward_speed():
     m |= {"diagonal_agreement": 0.9, "stance_slip_median_mps": (TROT_MAX_SLIP_SLOW + TROT_MAX_SLIP_FAST) / 2}
     assert trots(m, turn.period) and not trots(m, gym.make("QuadTrot-v0").unwrapped.gait.period)
     assert not trots(m | {"max_duty": 0.66}, turn.period)
+
+
+def test_stance_profile_bins_contact_and_slip_by_the_phase_of_the_planned_stance():
+    """Feet that leave the floor in the middle fifth of each planned stance and slide at 0.2 m/s in
+    the last: the profile shows contact 0 and 100 %, and slip NaN (no contact), 0 and 0.2 m/s."""
+    from benchmarks.stance_slip import stance_profile
+
+    base = _trajectory()
+    k = np.arange(1, base.time.size + 1)
+    phase = np.mod(k - 100, 200)
+    into = np.stack([np.mod(phase - start, 200) for start in (90, 190, 190, 90)], axis=1)  # steps into stance
+    fifth = np.where(base.planned_swing, -1, into // 24)  # 120-step stances, 24 steps a fifth
+    feet = base.foot_pos.copy()
+    feet[..., 0] = np.cumsum(np.where(fifth == 4, 0.2 * DT, 0.0), axis=0)
+    profile = stance_profile(_trajectory(foot_pos=feet, foot_contact=~base.planned_swing & (fifth != 2)))
+    np.testing.assert_allclose(profile["contact"], [1.0, 1.0, 0.0, 1.0, 1.0])
+    np.testing.assert_allclose(profile["slip_median_mps"], [0.0, 0.0, np.nan, 0.0, 0.2], atol=1e-12)
+    assert profile["swing_contact"] == 0.0
