@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.common import ARCHIVE, RESULTS, machine, meets_trot_floors, write_results
+from benchmarks.common import ARCHIVE, RESULTS, ladder_spec, machine, meets_trot_floors, write_results
 from quadtrot_env.benchmark import policies
 from quadtrot_env.benchmark.episodes import (
     MAX_RMS_TILT_DEG,
@@ -68,8 +68,7 @@ def ladder_episode(
 ) -> Episode:
     """One episode of ``policy`` (a key of :data:`POLICIES`) on a case, keeping its trajectory;
     ``changes``: FootPlacementConfig fields changed for the foot-placement policy."""
-    config = changes if policy == "foot_placement" else None
-    spec = policies.classical(POLICIES[policy], config, name=policy)
+    spec = ladder_spec(policy, POLICIES[policy], changes)
     return Episode(key, spec, case_name(kwargs), "QuadTrot-v0", kwargs, seed, "survive", trajectory=True)
 
 

@@ -22,9 +22,8 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
-from benchmarks.common import ARCHIVE, RESULTS, machine, mean_std, meets_trot_floors, write_results
+from benchmarks.common import ARCHIVE, RESULTS, ladder_spec, machine, mean_std, meets_trot_floors, write_results
 from controllers import FootPlacementConfig
-from quadtrot_env.benchmark import policies
 from quadtrot_env.benchmark.episodes import Episode
 from quadtrot_env.benchmark.runner import run_episodes
 from quadtrot_env.config import SCENARIOS
@@ -48,8 +47,7 @@ GAIT = ("diagonal_agreement", "min_swing_lift_mm")
 def case_episode(case: str, policy: str, seed: int, changes: dict[str, Any]) -> Episode:
     """One episode, keyed ``case|policy|seed``; ``changes``: FootPlacementConfig fields changed for
     the foot-placement policy."""
-    config = changes if policy == "foot_placement" else None
-    spec = policies.classical(POLICIES[policy], config, name=policy)
+    spec = ladder_spec(policy, POLICIES[policy], changes)
     return Episode(f"{case}|{policy}|{seed}", spec, case, "QuadTrot-v0", SCENARIO_KWARGS[case], seed, "survive")
 
 

@@ -14,6 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from quadtrot_env.benchmark import policies
 from quadtrot_env.evaluation import meets_trot_floors  # noqa: F401  (the scripts import it from here)
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -60,3 +61,11 @@ def write_results(name: str, result: dict[str, Any], markdown: list[str], out_di
     md.write_text("\n".join(markdown) + "\n")
     print(json.dumps(result, indent=2))
     return md
+
+
+def ladder_spec(name: str, target: str, foot_placement: dict[str, Any] | None = None) -> policies.PolicySpec:
+    """The ladder controller ``target`` (one of :data:`quadtrot_env.benchmark.policies.LADDER`) shown
+    as ``name``; ``foot_placement``: FootPlacementConfig fields changed, for the foot-placement rung
+    only (a variant run of ``bench_ladder`` or ``bench_robustness``)."""
+    config = foot_placement if target == "foot-placement" else None
+    return policies.classical(target, config, name=name)

@@ -331,7 +331,7 @@ class FootPlacementPI(PIAttitudeController):
         self.layout.set(state, "velocity_window", ring)
         self.layout.set(state, "velocity_samples", count.astype(np.float64))
         filled = np.minimum(count, n_ring)[:, None]
-        return np.where(filled > 0, ring.sum(axis=1) / np.maximum(filled, 1), 0.0)
+        return ring.sum(axis=1) / np.maximum(filled, 1)  # a ring with no samples is all zeros
 
     def _feet_down(self, obs: np.ndarray, t: np.ndarray, on_quick_trot: np.ndarray | None) -> np.ndarray:
         """Feet ``(n, 4)`` both sensed in contact and fully loaded by the plan (the quick trot's on
