@@ -4,8 +4,8 @@ Usage: python -m benchmarks.bench_ladder [--seeds 10] [--first-seed 4000] [--wor
 [--policies ...] [--foot-placement JSON --name NAME]
 
 Policies: ``OpenLoopTrot`` → ``PIAttitudeController`` (the reference) → ``FootPlacementPI``, each
-with SB3's ``predict``, on the same seeds (4000 on by default: never tuned on). Everything is
-measured from the simulator state in ``info``:
+with SB3's ``predict``, on the same seeds (4000 on by default; docs/benchmarks.md says which seeds
+chose what). Everything is measured from the simulator state in ``info``:
 
 * **commands**: flat ground, each of :data:`COMMANDS` for :data:`COMMAND_DURATION` s. Over
   ``t ≥ stand + 2 s`` (after the trot has come up to speed): mean forward and lateral velocity
@@ -163,7 +163,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--parts", nargs="+", choices=sorted(PARTS), default=list(PARTS))
     parser.add_argument("--policies", nargs="+", choices=sorted(POLICIES), default=list(POLICIES))
     parser.add_argument("--foot-placement", type=json.loads, default={}, help="FootPlacementConfig fields to change")
-    parser.add_argument("--name", default=None, help="results file name (needed with --foot-placement)")
+    parser.add_argument(
+        "--name", default=None, help="archive the results as NAME (needed with --foot-placement; any seeds)"
+    )
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1; got {args.seeds}")
@@ -197,14 +199,16 @@ def main(argv: list[str] | None = None) -> None:
             ):
                 row[p][f"{k}_mean"] = float(np.mean([e[k] for e in eps]))
     result = {"machine": machine(), "seeds": seeds, "policies": args.policies, "table": table}
-    variant = ""
+    variant = f" --seeds {args.seeds} --first-seed {args.first_seed}" if seeds[0] != 4000 or len(seeds) != 10 else ""
     if args.foot_placement:
         result["foot_placement"] = args.foot_placement
-        variant = f" --foot-placement '{json.dumps(args.foot_placement)}' --name {args.name}"
+        variant += f" --foot-placement '{json.dumps(args.foot_placement)}'"
+    if args.name:
+        variant += f" --name {args.name}"
     md = [
         "# Classical ladder: commands, pushes, slopes",
         "",
-        f"`python -m benchmarks.bench_ladder{variant}`, seeds {seeds[0]}-{seeds[-1]} (never tuned on). Cell: episodes meeting "
+        f"`python -m benchmarks.bench_ladder{variant}`, seeds {seeds[0]}-{seeds[-1]}. Cell: episodes meeting "
         "the floor; in brackets the mean measure (commands: mean (vx, vy, ωz), the larger RMS tilt, episodes meeting "
         "the trot floors and the lowest share of time the diagonal pairs agree; slope: progress / command; push: falls).",
         "",
@@ -227,7 +231,7 @@ def main(argv: list[str] | None = None) -> None:
                 extra = f"{r['falls']} falls"
             cells.append(f"{r['meets_floor']} [{extra}]")
         md.append(f"| {name} | " + " | ".join(cells) + " |")
-    write_results(args.name or "ladder", result, md, ARCHIVE if args.foot_placement else RESULTS)
+    write_results(args.name or "ladder", result, md, ARCHIVE if args.name else RESULTS)
 
 
 if __name__ == "__main__":

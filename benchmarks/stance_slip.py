@@ -25,6 +25,9 @@ from quadtrot_env.evaluation import Trajectory, gait_window
 
 BINS = 5
 """Stance phases reported: fifths of the planned stance."""
+SLIDING = 0.05
+"""Foot speed (m/s) above which a foot in contact counts as sliding: the trot floors' stance slip
+on fast trots."""
 POLICIES = ("pi", "foot_placement")
 
 
@@ -39,7 +42,9 @@ def stance_runs(stance: np.ndarray) -> list[tuple[int, int]]:
 def stance_profile(traj: Trajectory, bins: int = BINS) -> dict[str, list[float] | float]:
     """``contact`` and ``slip_median_mps`` per ``bins``-th of the planned stance (every foot's whole
     stances in :func:`~quadtrot_env.evaluation.gait_window`), and ``swing_contact``, the share of
-    planned swing samples in contact. A bin with no foot in contact has slip NaN."""
+    planned swing samples in contact. A bin with no foot in contact has slip NaN. Over the whole
+    stance: ``sliding_load`` and ``holding_load``, the median normal force (share of the robot's
+    weight) on feet in contact moving faster and slower than :data:`SLIDING` (NaN where none)."""
     keep = gait_window(traj)
     t, contact, swing = traj.time[keep], traj.foot_contact[keep], traj.planned_swing[keep]
     xy = traj.foot_pos[keep, :, :2]
@@ -57,9 +62,15 @@ def stance_profile(traj: Trajectory, bins: int = BINS) -> dict[str, list[float] 
         share.append(float(contact[sel].mean()) if sel.any() else float("nan"))
         down = sel & held
         slip.append(float(np.median(moved[down])) if down.any() else float("nan"))
+    down = (phase >= 0) & held
+    load = traj.foot_force[keep] / traj.weight
+    fast = down & (moved > SLIDING)
+    slow = down & (moved <= SLIDING)
     return {
         "contact": share,
         "slip_median_mps": slip,
+        "sliding_load": float(np.median(load[fast])) if fast.any() else float("nan"),
+        "holding_load": float(np.median(load[slow])) if slow.any() else float("nan"),
         "swing_contact": float(contact[swing].mean()) if swing.any() else float("nan"),
     }
 
@@ -89,20 +100,25 @@ def main(argv: list[str] | None = None) -> None:
         eps = row["episodes"]
         for key in ("contact", "slip_median_mps"):
             row[key] = np.nanmean([ep[key] for ep in eps], axis=0).tolist()
-        row["swing_contact"] = float(np.mean([ep["swing_contact"] for ep in eps]))
+        for key in ("swing_contact", "sliding_load", "holding_load"):
+            row[key] = float(np.nanmean([ep[key] for ep in eps])) if any(np.isfinite(ep[key]) for ep in eps) else None
     md = [
         "# Stance slip by the phase of the planned stance",
         "",
         f"`python -m benchmarks.stance_slip`, seeds {seeds[0]}-{seeds[-1]}, the ladder's commands. Cell: share of the "
         f"feet in contact / median speed of the feet in contact (cm/s), per {BINS}th of the planned stance (means over "
-        "the seeds); last column: share of the planned swing in contact.",
+        "the seeds); then the share of the planned swing in contact, and the median normal load (share of the "
+        f"robot's weight) on the stance feet sliding faster than {SLIDING * 100:.0f} cm/s and on those holding.",
         "",
-        "| command, policy | " + " | ".join(f"stance {k + 1}/{BINS}" for k in range(BINS)) + " | swing in contact |",
-        "|---|" + "---|" * (BINS + 1),
+        "| command, policy | "
+        + " | ".join(f"stance {k + 1}/{BINS}" for k in range(BINS))
+        + " | swing in contact | load sliding / holding |",
+        "|---|" + "---|" * (BINS + 2),
     ]
     for key, row in rows.items():
         cells = [f"{c:.0%} / {s * 100:.1f}" for c, s in zip(row["contact"], row["slip_median_mps"], strict=True)]
-        md.append(f"| {key} | " + " | ".join(cells) + f" | {row['swing_contact']:.0%} |")
+        loads = " / ".join("-" if row[k] is None else f"{row[k]:.2f}" for k in ("sliding_load", "holding_load"))
+        md.append(f"| {key} | " + " | ".join(cells) + f" | {row['swing_contact']:.0%} | {loads} |")
     result = {"machine": machine(), "seeds": seeds, "bins": BINS, "rows": rows}
     write_results("stance_slip", result, md)
 

@@ -9,13 +9,15 @@ foot offsets of at most ``max_foot_offset`` per axis, clipped.
 **Leg odometry** (:mod:`quadtrot_env.odometry`, ``velocity_filter``, ``ramp_periods``, ``max_accel``).
 The base velocity comes from the stance legs, ``v = -mean(J(q)·q̇ + ω × p)`` over the feet both in
 contact and fully loaded by the plan, levelled by the IMU, turned onto the commanded heading and
-low-passed (``velocity_window = 0``) or averaged over the last ``velocity_window`` gait periods
-(the stride-averaged velocity: a mean over whole periods passes none of the trot's own sway and bob,
-at any harmonic of the gait, which the low-pass lets through on slow trots). The error is taken against the *planned* body velocity, the command plus the sway
-plan's own weave, so the deliberate sway is not read as a tracking error, and it fades in over the
-first ``ramp_periods`` gait periods of the trot, while the body speeds up from standing. The
-controller's own stride starts at zero and blends up to the command over ``|v_cmd| / max_accel``:
-a full-speed stride from standing makes a fast trot stumble.
+and low-passed (``velocity_filter``). The error is taken against the *planned* body velocity, the
+command plus the sway plan's own weave, so the deliberate sway is not read as a tracking error, and
+it fades in over the first ``ramp_periods`` gait periods of the trot, while the body speeds up from
+standing. The controller's own stride starts at zero and blends up to the command over
+``|v_cmd| / max_accel`` (a full-speed stride from standing makes a fast trot stumble). The blend is
+a sweep speed, ``-(1 - a(t))·v_cmd``: every foot on the ground moves by it each step from where it
+stands (the feet down at the first step of trot from where the stand-up left them; all at one speed,
+so the two pairs never pull against each other in a handover), and a swing foot lands where that
+speed centres its next stance.
 
 **Stride correction** (``stride_kp``, ``stride_ki``, ``max_stride_correction``, ``gain_period``).
 Stance feet sweep at the command plus ``Δv = kp·e + ∫ki·e dt`` (``e`` planned minus measured
@@ -25,11 +27,15 @@ blended in over its swing. A foot that slips, or a slope that takes away progres
 sweeping faster. The gains hold for periods up to ``gain_period`` and shrink as
 ``(gain_period / T0)²`` on slower trots, whose stance-leg estimate swings with the sway.
 
-**Raibert placement** (``raibert_gain``, ``max_placement``). The plan already lands each foot at
-stance time × command / 2; the controller moves that landing by ``k·(v̂ - v_plan)``, clipped,
-blended in over the swing and held through the stance (a foot on the ground stays where it
-landed), so a push that speeds the body up makes the next feet land further out and catch it. The
-stance-time term stays on the command: on a position-controlled trot the stride, not the landing
+**Raibert placement** (``raibert_gain``, ``max_placement``, ``placement_window``). The plan
+already lands each foot at stance time × command / 2; the controller moves that landing by
+``k·(v̄ - v_plan)``, clipped, blended in over the swing and held through the stance (a foot on the
+ground stays where it landed), so a push that speeds the body up makes the next feet land further
+out and catch it. As in Raibert's hopper, ``v̄ - v_plan`` is the velocity error averaged over the
+last stride (``placement_window`` gait periods; 0: the low-passed error of the stride correction):
+a mean over whole periods passes none of the trot's own sway and bob, which the low-pass lets
+through, and a landing target that swings with them moves the foot sideways as it touches down.
+The stance-time term stays on the command: on a position-controlled trot the stride, not the landing
 point, sets the speed.
 
 **Terrain** (``terrain``, ``terrain_filter``, ``terrain_deadband``). The ground's slope comes from
@@ -72,6 +78,8 @@ PLACEMENT_STATE = StateLayout(
         "velocity": (2,),  # filtered leg-odometry velocity along the commanded heading (m/s)
         "stride_integral": (2,),  # integral term of the stride correction (m/s)
         "stride_hold": (C.N_LEGS, 2),  # per leg: the stride correction it landed with, held in stance (m/s)
+        "ramp_offset": (C.N_LEGS, 2),  # per leg: its offset from the plan by the stride's ramp-up (m)
+        "ramp_liftoff": (C.N_LEGS, 2),  # per leg: that offset at its last lift-off (m)
         "placement": (C.N_LEGS, 2),  # per leg: the placement offset of the last step (m, x y)
         "hold": (C.N_LEGS, 2),  # per leg: the placement it landed with, held in stance (m)
         "terrain": (terrain.STATE_SIZE,),  # running plane fit of the stance feet (m²)
@@ -81,7 +89,7 @@ PLACEMENT_STATE = StateLayout(
 
 PLACEMENT_BOUNDS: dict[str, Bound] = {
     "velocity_filter": Bound(0.0, 100.0, "s", open_low=True),
-    "velocity_window": Bound(0.0, 10.0),
+    "placement_window": Bound(0.0, 10.0),
     "stride_kp": Bound(0.0, 100.0),
     "stride_ki": Bound(0.0, 1000.0, "1/s"),
     "gain_period": Bound(0.0, 100.0, "s"),
@@ -107,13 +115,13 @@ class FootPlacementConfig:
 
     pi: PIConfig = field(default_factory=PIConfig)
     velocity_filter: float = 0.15
-    velocity_window: float = 0.0
     stride_kp: float = 0.2
     stride_ki: float = 1.0
     gain_period: float = 0.6
     max_stride_correction: float = 0.3
     raibert_gain: float = 0.05
     max_placement: float = 0.03
+    placement_window: float = 1.0
     ramp_periods: float = 1.0
     max_accel: float = 1.0
     terrain: bool = True
@@ -154,8 +162,8 @@ class FootPlacementPI(PIAttitudeController):
 
     ``predict`` follows SB3 like the PI's; the state's fields (:attr:`layout`) are the PI's, then
     :data:`PLACEMENT_STATE`, then the recovery's (:data:`~controllers.push_recovery.RECOVERY_STATE`),
-    then, with ``velocity_window > 0``, the stride average's ring of samples (``velocity_window``,
-    :attr:`window_steps` × 2) and their count (``velocity_samples``).
+    then, with ``placement_window > 0``, the stride average's ring of velocity-error samples
+    (``error_window``, :attr:`window_steps` × 2) and their count (``error_samples``).
     :meth:`recovery_status` reads the push recovery of a state.
     """
 
@@ -171,11 +179,9 @@ class FootPlacementPI(PIAttitudeController):
         cfg = self.placement_config
         scale = min(1.0, cfg.gain_period / self.gait.period) ** 2
         self._stride_kp, self._stride_ki = cfg.stride_kp * scale, cfg.stride_ki * scale
-        self.window_steps = round(cfg.velocity_window * self.gait.period / self.dt)
+        self.window_steps = round(cfg.placement_window * self.gait.period / self.dt)
         if self.window_steps:  # the stride average's samples, a ring per robot, after the class's fields
-            self.layout = type(self).layout + StateLayout(
-                {"velocity_window": (self.window_steps, 2), "velocity_samples": ()}
-            )
+            self.layout = type(self).layout + StateLayout({"error_window": (self.window_steps, 2), "error_samples": ()})
             self.state_size = self.layout.size
         self.recovery = PushRecovery(cfg.recovery, self)
 
@@ -228,20 +234,21 @@ class FootPlacementPI(PIAttitudeController):
         accel_time = np.maximum(np.linalg.norm(command, axis=-1) / max(cfg.max_accel, 1e-9), 1e-9)
         accel = _blend(trot_time / accel_time)[:, None]
         legs = {**legs, "contact": self._feet_down(obs, t, step.on_quick_trot)}
-        error = ramp * self._velocity_error(obs, state, accel * command, trotting, legs)  # (n, 2), planned - measured
+        lowpass, sample, valid = self._velocity_error(obs, state, accel * command, trotting, legs)
+        error = ramp * lowpass  # (n, 2), planned - measured
         integral = layout.get(state, "stride_integral") + self._stride_ki * error * self.dt
         limit = cfg.max_stride_correction
         integral = np.where(trotting[:, None], np.clip(integral, -limit, limit), 0.0)
         layout.set(state, "stride_integral", integral)
         correction = np.clip(self._stride_kp * error + integral, -limit, limit)
-        per_leg = (
-            self._latched(state, correction, now["swing"], now["progress"], was_in_air)
-            - (1.0 - accel)[..., None] * command[:, None, :]
-        )
+        per_leg = self._latched(state, correction, now["swing"], now["progress"], was_in_air)
         offset = np.zeros((len(obs), C.N_LEGS, 3))
         offset[..., :2] = now["sigma"][..., None] * per_leg * self.stance_duration_s  # σ·Δv·(Ts + τ) per leg
+        ramp_sweep = -(1.0 - accel) * command
+        offset[..., :2] += self._ramp(state, ramp_sweep, now["swing"], now["progress"], was_in_air, trotting)
+        stride_mean = ramp * self._stride_average(state, sample, valid, trotting) if self.window_steps else error
         offset[..., :2] += self._placement(
-            state, -error, step.widening, now["swing"], now["progress"], was_in_air, trotting
+            state, -stride_mean, step.widening, now["swing"], now["progress"], was_in_air, trotting
         )
         if cfg.terrain:
             offset[..., 2] += self._terrain_shear(state, now["feet"], legs)
@@ -289,6 +296,32 @@ class FootPlacementPI(PIAttitudeController):
         self.layout.set(state, "stride_hold", hold)
         return out
 
+    def _ramp(
+        self,
+        state: np.ndarray,
+        sweep: np.ndarray,
+        in_air: np.ndarray,
+        progress: np.ndarray,
+        was_in_air: np.ndarray,
+        trotting: np.ndarray,
+    ) -> np.ndarray:
+        """Each foot's offset ``(n, 4, 2)`` (m) from the plan while the stride ramps up from
+        standing, for stance feet that sweep back ``sweep (n, 2)`` (m/s) faster than planned: a foot
+        on the ground moves by ``-sweep·dt`` a step from where it is; a swing foot blends from where
+        it lifted off to ``sweep·Tst/2``, the landing that centres its next stance (``Tst`` the
+        stance time). Updates ``state``."""
+        layout = self.layout
+        off, lift = layout.get(state, "ramp_offset"), layout.get(state, "ramp_liftoff")
+        lifted = in_air & ~was_in_air
+        lift[lifted] = off[lifted]
+        landing = 0.5 * self.stance_duration_s * sweep[:, None, :]
+        b = _blend(progress)[..., None]
+        out = np.where(in_air[..., None], lift + (landing - lift) * b, off - sweep[:, None, :] * self.dt)
+        out = np.where(trotting[:, None, None], out, 0.0)
+        layout.set(state, "ramp_offset", out)
+        layout.set(state, "ramp_liftoff", np.where(trotting[:, None, None], lift, 0.0))
+        return out
+
     def _velocity_error(
         self,
         obs: np.ndarray,
@@ -296,31 +329,29 @@ class FootPlacementPI(PIAttitudeController):
         command: np.ndarray,
         trotting: np.ndarray,
         legs: dict[str, np.ndarray],
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Planned (``command`` plus the sway's weave, ``legs["sway_rate"]``) minus measured body
-        velocity along the commanded heading ``(n, 2)`` (m/s); 0 while standing up. Updates the
-        filtered estimate."""
+        velocity along the commanded heading ``(n, 2)`` (m/s), 0 while standing up: with the
+        low-passed estimate (which it updates), and with this step's, which is valid ``(n,)`` where
+        a foot is fully loaded."""
         v_body, valid = contact_mean(legs["foot_velocity"], legs["contact"])
         measured = heading_frame(v_body, legs["tilt"], obs[:, OBS_SLICES["heading_error"]][:, 0])
-        if self.window_steps:
-            weave = legs["sway_rate"]
-            velocity = self._stride_average(state, measured - weave, valid, trotting) + weave
-        else:
-            alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
-            velocity = self.layout.get(state, "velocity")
-            velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)
+        alpha = min(self.dt / self.placement_config.velocity_filter, 1.0)
+        velocity = self.layout.get(state, "velocity")
+        velocity = np.where(valid[:, None], velocity + alpha * (measured - velocity), velocity)
         self.layout.set(state, "velocity", velocity)
         planned = command + legs["sway_rate"]
-        return np.where(trotting[:, None], planned - velocity, 0.0)
+        trot = trotting[:, None]
+        return np.where(trot, planned - velocity, 0.0), np.where(trot, planned - measured, 0.0), valid
 
     def _stride_average(
         self, state: np.ndarray, sample: np.ndarray, valid: np.ndarray, trotting: np.ndarray
     ) -> np.ndarray:
-        """Mean ``(n, 2)`` (m/s) of the last :attr:`window_steps` velocity samples ``(n, 2)`` of each
+        """Mean ``(n, 2)`` (m/s) of the last :attr:`window_steps` velocity-error samples ``(n, 2)`` of each
         trotting robot, from its first step of trot on; a step without a ``valid`` sample (no foot
         fully loaded) repeats the one before. Updates the ring in ``state``."""
-        ring, n_ring = self.layout.get(state, "velocity_window").copy(), self.window_steps
-        count = np.where(trotting, self.layout.get(state, "velocity_samples"), 0.0).astype(np.int64)
+        ring, n_ring = self.layout.get(state, "error_window").copy(), self.window_steps
+        count = np.where(trotting, self.layout.get(state, "error_samples"), 0.0).astype(np.int64)
         rows = np.arange(len(state))
         held = np.where(count[:, None] > 0, ring[rows, (count - 1) % n_ring], np.nan)
         sample = np.where(valid[:, None], sample, held)
@@ -328,8 +359,8 @@ class FootPlacementPI(PIAttitudeController):
         ring[rows[write], count[write] % n_ring] = sample[write]
         count = count + write
         ring[count == 0] = 0.0
-        self.layout.set(state, "velocity_window", ring)
-        self.layout.set(state, "velocity_samples", count.astype(np.float64))
+        self.layout.set(state, "error_window", ring)
+        self.layout.set(state, "error_samples", count.astype(np.float64))
         filled = np.minimum(count, n_ring)[:, None]
         return ring.sum(axis=1) / np.maximum(filled, 1)  # a ring with no samples is all zeros
 

@@ -111,10 +111,10 @@ def test_the_ladder_reads_the_command_and_slope_the_env_sets(kwargs: dict[str, A
 
 
 def test_a_ladder_variant_changes_the_foot_placement_policy_only_and_needs_a_name() -> None:
-    todo = bench_ladder.episodes(["commands"], ["pi", "foot_placement"], [1], {"velocity_window": 1.0})
+    todo = bench_ladder.episodes(["commands"], ["pi", "foot_placement"], [1], {"placement_window": 0.0})
     configs = {e.key.split("|")[2]: dict(e.policy.config) for e in todo}
-    assert configs == {"pi": {}, "foot_placement": {"velocity_window": 1.0}}
-    with pytest.raises(ValueError, match="velocity_window"):
-        bench_ladder.episodes(["commands"], ["foot_placement"], [1], {"velocity_window": -1.0})
+    assert configs == {"pi": {}, "foot_placement": {"placement_window": 0.0}}
+    with pytest.raises(ValueError, match="placement_window"):
+        bench_ladder.episodes(["commands"], ["foot_placement"], [1], {"placement_window": -1.0})
     with pytest.raises(SystemExit):
-        bench_ladder.main(["--foot-placement", '{"velocity_window": 1.0}'])
+        bench_ladder.main(["--foot-placement", '{"placement_window": 0.0}'])

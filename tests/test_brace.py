@@ -196,29 +196,27 @@ def test_brace_settings_are_checked():
     assert FootPlacementConfig().recovery.lean_limit < PIConfig().max_correction
 
 
-def test_the_lower_lean_limit_stays_off_on_the_undisturbed_fast_trot():
-    """The 1 m/s trot tilts past ``push_tilt`` only while it speeds up from standing (its first
-    second of trot); after that the PI's own lean limit holds."""
+def _lowered_lean_limit_steps(seed: int) -> int:
+    """Control steps of an undisturbed 5 s trot at 1 m/s with the lower lean limit on."""
     env = gym.make("QuadTrot-v0", forward_speed=1.0, lateral_speed=0.0, yaw_rate=0.0, episode_duration=5.0)
     policy = FootPlacementPI(env)
-    obs, _ = env.reset(seed=4)
-    settled = env.unwrapped.config.stand_duration + 1.0
-    state, start, before, after, steps = None, np.ones(1, dtype=bool), 0, 0, 0
+    obs, _ = env.reset(seed=seed)
+    state, start, lowered = None, np.ones(1, dtype=bool), 0
     for _ in range(env.unwrapped.max_episode_steps):
         action, state = policy.predict(obs, state=state, episode_start=start)
         start = np.zeros(1, dtype=bool)
-        lowered = int(policy.recovery_status(state).lean_left[0] > 0)
-        if env.unwrapped.time >= settled + policy.placement_config.recovery.lean_hold:
-            after += lowered
-            steps += 1
-        else:
-            before += lowered
+        lowered += int(policy.recovery_status(state).lean_left[0] > 0)
         obs, _, terminated, truncated, _ = env.step(action)
         assert not terminated
         if truncated:
             break
-    assert before > 0, "the speed-up no longer tilts past push_tilt: update this test and the docs"
-    assert steps > 200 and after == 0
+    return lowered
+
+
+def test_the_lower_lean_limit_stays_off_on_the_undisturbed_fast_trot():
+    """The 1 m/s trot never tilts past ``push_tilt``, not even while it speeds up from standing, so
+    the PI's own lean limit holds throughout."""
+    assert [_lowered_lean_limit_steps(seed) for seed in range(8)] == [0] * 8
 
 
 def _stance_feet(config: FootPlacementConfig, tilt: float = 0.0) -> np.ndarray:
@@ -285,46 +283,26 @@ def _falls(config: FootPlacementConfig, first_seed: int, n: int) -> np.ndarray:
 
 
 def test_push_recovery_keeps_up_robots_that_fall_without_it():
-    """Seeds 5002-5010 (``tune_push.py``'s tuning set), without the quick steps: with the brace, the
-    lower lean limit and the wider stance after a push one of the nine falls (5007); without them
-    four do (5002, 5006, 5007, 5010)."""
-    without = variant_config("no_push_recovery")
-    assert _falls(without, 5002, 9).tolist() == [True, False, False, False, True, True, False, False, True]
-    assert _falls(variant_config("before_quick"), 5002, 9).tolist() == [False] * 5 + [True] + [False] * 3
+    """Of 16 robots of ``tune_push.py``'s tuning set, several fall without the push recovery; with
+    the brace, the lower lean limit and the wider stance after a push (no quick steps yet) none do."""
+    assert _falls(variant_config("no_push_recovery"), 5000, 16).sum() >= 4
+    assert not _falls(variant_config("before_quick"), 5000, 16).any()
 
 
-def test_quick_steps_keep_up_a_robot_that_falls_without_them():
-    """Seed 5043 goes over sideways after two pushes 0.32 s apart (below) with every other part of
-    the push recovery; stepping three (or five) times as fast after a push it stays up."""
-    assert _falls(variant_config("before_quick"), 5043, 1).tolist() == [True]
-    assert _falls(variant_config("before_softer"), 5043, 1).tolist() == [False]
-
-
-def test_softer_integral_keeps_up_a_robot_that_falls_without_it():
-    """Seed 40171 (one of those the softer integral was tried on) goes over with every other part of
-    the push recovery; with the attitude loop integrating at a quarter of its gain for a while after
-    each push it stays up."""
-    assert _falls(variant_config("before_softer"), 40171, 1).tolist() == [True]
-    assert _falls(variant_config("before_kick"), 40171, 1).tolist() == [False]
-
-
-def test_odometry_trigger_keeps_up_robots_that_fall_without_it():
-    """Seeds 20373 and 20740 (``push_falls.py``'s set, where the trigger was tried) go over after
-    the episode's first push, just after the first switch of the pairs, with every other part of the
-    push recovery: seen from the tilt only, 0.3 s late. Seen from the leg odometry they stay up."""
-    for seed in (20373, 20740):
-        assert _falls(variant_config("before_kick"), seed, 1).tolist() == [True]
-        assert _falls(variant_config("before_five"), seed, 1).tolist() == [False]
-
-
-def test_five_fold_quick_steps_keep_up_robots_that_fall_with_three():
-    """Seeds 7018 (``tune_push.py``'s unseen set) and 20462 (``push_falls.py``'s) go over sideways
-    with every part of the push recovery stepping three times as fast after a push (7018 0.59 s after
-    a push 0.36 s into the half period, 20462 0.73 s after one 0.63 s into it, where the odometry
-    trigger is not armed); stepping five times as fast, they stay up."""
-    for seed in (7018, 20462):
-        assert _falls(variant_config("before_five"), seed, 1).tolist() == [True]
-        assert _falls(FootPlacementConfig(), seed, 1).tolist() == [False]
+# Each part the push recovery added, on a robot of ``push_falls.py``'s set that falls without it
+# and stays up with it (of its seeds 20000-20479, the falls go 12 → 4 → 2 → 1 → 1 down this chain).
+@pytest.mark.parametrize(
+    ("seed", "without", "with_it"),
+    [
+        (20204, "before_quick", "before_softer"),  # steps three times as fast after a push
+        (20363, "before_softer", "before_kick"),  # the softer integral after a push
+        (20137, "before_kick", "before_five"),  # the odometry trigger
+        (20465, "before_five", "defaults"),  # five-fold quick steps
+    ],
+)
+def test_each_part_of_the_push_recovery_keeps_up_a_robot_that_falls_without_it(seed, without, with_it):
+    assert _falls(variant_config(without), seed, 1).tolist() == [True]
+    assert _falls(variant_config(with_it), seed, 1).tolist() == [False]
 
 
 class _PushSeen:
@@ -359,14 +337,14 @@ def _first_seen(config: FootPlacementConfig, seed: int) -> tuple[float, float, f
     env.close()
     t = np.array([r[0][0] for r in seen.rows])
     kicked, tilted = np.array([r[1][0] for r in seen.rows]), np.array([r[2][0] for r in seen.rows])
-    return push, float(t[kicked.argmax()]) if kicked.any() else math.inf, float(t[tilted.argmax()])
+    first = [float(t[seen.argmax()]) if seen.any() else math.inf for seen in (kicked, tilted)]
+    return push, first[0], first[1]
 
 
 def test_odometry_trigger_sees_a_push_before_the_tilt_does():
-    """Seed 20740's first push (2.05 s, 600 N × 0.1 s towards the front right, the one it falls
-    from without the trigger): every foot on the ground reads the body ``push_speed`` off its plan
-    before the push is over; without the trigger the tilt passes ``push_tilt`` only 0.25 s or more
-    after the push began."""
+    """A robot's first push (2.05 s, 600 N × 0.1 s): every foot on the ground reads the body
+    ``push_speed`` off its plan before the push is over; without the trigger the tilt passes
+    ``push_tilt`` 0.25 s or more after the push began, if at all."""
     push, first_kick, _ = _first_seen(FootPlacementConfig(), 20740)
     assert push == pytest.approx(2.05, abs=0.005)
     assert push <= first_kick <= push + 0.1
@@ -527,18 +505,15 @@ def test_tune_push_reuses_only_rows_with_the_same_settings_and_seeds(tmp_path):
 
 
 def test_push_falls_reads_the_push_behind_each_fall():
-    """``benchmarks/push_falls.py`` on two of ``tune_push.py``'s falls without the quick steps: 5007
-    goes over diagonally after its first push, 5043 sideways after a second push 0.32 s behind the first, neither with the
-    stance widened yet (the first push had not tilted 5043 past the trigger)."""
+    """``benchmarks/push_falls.py`` on a robot that falls without the quick steps: the fall is put on
+    the push before it, with its timing, and read as sideways, front/back or diagonal."""
     module = push_falls
-    before = variant_config("before_quick")  # seed 5043 stays up with the quick steps
-    (first,) = module.run(5007, 1, before)["falls"]
-    assert (first["push"], first["widened_at_push"], first["mode"]) == (1, False, "diagonal")
-    assert first["since_previous_push_s"] is None
-    (second,) = module.run(5043, 1, before)["falls"]
-    assert (second["push"], second["widened_at_push"], second["mode"]) == (2, False, "side")
-    assert second["since_previous_push_s"] == pytest.approx(0.32, abs=0.005)
-    assert second["fell_s"] == pytest.approx(second["push_s"] + second["push_to_fall_s"], abs=1e-3)
+    (fall,) = module.run(20204, 1, variant_config("before_quick"))["falls"]
+    assert fall["push"] >= 1 and fall["push_s"] < fall["fell_s"]
+    assert fall["fell_s"] == pytest.approx(fall["push_s"] + fall["push_to_fall_s"], abs=1e-3)
+    assert (fall["since_previous_push_s"] is None) == (fall["push"] == 1)
+    assert fall["mode"] == module.fall_mode(fall["final_roll_deg"], fall["final_pitch_deg"])
+    assert not module.run(20204, 1, variant_config("before_softer"))["falls"]
     assert module.fall_mode(30.0, 10.0) == "side" and module.fall_mode(5.0, -20.0) == "front/back"
 
 
@@ -556,10 +531,10 @@ def test_push_falls_sweep_variants_are_valid_settings():
 
 
 def test_push_falls_trace_follows_one_robot_to_its_fall():
-    """``push_falls.py --trace``: seed 5007 without the quick steps (it falls, above), written every
+    """``push_falls.py --trace``: a robot that falls without the quick steps (above), written every
     other step from 2 s on and at the fall, each foot's contact, plan, brace, height and offset."""
     module = push_falls
-    result, md = module.trace(5007, 2.0, variant_changes("before_quick"))
+    result, md = module.trace(20204, 2.0, variant_changes("before_quick"))
     rows = result["rows"]
     assert result["fell"] and result["pushes"][0]["at_s"] < rows[-1]["t_s"]
     assert rows[0]["t_s"] >= 2.0 and np.allclose(np.diff([r["t_s"] for r in rows[:-1]]), 0.02)

@@ -200,7 +200,7 @@ def test_each_foot_gives_its_own_estimate_and_the_stance_estimate_is_their_mean(
 
 
 def test_odometry_tracks_the_true_velocity_of_a_fast_trot():
-    env = gym.make("QuadTrot-v0", forward_speed=0.8, lateral_speed=0.1, episode_duration=4.0)
+    env = gym.make("QuadTrot-v0", forward_speed=0.8, lateral_speed=0.1, episode_duration=8.0)
     off = FootPlacementConfig(stride_ki=0.0, raibert_gain=0.0, max_placement=0.0)
     policy = FootPlacementPI(env, off)
     obs, _ = env.reset(seed=5)
@@ -296,11 +296,34 @@ def test_stride_feedback_is_what_makes_the_backward_walk_track():
     assert abs(on[0] + 0.3) <= 0.05 < abs(off[0] + 0.3)
 
 
+def test_foot_placement_starts_the_trot_from_where_the_stand_up_left_its_feet():
+    """The controller's stride ramps up from standing as a sweep speed on the feet on the ground,
+    from where they are: at the first step of trot its feet are the PI's, and they part from them by
+    at most the command's speed a step, where blending the stride in as a position dragged them
+    about 5 cm at once."""
+    env = gym.make("QuadTrot-v0", forward_speed=0.1, episode_duration=2.0)
+    fp, pi = FootPlacementPI(env), PIAttitudeController(env)
+    obs, _ = env.reset(seed=7)
+    fp_state = pi_state = None
+    first_trot_step = round(env.unwrapped.config.stand_duration / env.unwrapped.dt)
+    gap = []
+    for k in range(first_trot_step + 10):  # all four feet are still down (the first lift-off follows)
+        a_fp, fp_state = fp.predict(obs, fp_state, np.array([k == 0]))
+        a_pi, pi_state = pi.predict(obs, pi_state, np.array([k == 0]))
+        gap.append((a_fp - a_pi) * fp.max_offset)  # m
+        obs, *_ = env.step(a_pi)
+    gap = np.abs(np.array(gap))
+    assert gap[:first_trot_step].max() < 1e-6  # the stand-up: the PI's feet
+    assert np.abs(np.diff(gap, axis=0)).max() <= 0.1 * env.unwrapped.dt + 1e-6  # 0.1 m/s at most
+
+
 def test_the_stride_average_is_the_mean_of_the_last_gait_period_of_samples():
     env = gym.make("QuadTrot-v0")
-    policy = FootPlacementPI(env, FootPlacementConfig(velocity_window=1.0))
+    policy = FootPlacementPI(env)  # placement_window = 1 gait period
     n = policy.window_steps
     assert n == round(policy.gait.period / policy.dt) and policy.state_size == FootPlacementPI.state_size + 2 * n + 1
+    low_pass = FootPlacementPI(env, FootPlacementConfig(placement_window=0.0))
+    assert low_pass.window_steps == 0 and low_pass.state_size == FootPlacementPI.state_size
     state = policy.initial_state(2)
     rng = np.random.default_rng(0)
     samples = rng.normal(size=(n + 7, 2, 2))
@@ -315,15 +338,16 @@ def test_the_stride_average_is_the_mean_of_the_last_gait_period_of_samples():
     assert np.all(policy._stride_average(state, samples[0], yes, np.zeros(2, dtype=bool)) == 0.0)
 
 
-def test_the_stride_average_keeps_the_paper_s_trot_a_trot_where_the_low_pass_does_not():
-    """On the paper's 2 s trot the low-passed odometry still swings with the gait, and the stride
-    and landing corrections it drives pull the pairs apart; averaged over whole periods it does not."""
+def test_landing_on_the_stride_mean_keeps_the_paper_s_trot_as_level_as_the_pi():
+    """On the paper's 2 s trot the low-passed odometry still swings with the sway and bob, and a
+    landing target that follows it moves each foot as it touches down: the pairs drift apart and the
+    body rocks. Landing on the error averaged over the last stride (the default) does not."""
     env = gym.make("QuadTrot-v0", forward_speed=0.1, lateral_speed=0.0, episode_duration=10.0)
-    low_pass = episode_metrics(run_episode(env, FootPlacementPI(env), seed=26))
-    averaged = episode_metrics(run_episode(env, FootPlacementPI(env, FootPlacementConfig(velocity_window=1.0)), 26))
-    assert trots(averaged, 2.0) and averaged["diagonal_agreement"] >= 0.9
-    assert not trots(low_pass, 2.0)
-    assert averaged["rms_attitude_deg"] < low_pass["rms_attitude_deg"]
+    low_pass = episode_metrics(run_episode(env, FootPlacementPI(env, FootPlacementConfig(placement_window=0.0)), 26))
+    stride_mean = episode_metrics(run_episode(env, FootPlacementPI(env), seed=26))
+    pi = episode_metrics(run_episode(env, PIAttitudeController(env), seed=26))
+    assert trots(stride_mean, 2.0) and stride_mean["diagonal_agreement"] >= 0.95 > low_pass["diagonal_agreement"]
+    assert stride_mean["rms_attitude_deg"] <= min(1.5 * pi["rms_attitude_deg"], 0.5 * low_pass["rms_attitude_deg"])
 
 
 def test_foot_placement_config_rejects_bad_gains():

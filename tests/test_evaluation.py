@@ -204,8 +204,9 @@ def test_the_trot_slip_limit_follows_the_cadence_not_the_forward_speed():
 
 
 def test_stance_profile_bins_contact_and_slip_by_the_phase_of_the_planned_stance():
-    """Feet that leave the floor in the middle fifth of each planned stance and slide at 0.2 m/s in
-    the last: the profile shows contact 0 and 100 %, and slip NaN (no contact), 0 and 0.2 m/s."""
+    """Feet that leave the floor in the middle fifth of each planned stance and slide at 0.2 m/s, on
+    a quarter of the load, in the last: the profile shows contact 0 and 100 %, slip NaN (no
+    contact), 0 and 0.2 m/s, and the sliding feet's load against the holding feet's."""
     from benchmarks.stance_slip import stance_profile
 
     base = _trajectory()
@@ -215,7 +216,12 @@ def test_stance_profile_bins_contact_and_slip_by_the_phase_of_the_planned_stance
     fifth = np.where(base.planned_swing, -1, into // 24)  # 120-step stances, 24 steps a fifth
     feet = base.foot_pos.copy()
     feet[..., 0] = np.cumsum(np.where(fifth == 4, 0.2 * DT, 0.0), axis=0)
-    profile = stance_profile(_trajectory(foot_pos=feet, foot_contact=~base.planned_swing & (fifth != 2)))
+    force = np.where(fifth == 4, 50.0, base.foot_force)
+    profile = stance_profile(
+        _trajectory(foot_pos=feet, foot_contact=~base.planned_swing & (fifth != 2), foot_force=force)
+    )
     np.testing.assert_allclose(profile["contact"], [1.0, 1.0, 0.0, 1.0, 1.0])
     np.testing.assert_allclose(profile["slip_median_mps"], [0.0, 0.0, np.nan, 0.0, 0.2], atol=1e-12)
     assert profile["swing_contact"] == 0.0
+    assert profile["sliding_load"] == pytest.approx(50.0 / base.weight)
+    assert profile["holding_load"] == pytest.approx(200.0 / base.weight)
