@@ -199,7 +199,8 @@ def main(argv: list[str] | None = None) -> None:
             ):
                 row[p][f"{k}_mean"] = float(np.mean([e[k] for e in eps]))
     result = {"machine": machine(), "seeds": seeds, "policies": args.policies, "table": table}
-    variant = f" --seeds {args.seeds} --first-seed {args.first_seed}" if seeds[0] != 4000 or len(seeds) != 10 else ""
+    default_seeds = (args.seeds, args.first_seed) == (parser.get_default("seeds"), parser.get_default("first_seed"))
+    variant = "" if default_seeds else f" --seeds {args.seeds} --first-seed {args.first_seed}"
     if args.foot_placement:
         result["foot_placement"] = args.foot_placement
         variant += f" --foot-placement '{json.dumps(args.foot_placement)}'"

@@ -62,10 +62,10 @@ def stance_profile(traj: Trajectory, bins: int = BINS) -> dict[str, list[float] 
         share.append(float(contact[sel].mean()) if sel.any() else float("nan"))
         down = sel & held
         slip.append(float(np.median(moved[down])) if down.any() else float("nan"))
-    down = (phase >= 0) & held
+    in_stance = (phase >= 0) & held
     load = traj.foot_force[keep] / traj.weight
-    fast = down & (moved > SLIDING)
-    slow = down & (moved <= SLIDING)
+    fast = in_stance & (moved > SLIDING)
+    slow = in_stance & (moved <= SLIDING)
     return {
         "contact": share,
         "slip_median_mps": slip,

@@ -245,7 +245,7 @@ class FootPlacementPI(PIAttitudeController):
         offset = np.zeros((len(obs), C.N_LEGS, 3))
         offset[..., :2] = now["sigma"][..., None] * per_leg * self.stance_duration_s  # σ·Δv·(Ts + τ) per leg
         ramp_sweep = -(1.0 - accel) * command
-        offset[..., :2] += self._ramp(state, ramp_sweep, now["swing"], now["progress"], was_in_air, trotting)
+        offset[..., :2] += self._stride_ramp(state, ramp_sweep, now["swing"], now["progress"], was_in_air, trotting)
         stride_mean = ramp * self._stride_average(state, sample, valid, trotting) if self.window_steps else error
         offset[..., :2] += self._placement(
             state, -stride_mean, step.widening, now["swing"], now["progress"], was_in_air, trotting
@@ -296,7 +296,7 @@ class FootPlacementPI(PIAttitudeController):
         self.layout.set(state, "stride_hold", hold)
         return out
 
-    def _ramp(
+    def _stride_ramp(
         self,
         state: np.ndarray,
         sweep: np.ndarray,
@@ -315,8 +315,7 @@ class FootPlacementPI(PIAttitudeController):
         lifted = in_air & ~was_in_air
         lift[lifted] = off[lifted]
         landing = 0.5 * self.stance_duration_s * sweep[:, None, :]
-        b = _blend(progress)[..., None]
-        out = np.where(in_air[..., None], lift + (landing - lift) * b, off - sweep[:, None, :] * self.dt)
+        out = _swing_towards(lift, landing, in_air, progress, off - sweep[:, None, :] * self.dt)
         out = np.where(trotting[:, None, None], out, 0.0)
         layout.set(state, "ramp_offset", out)
         layout.set(state, "ramp_liftoff", np.where(trotting[:, None, None], lift, 0.0))
@@ -424,5 +423,13 @@ def _held_through_stance(
     gives its ``hold``, a swing leg blends from it to ``target`` over its swing (quintic in the
     airborne ``progress``, 0 at lift-off → 1 at touch-down)."""
     hold[landed] = landing[landed]
+    return _swing_towards(hold, target, in_air, progress, hold)
+
+
+def _swing_towards(
+    start: np.ndarray, target: np.ndarray, in_air: np.ndarray, progress: np.ndarray, on_ground: np.ndarray
+) -> np.ndarray:
+    """Per leg ``(n, 4, 2)``: a swing leg's value blended from ``start`` to ``target`` (quintic in
+    the airborne ``progress``, 0 at lift-off → 1 at touch-down), a leg on the ground's ``on_ground``."""
     b = _blend(progress)[..., None]
-    return np.where(in_air[..., None], hold + (target - hold) * b, hold)
+    return np.where(in_air[..., None], start + (target - start) * b, on_ground)
